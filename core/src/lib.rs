@@ -1,0 +1,16 @@
+//! Mokey's core: motion capture in, skeletons, key frames and recovered motion out.
+//!
+//! The core parses from bytes and never touches a file system, a window or a
+//! GPU, so the same code runs in the command line, the desktop app and the
+//! browser. See `README.md` beside this crate for the module map.
+
+pub mod load;
+pub mod motion;
+pub mod report;
+pub mod skeleton;
+pub mod trc;
+
+pub use load::{Format, LoadError, LoadOptions, Loaded, load};
+pub use motion::{Motion, Units};
+pub use report::{Location, ParseError, Warning, WarningCode};
+pub use skeleton::{HierarchyEntry, Skeleton, SkeletonError, SkeletonSource, parse_hierarchy};

@@ -1,0 +1,143 @@
+//! One entry point for every input format: bytes and a file name in, a
+//! motion, its skeleton and every warning out. The command line and the app
+//! both load through here, so they agree on what a file holds.
+
+use crate::motion::Motion;
+use crate::report::{Location, ParseError, Warning};
+use crate::skeleton::{Skeleton, SkeletonError, SkeletonSource, parse_hierarchy};
+use crate::trc;
+
+/// The formats Mokey reads.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Format {
+    Trc,
+}
+
+impl Format {
+    /// The format a file name says, by its extension.
+    #[must_use]
+    pub fn from_name(name: &str) -> Option<Self> {
+        let ext = name.rsplit_once('.')?.1.to_ascii_lowercase();
+        match ext.as_str() {
+            "trc" => Some(Self::Trc),
+            _ => None,
+        }
+    }
+
+    /// The format the content says, for names with no known extension.
+    #[must_use]
+    pub fn sniff(bytes: &[u8]) -> Option<Self> {
+        let head = &bytes[..bytes.len().min(64)];
+        let head = head.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(head);
+        head.get(..12)
+            .is_some_and(|h| h.eq_ignore_ascii_case(b"PathFileType"))
+            .then_some(Self::Trc)
+    }
+
+    #[must_use]
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Trc => "trc",
+        }
+    }
+}
+
+/// What reading a file can choose.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct LoadOptions {
+    pub trc: trc::ReadOptions,
+}
+
+/// A file that could not be loaded.
+#[derive(Clone, Debug, thiserror::Error)]
+pub enum LoadError {
+    #[error("{0}")]
+    Parse(#[from] ParseError),
+    #[error("hierarchy: {0}")]
+    Skeleton(#[from] SkeletonError),
+    #[error("{sidecar}: {error}")]
+    Sidecar { sidecar: String, error: ParseError },
+    #[error("not a format Mokey reads (expected a .trc file); the file starts {start:?}")]
+    UnknownFormat { start: String },
+    #[error("the file names no markers")]
+    NoMarkers,
+}
+
+impl LoadError {
+    /// Where the problem is, when it has a place.
+    #[must_use]
+    pub fn location(&self) -> Option<Location> {
+        match self {
+            Self::Parse(e) => Some(e.location),
+            _ => None,
+        }
+    }
+}
+
+/// A loaded motion with its tree.
+#[derive(Clone, Debug)]
+pub struct Loaded {
+    pub format: Format,
+    pub motion: Motion,
+    pub skeleton: Skeleton,
+    pub warnings: Vec<Warning>,
+}
+
+/// Loads a file from its bytes. `sidecar` is the text of `NAME.hierarchy`
+/// (for a TRC, `walk.trc.hierarchy`) when the caller found one; its tree wins
+/// over one in the header.
+///
+/// # Errors
+/// The reader's error with its place, or a hierarchy that is not a tree over
+/// the markers.
+pub fn load(
+    file_name: &str,
+    bytes: &[u8],
+    sidecar: Option<(&str, &str)>,
+    options: &LoadOptions,
+) -> Result<Loaded, LoadError> {
+    let format = Format::from_name(file_name)
+        .or_else(|| Format::sniff(bytes))
+        .ok_or_else(|| LoadError::UnknownFormat {
+            start: String::from_utf8_lossy(&bytes[..bytes.len().min(24)]).into_owned(),
+        })?;
+    match format {
+        Format::Trc => {
+            let file = trc::read(bytes, &options.trc)?;
+            let mut warnings = file.warnings;
+            let motion = file.motion;
+            if motion.marker_count() == 0 {
+                return Err(LoadError::NoMarkers);
+            }
+            let skeleton = if let Some((sidecar_name, text)) = sidecar {
+                let entries = parse_hierarchy(text).map_err(|error| LoadError::Sidecar {
+                    sidecar: sidecar_name.to_owned(),
+                    error,
+                })?;
+                if !file.hierarchy.is_empty() {
+                    warnings.push(Warning::new(
+                        crate::report::WarningCode::Skeleton,
+                        format!("both the header and {sidecar_name} give a hierarchy; the sidecar is used"),
+                    ));
+                }
+                Skeleton::from_hierarchy(&motion.marker_names, &entries, SkeletonSource::Sidecar)?
+            } else if !file.hierarchy.is_empty() {
+                Skeleton::from_hierarchy(
+                    &motion.marker_names,
+                    &file.hierarchy,
+                    SkeletonSource::Header,
+                )?
+            } else {
+                let (skeleton, more) = Skeleton::infer(&motion);
+                warnings.extend(more);
+                skeleton
+            };
+            Ok(Loaded {
+                format,
+                motion,
+                skeleton,
+                warnings,
+            })
+        }
+    }
+}

@@ -1,0 +1,163 @@
+//! A captured motion: marker trajectories sampled at a fixed rate.
+//!
+//! Missing samples are kept as missing (all three coordinates NaN), never
+//! turned into zeros and never dropped; `is_present` tells them apart.
+
+use glam::DVec3;
+
+/// Length units of the positions, as the file wrote them.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Units {
+    /// The unit as written, trimmed (`mm`, `m`, `cm`, …).
+    pub name: String,
+}
+
+impl Units {
+    #[must_use]
+    pub fn new(name: impl Into<String>) -> Self {
+        Self { name: name.into() }
+    }
+
+    /// Metres per unit, for the units that mocap software writes; `None` for
+    /// anything else.
+    #[must_use]
+    pub fn metres_per_unit(&self) -> Option<f64> {
+        match self.name.to_ascii_lowercase().as_str() {
+            "mm" | "millimeter" | "millimeters" | "millimetre" | "millimetres" => Some(1e-3),
+            "cm" | "centimeter" | "centimeters" | "centimetre" | "centimetres" => Some(1e-2),
+            "dm" => Some(1e-1),
+            "m" | "meter" | "meters" | "metre" | "metres" => Some(1.0),
+            "in" | "inch" | "inches" => Some(0.0254),
+            "ft" | "feet" | "foot" => Some(0.3048),
+            _ => None,
+        }
+    }
+}
+
+/// The TRC header values that do not follow from the data itself, kept so a
+/// file written back says what the original said.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TrcHeaderInfo {
+    /// `PathFileType` version (4 in most files, 3 in old ones).
+    pub path_file_type: String,
+    /// The file name written on the first line.
+    pub source_name: String,
+    pub camera_rate_hz: Option<f64>,
+    pub orig_data_rate_hz: Option<f64>,
+    pub orig_data_start_frame: Option<i64>,
+    pub orig_num_frames: Option<i64>,
+}
+
+impl Default for TrcHeaderInfo {
+    fn default() -> Self {
+        Self {
+            path_file_type: "4".to_owned(),
+            source_name: String::new(),
+            camera_rate_hz: None,
+            orig_data_rate_hz: None,
+            orig_data_start_frame: None,
+            orig_num_frames: None,
+        }
+    }
+}
+
+/// Marker positions over time.
+///
+/// Positions are stored frame-major: `positions[frame * marker_count + marker]`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Motion {
+    pub marker_names: Vec<String>,
+    pub frame_rate_hz: f64,
+    pub units: Units,
+    /// The frame number column as written (it may start anywhere).
+    pub frame_numbers: Vec<i64>,
+    /// The time column as written, in seconds.
+    pub times_secs: Vec<f64>,
+    positions: Vec<DVec3>,
+    pub trc_header: TrcHeaderInfo,
+}
+
+/// The value that stands for a missing sample.
+pub const MISSING: DVec3 = DVec3::splat(f64::NAN);
+
+impl Motion {
+    /// A motion from its parts.
+    ///
+    /// # Panics
+    /// If `positions.len() != frame_numbers.len() * marker_names.len()` or the
+    /// frame and time columns differ in length: that is a programming error.
+    #[must_use]
+    pub fn new(
+        marker_names: Vec<String>,
+        frame_rate_hz: f64,
+        units: Units,
+        frame_numbers: Vec<i64>,
+        times_secs: Vec<f64>,
+        positions: Vec<DVec3>,
+    ) -> Self {
+        assert_eq!(frame_numbers.len(), times_secs.len(), "frames and times");
+        assert_eq!(
+            positions.len(),
+            frame_numbers.len() * marker_names.len(),
+            "positions must be frames × markers"
+        );
+        Self {
+            marker_names,
+            frame_rate_hz,
+            units,
+            frame_numbers,
+            times_secs,
+            positions,
+            trc_header: TrcHeaderInfo::default(),
+        }
+    }
+
+    #[must_use]
+    pub fn frame_count(&self) -> usize {
+        self.frame_numbers.len()
+    }
+
+    #[must_use]
+    pub fn marker_count(&self) -> usize {
+        self.marker_names.len()
+    }
+
+    /// All positions of one frame, one per marker; missing ones are NaN.
+    #[must_use]
+    pub fn frame(&self, frame: usize) -> &[DVec3] {
+        let n = self.marker_count();
+        &self.positions[frame * n..(frame + 1) * n]
+    }
+
+    /// The position of `marker` in `frame`, or `None` where it is missing.
+    #[must_use]
+    pub fn position(&self, frame: usize, marker: usize) -> Option<DVec3> {
+        let p = self.positions[frame * self.marker_count() + marker];
+        is_present(p).then_some(p)
+    }
+
+    /// Every position, frame-major; missing ones are NaN.
+    #[must_use]
+    pub fn positions(&self) -> &[DVec3] {
+        &self.positions
+    }
+
+    /// The number of (frame, marker) samples with no position.
+    #[must_use]
+    pub fn missing_count(&self) -> usize {
+        self.positions.iter().filter(|p| !is_present(**p)).count()
+    }
+
+    /// The index of a marker by name.
+    #[must_use]
+    pub fn marker_index(&self, name: &str) -> Option<usize> {
+        self.marker_names.iter().position(|n| n == name)
+    }
+}
+
+/// Whether a stored position is a real sample (not the missing marker).
+#[must_use]
+#[inline]
+pub fn is_present(p: DVec3) -> bool {
+    p.x.is_finite()
+}

@@ -1,0 +1,237 @@
+//! Errors and warnings, each with the place in the input it refers to.
+//!
+//! Errors stop a read; warnings describe what was odd but understood (a header
+//! count that disagrees with the rows, missing markers, duplicate names) and
+//! travel with the result so the app and `--json` output can show them.
+
+use std::fmt;
+
+/// Where in an input something happened.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Location {
+    /// A line of a text file, 1-based, and optionally a tab- or
+    /// space-separated field on it, 1-based.
+    Line { line: usize, field: Option<usize> },
+    /// A byte offset into a binary file, from 0.
+    Byte(u64),
+    /// The file as a whole.
+    File,
+}
+
+impl fmt::Display for Location {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::Line { line, field: None } => write!(f, "line {line}"),
+            Self::Line {
+                line,
+                field: Some(field),
+            } => write!(f, "line {line}, field {field}"),
+            Self::Byte(offset) => write!(f, "byte {offset}"),
+            Self::File => write!(f, "file"),
+        }
+    }
+}
+
+/// A file that cannot be read, with where and what was expected.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{location}: {message}")]
+pub struct ParseError {
+    pub location: Location,
+    pub message: String,
+}
+
+impl ParseError {
+    #[must_use]
+    pub fn at_line(line: usize, message: impl Into<String>) -> Self {
+        Self {
+            location: Location::Line { line, field: None },
+            message: message.into(),
+        }
+    }
+
+    #[must_use]
+    pub fn at_field(line: usize, field: usize, message: impl Into<String>) -> Self {
+        Self {
+            location: Location::Line {
+                line,
+                field: Some(field),
+            },
+            message: message.into(),
+        }
+    }
+
+    #[must_use]
+    pub fn in_file(message: impl Into<String>) -> Self {
+        Self {
+            location: Location::File,
+            message: message.into(),
+        }
+    }
+}
+
+/// What kind of oddity a warning reports; stable names for scripts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum WarningCode {
+    /// The header's `NumFrames` differs from the data rows present.
+    HeaderFrameCount,
+    /// The header's `NumMarkers` differs from the names present.
+    HeaderMarkerCount,
+    /// The keys and values rows of the header have different lengths.
+    HeaderShape,
+    /// A header value could not be read; a fallback was used.
+    HeaderValue,
+    /// Units not recognised; positions are kept as written.
+    UnknownUnits,
+    /// Two markers share a name; later ones were renamed.
+    DuplicateName,
+    /// Marker names are not one per X/Y/Z triple of columns.
+    NameSpacing,
+    /// The `X1 Y1 Z1 …` row is missing or does not match the names.
+    CoordinateRow,
+    /// Some (frame, marker) samples have no position.
+    MissingSamples,
+    /// A marker has no position in any frame.
+    EmptyMarker,
+    /// Some samples had one or two of their three coordinates; they are missing.
+    PartialSample,
+    /// Values were not finite numbers (infinity); they are missing.
+    NonFinite,
+    /// Samples are exactly (0, 0, 0), which some exporters write for missing.
+    ZeroSamples,
+    /// Rows have fewer fields than the markers need; the rest are missing.
+    ShortRows,
+    /// Rows have values past the last named marker; those are not loaded.
+    ExtraColumns,
+    /// Blank lines between data rows were skipped.
+    BlankLines,
+    /// A header line was not understood and was skipped.
+    IgnoredLine,
+    /// Frame numbers do not increase by one.
+    FrameNumbers,
+    /// Time steps deviate from 1 / DataRate.
+    TimeSteps,
+    /// Something about the skeleton tree (inference fallbacks).
+    Skeleton,
+    /// Text that is not UTF-8 was read as Latin-1.
+    Encoding,
+}
+
+impl WarningCode {
+    /// The stable snake_case name used in JSON output.
+    #[must_use]
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::HeaderFrameCount => "header_frame_count",
+            Self::HeaderMarkerCount => "header_marker_count",
+            Self::HeaderShape => "header_shape",
+            Self::HeaderValue => "header_value",
+            Self::UnknownUnits => "unknown_units",
+            Self::DuplicateName => "duplicate_name",
+            Self::NameSpacing => "name_spacing",
+            Self::CoordinateRow => "coordinate_row",
+            Self::MissingSamples => "missing_samples",
+            Self::EmptyMarker => "empty_marker",
+            Self::PartialSample => "partial_sample",
+            Self::NonFinite => "non_finite",
+            Self::ZeroSamples => "zero_samples",
+            Self::ShortRows => "short_rows",
+            Self::ExtraColumns => "extra_columns",
+            Self::BlankLines => "blank_lines",
+            Self::IgnoredLine => "ignored_line",
+            Self::FrameNumbers => "frame_numbers",
+            Self::TimeSteps => "time_steps",
+            Self::Skeleton => "skeleton",
+            Self::Encoding => "encoding",
+        }
+    }
+}
+
+/// Something odd but understood about an input.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Warning {
+    pub code: WarningCode,
+    /// The first place it was seen, where there is one.
+    pub location: Option<Location>,
+    pub message: String,
+}
+
+impl Warning {
+    #[must_use]
+    pub fn new(code: WarningCode, message: impl Into<String>) -> Self {
+        Self {
+            code,
+            location: None,
+            message: message.into(),
+        }
+    }
+
+    #[must_use]
+    pub fn at_line(code: WarningCode, line: usize, message: impl Into<String>) -> Self {
+        Self {
+            code,
+            location: Some(Location::Line { line, field: None }),
+            message: message.into(),
+        }
+    }
+}
+
+impl fmt::Display for Warning {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.location {
+            Some(location) => write!(f, "{location}: {}", self.message),
+            None => f.write_str(&self.message),
+        }
+    }
+}
+
+/// Counts occurrences of something and remembers the first few lines it was
+/// on, so one warning can say "12 rows … (lines 8, 10, 11 and 9 more)".
+#[derive(Clone, Debug, Default)]
+pub(crate) struct LineTally {
+    /// Occurrences.
+    pub count: usize,
+    /// Distinct lines with at least one occurrence.
+    line_count: usize,
+    lines: Vec<usize>,
+    last: Option<usize>,
+}
+
+impl LineTally {
+    const KEEP: usize = 5;
+
+    pub fn add(&mut self, line: usize) {
+        self.count += 1;
+        if self.last != Some(line) {
+            self.last = Some(line);
+            self.line_count += 1;
+            if self.lines.len() < Self::KEEP {
+                self.lines.push(line);
+            }
+        }
+    }
+
+    /// "lines 8, 10, 11 and 9 more" or "line 8".
+    pub fn describe(&self) -> String {
+        let list = self
+            .lines
+            .iter()
+            .map(ToString::to_string)
+            .collect::<Vec<_>>()
+            .join(", ");
+        let more = self.line_count.saturating_sub(self.lines.len());
+        let noun = if self.line_count == 1 {
+            "line"
+        } else {
+            "lines"
+        };
+        if more > 0 {
+            format!("{noun} {list} and {more} more")
+        } else {
+            format!("{noun} {list}")
+        }
+    }
+
+    pub fn first(&self) -> Option<usize> {
+        self.lines.first().copied()
+    }
+}
