@@ -6,7 +6,7 @@ use std::process::ExitCode;
 
 use anyhow::{Context as _, Result};
 use clap::{Args, Parser, Subcommand};
-use mokey_core::{LoadOptions, Loaded, Location, Warning};
+use mokey_core::{Format, LoadOptions, Loaded, Location, Warning};
 use serde::Serialize;
 use serde_json::{Map, Value, json};
 
@@ -103,10 +103,13 @@ fn run(cli: Cli) -> Result<()> {
 }
 
 /// Reads a file (and its `.hierarchy` sidecar when there is one) and loads it.
+/// A TRC is fed to the reader in chunks, so a long take never sits in memory
+/// twice (as text and as positions).
 fn load(path: &Path, read: ReadArgs) -> Result<Loaded> {
+    use std::io::Read as _;
+
     let shown = path.display().to_string();
-    let bytes =
-        std::fs::read(path).map_err(|e| InputError(format!("{shown}: cannot read: {e}")))?;
+    let cannot = |e: std::io::Error| InputError(format!("{shown}: cannot read: {e}"));
     let sidecar_path = sidecar_path(path);
     let sidecar = match std::fs::read(&sidecar_path) {
         Ok(b) => Some((
@@ -115,16 +118,55 @@ fn load(path: &Path, read: ReadArgs) -> Result<Loaded> {
         )),
         Err(_) => None,
     };
+    let sidecar = sidecar.as_ref().map(|(n, t)| (n.as_str(), t.as_str()));
     let name = path
         .file_name()
         .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
-    mokey_core::load(
-        &name,
-        &bytes,
-        sidecar.as_ref().map(|(n, t)| (n.as_str(), t.as_str())),
-        &read.options(),
-    )
-    .map_err(|e| InputError(format!("{shown}: {e}")).into())
+    let options = read.options();
+    let mut file = std::fs::File::open(path).map_err(cannot)?;
+    let size = file
+        .metadata()
+        .ok()
+        .and_then(|m| usize::try_from(m.len()).ok());
+    let mut chunk = vec![0u8; 1 << 20];
+    let first = read_full(&mut file, &mut chunk).map_err(cannot)?;
+    let format = Format::from_name(&name).or_else(|| Format::sniff(&chunk[..first]));
+    let fail =
+        |e: mokey_core::LoadError| -> anyhow::Error { InputError(format!("{shown}: {e}")).into() };
+    if format == Some(Format::Trc) {
+        let mut parser = mokey_core::trc::Parser::new(options.trc, size);
+        let mut filled = first;
+        loop {
+            parser.feed(&chunk[..filled]).map_err(|e| fail(e.into()))?;
+            if filled < chunk.len() {
+                break;
+            }
+            filled = read_full(&mut file, &mut chunk).map_err(cannot)?;
+            if filled == 0 {
+                break;
+            }
+        }
+        let trc = parser.finish().map_err(|e| fail(e.into()))?;
+        return mokey_core::load::from_trc(trc, sidecar).map_err(fail);
+    }
+    let mut bytes = chunk[..first].to_vec();
+    file.read_to_end(&mut bytes).map_err(cannot)?;
+    mokey_core::load(&name, &bytes, sidecar, &options).map_err(fail)
+}
+
+/// Fills `buf` as far as the file allows; returns how much was read.
+fn read_full(file: &mut std::fs::File, buf: &mut [u8]) -> std::io::Result<usize> {
+    use std::io::Read as _;
+    let mut filled = 0;
+    while filled < buf.len() {
+        match file.read(&mut buf[filled..]) {
+            Ok(0) => break,
+            Ok(n) => filled += n,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(e),
+        }
+    }
+    Ok(filled)
 }
 
 /// `walk.trc` → `walk.trc.hierarchy`.

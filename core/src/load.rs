@@ -102,42 +102,49 @@ pub fn load(
             start: String::from_utf8_lossy(&bytes[..bytes.len().min(24)]).into_owned(),
         })?;
     match format {
-        Format::Trc => {
-            let file = trc::read(bytes, &options.trc)?;
-            let mut warnings = file.warnings;
-            let motion = file.motion;
-            if motion.marker_count() == 0 {
-                return Err(LoadError::NoMarkers);
-            }
-            let skeleton = if let Some((sidecar_name, text)) = sidecar {
-                let entries = parse_hierarchy(text).map_err(|error| LoadError::Sidecar {
-                    sidecar: sidecar_name.to_owned(),
-                    error,
-                })?;
-                if !file.hierarchy.is_empty() {
-                    warnings.push(Warning::new(
-                        crate::report::WarningCode::Skeleton,
-                        format!("both the header and {sidecar_name} give a hierarchy; the sidecar is used"),
-                    ));
-                }
-                Skeleton::from_hierarchy(&motion.marker_names, &entries, SkeletonSource::Sidecar)?
-            } else if !file.hierarchy.is_empty() {
-                Skeleton::from_hierarchy(
-                    &motion.marker_names,
-                    &file.hierarchy,
-                    SkeletonSource::Header,
-                )?
-            } else {
-                let (skeleton, more) = Skeleton::infer(&motion);
-                warnings.extend(more);
-                skeleton
-            };
-            Ok(Loaded {
-                format,
-                motion,
-                skeleton,
-                warnings,
-            })
-        }
+        Format::Trc => from_trc(trc::read(bytes, &options.trc)?, sidecar),
     }
+}
+
+/// Finishes loading a TRC that was read already (for example by feeding a
+/// [`trc::Parser`] in chunks): checks it names markers and builds its tree
+/// from the sidecar, the header's hierarchy, or the motion.
+///
+/// # Errors
+/// No markers, or a hierarchy that is not a tree over the markers.
+pub fn from_trc(file: trc::TrcFile, sidecar: Option<(&str, &str)>) -> Result<Loaded, LoadError> {
+    let mut warnings = file.warnings;
+    let motion = file.motion;
+    if motion.marker_count() == 0 {
+        return Err(LoadError::NoMarkers);
+    }
+    let skeleton = if let Some((sidecar_name, text)) = sidecar {
+        let entries = parse_hierarchy(text).map_err(|error| LoadError::Sidecar {
+            sidecar: sidecar_name.to_owned(),
+            error,
+        })?;
+        if !file.hierarchy.is_empty() {
+            warnings.push(Warning::new(
+                crate::report::WarningCode::Skeleton,
+                format!("both the header and {sidecar_name} give a hierarchy; the sidecar is used"),
+            ));
+        }
+        Skeleton::from_hierarchy(&motion.marker_names, &entries, SkeletonSource::Sidecar)?
+    } else if !file.hierarchy.is_empty() {
+        Skeleton::from_hierarchy(
+            &motion.marker_names,
+            &file.hierarchy,
+            SkeletonSource::Header,
+        )?
+    } else {
+        let (skeleton, more) = Skeleton::infer(&motion);
+        warnings.extend(more);
+        skeleton
+    };
+    Ok(Loaded {
+        format: Format::Trc,
+        motion,
+        skeleton,
+        warnings,
+    })
 }

@@ -524,13 +524,11 @@ fn pair_costs(motion: &Motion, frames: &[usize]) -> Vec<f64> {
     let mut m2 = vec![0.0f64; n * n];
     for &f in frames {
         let pose = motion.frame(f);
-        for a in 0..n {
-            let pa = pose[a];
+        for (a, &pa) in pose.iter().enumerate() {
             if !is_present(pa) {
                 continue;
             }
-            for b in a + 1..n {
-                let pb = pose[b];
+            for (b, &pb) in pose.iter().enumerate().skip(a + 1) {
                 if !is_present(pb) {
                     continue;
                 }

@@ -45,10 +45,10 @@ pub fn trc_fixtures() -> Vec<String> {
             .flatten()
         {
             let p = file.path();
-            if p.extension().is_some_and(|e| e.eq_ignore_ascii_case("trc")) {
-                if let Ok(rel) = p.strip_prefix(&root) {
-                    out.push(rel.to_string_lossy().replace('\\', "/"));
-                }
+            if p.extension().is_some_and(|e| e.eq_ignore_ascii_case("trc"))
+                && let Ok(rel) = p.strip_prefix(&root)
+            {
+                out.push(rel.to_string_lossy().replace('\\', "/"));
             }
         }
     }

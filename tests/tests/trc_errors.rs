@@ -1,5 +1,9 @@
 //! Bad input: a clear error naming the line and the field, never a panic.
 //! The bad files are real fixtures with one thing broken on purpose.
+#![expect(
+    clippy::unwrap_used,
+    reason = "helpers outside #[test] fns fail loudly too"
+)]
 
 use mokey_core::Location;
 use mokey_core::trc::{self, ReadOptions};

@@ -10,5 +10,5 @@
 mod read;
 mod write;
 
-pub use read::{ReadOptions, TrcFile, read};
+pub use read::{Parser, ReadOptions, TrcFile, read};
 pub use write::{WriteOptions, write};

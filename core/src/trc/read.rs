@@ -1,4 +1,6 @@
-//! The TRC reader.
+//! The TRC reader: a line-by-line state machine, so a file can be fed in
+//! chunks (the command line reads large takes without holding the whole file)
+//! or given whole.
 
 use glam::DVec3;
 
@@ -31,47 +33,9 @@ pub struct TrcFile {
 /// A [`ParseError`] naming the line (and field) where the file stops making
 /// sense, and what was expected there.
 pub fn read(bytes: &[u8], options: &ReadOptions) -> Result<TrcFile, ParseError> {
-    Reader::new(bytes, *options).read()
-}
-
-/// Lines with their 1-based numbers, `\r` stripped from the end.
-struct Lines<'a> {
-    bytes: &'a [u8],
-    pos: usize,
-    number: usize,
-}
-
-impl<'a> Lines<'a> {
-    fn next_line(&mut self) -> Option<(usize, &'a [u8])> {
-        if self.pos >= self.bytes.len() {
-            return None;
-        }
-        let rest = &self.bytes[self.pos..];
-        let (line, advance) = match memchr::memchr(b'\n', rest) {
-            Some(i) => (&rest[..i], i + 1),
-            None => (rest, rest.len()),
-        };
-        self.pos += advance;
-        self.number += 1;
-        let mut end = line.len();
-        while end > 0 && line[end - 1] == b'\r' {
-            end -= 1;
-        }
-        Some((self.number, &line[..end]))
-    }
-
-    fn peek_line(&self) -> Option<(usize, &'a [u8])> {
-        let mut copy = Lines {
-            bytes: self.bytes,
-            pos: self.pos,
-            number: self.number,
-        };
-        copy.next_line()
-    }
-
-    fn remaining(&self) -> usize {
-        self.bytes.len() - self.pos
-    }
+    let mut parser = Parser::new(*options, Some(bytes.len()));
+    parser.feed(bytes)?;
+    parser.finish()
 }
 
 fn is_blank(line: &[u8]) -> bool {
@@ -122,6 +86,7 @@ fn shown(field: &[u8]) -> String {
 }
 
 /// One value field of a data row.
+#[derive(Clone, Copy)]
 enum Value {
     Number(f64),
     /// Blank, or NaN in any spelling.
@@ -130,9 +95,56 @@ enum Value {
     Infinite,
 }
 
+/// Powers of ten that are exact in an `f64`.
+const POW10: [f64; 23] = [
+    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16,
+    1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
+];
+
+/// Plain decimals (`-1089.80`, `0.0745`) by Clinger's fast path: an integer
+/// mantissa below 2⁵³ divided by an exact power of ten is correctly rounded,
+/// so this gives the same `f64` as a full parser. `None` for anything else
+/// (exponents, long mantissas), which goes to the full parser.
+#[inline]
+fn fast_decimal(field: &[u8]) -> Option<f64> {
+    let (negative, digits) = match field.first()? {
+        b'-' => (true, &field[1..]),
+        b'+' => (false, &field[1..]),
+        _ => (false, field),
+    };
+    let mut mantissa: u64 = 0;
+    let mut fraction_digits = 0usize;
+    let mut seen_dot = false;
+    let mut any_digit = false;
+    for &b in digits {
+        if b.is_ascii_digit() {
+            mantissa = mantissa * 10 + u64::from(b - b'0');
+            if mantissa >= 1 << 53 {
+                return None;
+            }
+            any_digit = true;
+            fraction_digits += usize::from(seen_dot);
+        } else if b == b'.' && !seen_dot {
+            seen_dot = true;
+        } else {
+            return None;
+        }
+    }
+    if !any_digit || fraction_digits >= POW10.len() {
+        return None;
+    }
+    #[expect(clippy::cast_precision_loss, reason = "mantissa < 2^53 is exact")]
+    let v = mantissa as f64 / POW10[fraction_digits];
+    Some(if negative { -v } else { v })
+}
+
+#[inline]
 fn parse_value(field: &[u8]) -> Option<Value> {
     if field.is_empty() {
         return Some(Value::Missing);
+    }
+    if let Some(v) = fast_decimal(field) {
+        return Some(Value::Number(v));
     }
     match fast_float2::parse::<f64, _>(field) {
         Ok(v) if v.is_finite() => Some(Value::Number(v)),
@@ -144,7 +156,7 @@ fn parse_value(field: &[u8]) -> Option<Value> {
             let unsigned = lower.strip_prefix(b"-").unwrap_or(&lower);
             matches!(
                 unsigned,
-                b"1.#qnan" | b"1.#snan" | b"1.#ind" | b"nan(ind)" | b"-nan(ind)" | b"1.#inf"
+                b"1.#qnan" | b"1.#snan" | b"1.#ind" | b"nan(ind)" | b"1.#inf"
             )
             .then_some(Value::Missing)
         }
@@ -152,10 +164,11 @@ fn parse_value(field: &[u8]) -> Option<Value> {
 }
 
 fn parse_integer(field: &[u8]) -> Option<i64> {
-    if let Ok(s) = std::str::from_utf8(field) {
-        if let Ok(v) = s.parse::<i64>() {
-            return Some(v);
-        }
+    if let Some(v) = std::str::from_utf8(field)
+        .ok()
+        .and_then(|s| s.parse::<i64>().ok())
+    {
+        return Some(v);
     }
     match fast_float2::parse::<f64, _>(field) {
         Ok(v) if v.is_finite() && v.fract() == 0.0 && v.abs() < 9.0e15 =>
@@ -173,6 +186,7 @@ fn parse_integer(field: &[u8]) -> Option<i64> {
 const COORDS: [&str; 3] = ["X", "Y", "Z"];
 
 /// Header keys and their values as written.
+#[derive(Debug, Default)]
 struct HeaderValues {
     pairs: Vec<(String, String)>,
 }
@@ -187,26 +201,126 @@ impl HeaderValues {
     }
 }
 
-struct Reader<'a> {
-    lines: Lines<'a>,
-    options: ReadOptions,
-    warnings: Vec<Warning>,
-    latin1_seen: bool,
+/// Where the reader is in the file.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum State {
+    /// Expecting `PathFileType …`.
+    First,
+    /// Expecting the header keys.
+    Keys,
+    /// Expecting the header values.
+    Values,
+    /// Hierarchy lines (or blank ones) until the `Frame#` row.
+    BeforeNames,
+    /// The line after the names: the `X1 Y1 Z1 …` row, or already data.
+    AfterNames,
+    Data,
 }
 
-impl<'a> Reader<'a> {
-    fn new(bytes: &'a [u8], options: ReadOptions) -> Self {
-        let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
+/// A TRC reader fed with bytes in any chunks; [`read`] feeds it one.
+#[derive(Debug)]
+pub struct Parser {
+    options: ReadOptions,
+    state: State,
+    /// The number of the last line handled, 1-based.
+    line: usize,
+    /// A line cut by the end of a chunk, waiting for the rest.
+    carry: Vec<u8>,
+    /// Bytes fed so far and the size the caller expects in all, for
+    /// reserving the rows once.
+    fed: usize,
+    size_hint: Option<usize>,
+    warnings: Vec<Warning>,
+    latin1_seen: bool,
+    header: TrcHeaderInfo,
+    keys: Vec<String>,
+    values: HeaderValues,
+    hierarchy: Vec<HierarchyEntry>,
+    names: Vec<String>,
+    rows: Rows,
+    tallies: Tallies,
+    pending_blank: Option<usize>,
+    reserved: bool,
+}
+
+impl Parser {
+    /// A parser; `size_hint` is the whole input's length when known.
+    #[must_use]
+    pub fn new(options: ReadOptions, size_hint: Option<usize>) -> Self {
         Self {
-            lines: Lines {
-                bytes,
-                pos: 0,
-                number: 0,
-            },
             options,
+            state: State::First,
+            line: 0,
+            carry: Vec::new(),
+            fed: 0,
+            size_hint,
             warnings: Vec::new(),
             latin1_seen: false,
+            header: TrcHeaderInfo::default(),
+            keys: Vec::new(),
+            values: HeaderValues::default(),
+            hierarchy: Vec::new(),
+            names: Vec::new(),
+            rows: Rows::default(),
+            tallies: Tallies::default(),
+            pending_blank: None,
+            reserved: false,
         }
+    }
+
+    /// Reads every complete line of `chunk` (with what was left of the last).
+    ///
+    /// # Errors
+    /// The first line that cannot be read.
+    pub fn feed(&mut self, mut chunk: &[u8]) -> Result<(), ParseError> {
+        self.fed += chunk.len();
+        if !self.carry.is_empty() {
+            let Some(end) = memchr::memchr(b'\n', chunk) else {
+                self.carry.extend_from_slice(chunk);
+                return Ok(());
+            };
+            let mut line = std::mem::take(&mut self.carry);
+            line.extend_from_slice(&chunk[..end]);
+            self.line(&line)?;
+            line.clear();
+            self.carry = line;
+            chunk = &chunk[end + 1..];
+        }
+        while let Some(end) = memchr::memchr(b'\n', chunk) {
+            self.line(&chunk[..end])?;
+            chunk = &chunk[end + 1..];
+        }
+        self.carry.extend_from_slice(chunk);
+        Ok(())
+    }
+
+    /// Reads the last line (if the file did not end with a newline) and
+    /// returns the file.
+    ///
+    /// # Errors
+    /// A last line that cannot be read, or a file that ends in its header.
+    pub fn finish(mut self) -> Result<TrcFile, ParseError> {
+        if !self.carry.is_empty() {
+            let line = std::mem::take(&mut self.carry);
+            self.line(&line)?;
+        }
+        let next = self.line + 1;
+        let message = match self.state {
+            State::First => {
+                return Err(ParseError::in_file(
+                    "the file is empty; expected a TRC header starting with `PathFileType`",
+                ));
+            }
+            State::Keys => {
+                "the file ends after line 1; expected the header keys (DataRate CameraRate NumFrames …)"
+            }
+            State::Values => "the file ends after the header keys; expected their values",
+            State::BeforeNames => {
+                "the file ends in the header; expected the marker-names row starting with `Frame#`"
+            }
+            State::AfterNames | State::Data => return self.finish_motion(),
+        };
+        Err(ParseError::at_line(next, message))
     }
 
     fn warn(&mut self, code: WarningCode, line: Option<usize>, message: String) {
@@ -216,81 +330,51 @@ impl<'a> Reader<'a> {
         });
     }
 
-    fn read(mut self) -> Result<TrcFile, ParseError> {
-        let mut header = self.first_line()?;
-        let values = self.header_values()?;
-        let hierarchy = self.hierarchy_until_names()?;
-        let names = self.names_row()?;
-        self.coordinate_row(names.len());
-
-        let header_rate = values.get("DataRate").and_then(|v| v.parse::<f64>().ok());
-        header.camera_rate_hz = values.get("CameraRate").and_then(|v| v.parse().ok());
-        header.orig_data_rate_hz = values.get("OrigDataRate").and_then(|v| v.parse().ok());
-        header.orig_data_start_frame = values
-            .get("OrigDataStartFrame")
-            .and_then(|v| parse_integer(v.as_bytes()));
-        header.orig_num_frames = values
-            .get("OrigNumFrames")
-            .and_then(|v| parse_integer(v.as_bytes()));
-
-        let rows = self.data_rows(&names)?;
-
-        let frame_rate_hz = self.frame_rate(header_rate, values.get("DataRate"), &rows.times)?;
-        let units = match values.get("Units") {
-            Some(u) => Units::new(u),
-            None => {
-                self.warn(
-                    WarningCode::UnknownUnits,
-                    Some(3),
-                    "the header gives no Units; positions are kept as written and taken as mm"
-                        .to_owned(),
-                );
-                Units::new("mm")
+    /// One line, without its `\n`.
+    fn line(&mut self, raw: &[u8]) -> Result<(), ParseError> {
+        self.line += 1;
+        let n = self.line;
+        let mut end = raw.len();
+        while end > 0 && raw[end - 1] == b'\r' {
+            end -= 1;
+        }
+        let mut line = &raw[..end];
+        if n == 1 {
+            line = line.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(line);
+        }
+        match self.state {
+            State::Data => self.data_row(n, line),
+            State::First => {
+                self.first_line(n, line)?;
+                self.state = State::Keys;
+                Ok(())
             }
-        };
-        if units.metres_per_unit().is_none() {
-            self.warn(
-                WarningCode::UnknownUnits,
-                Some(3),
-                format!(
-                    "units \"{}\" are not recognised (expected mm, cm, m, in, …); positions are kept as written",
-                    units.name
-                ),
-            );
+            State::Keys => {
+                self.keys_line(n, line)?;
+                self.state = State::Values;
+                Ok(())
+            }
+            State::Values => {
+                self.values_line(n, line);
+                self.state = State::BeforeNames;
+                Ok(())
+            }
+            State::BeforeNames => {
+                self.before_names(n, line);
+                Ok(())
+            }
+            State::AfterNames => {
+                self.state = State::Data;
+                if self.coordinate_row(n, line) {
+                    Ok(())
+                } else {
+                    self.data_row(n, line)
+                }
+            }
         }
-
-        self.check_counts(&values, rows.frames.len(), names.len());
-        let mut motion = Motion::new(
-            names,
-            frame_rate_hz,
-            units,
-            rows.frames,
-            rows.times,
-            rows.positions,
-        );
-        motion.trc_header = header;
-        self.check_timing(&motion, &rows.lines);
-        self.summarise_missing(&motion);
-        if self.latin1_seen {
-            self.warn(
-                WarningCode::Encoding,
-                None,
-                "the header is not UTF-8; it was read as Latin-1".to_owned(),
-            );
-        }
-        Ok(TrcFile {
-            motion,
-            hierarchy,
-            warnings: self.warnings,
-        })
     }
 
-    fn first_line(&mut self) -> Result<TrcHeaderInfo, ParseError> {
-        let Some((n, line)) = self.lines.next_line() else {
-            return Err(ParseError::in_file(
-                "the file is empty; expected a TRC header starting with `PathFileType`",
-            ));
-        };
+    fn first_line(&mut self, n: usize, line: &[u8]) -> Result<(), ParseError> {
         let line = text(line, &mut self.latin1_seen);
         let mut tokens = line.split_whitespace();
         match tokens.next() {
@@ -311,48 +395,43 @@ impl<'a> Reader<'a> {
             .find("(X/Y/Z)")
             .map(|i| line[i + "(X/Y/Z)".len()..].trim().to_owned())
             .unwrap_or_default();
-        Ok(TrcHeaderInfo {
+        self.header = TrcHeaderInfo {
             path_file_type: version,
             source_name,
             ..TrcHeaderInfo::default()
-        })
+        };
+        Ok(())
     }
 
-    fn header_values(&mut self) -> Result<HeaderValues, ParseError> {
-        let Some((keys_line, keys)) = self.lines.next_line() else {
-            return Err(ParseError::at_line(
-                2,
-                "the file ends after line 1; expected the header keys (DataRate CameraRate NumFrames …)",
-            ));
-        };
-        let keys = text(keys, &mut self.latin1_seen);
+    fn keys_line(&mut self, n: usize, line: &[u8]) -> Result<(), ParseError> {
+        let keys = text(line, &mut self.latin1_seen);
         let keys: Vec<String> = keys.split_whitespace().map(str::to_owned).collect();
         if !keys.iter().any(|k| k.eq_ignore_ascii_case("DataRate")) {
             return Err(ParseError::at_line(
-                keys_line,
+                n,
                 format!(
                     "expected the header keys (DataRate CameraRate NumFrames NumMarkers Units …), found {}",
                     shown(keys.join(" ").as_bytes())
                 ),
             ));
         }
-        let Some((values_line, values)) = self.lines.next_line() else {
-            return Err(ParseError::at_line(
-                keys_line + 1,
-                "the file ends after the header keys; expected their values",
-            ));
-        };
-        let mut values: Vec<String> = split_fields(values)
+        self.keys = keys;
+        Ok(())
+    }
+
+    fn values_line(&mut self, n: usize, line: &[u8]) {
+        let mut values: Vec<String> = split_fields(line)
             .into_iter()
             .map(|f| text(f, &mut self.latin1_seen))
             .collect();
         while values.last().is_some_and(String::is_empty) {
             values.pop();
         }
+        let keys = std::mem::take(&mut self.keys);
         if values.len() != keys.len() {
             self.warn(
                 WarningCode::HeaderShape,
-                Some(values_line),
+                Some(n),
                 format!(
                     "the header has {} keys but {} values; they are paired in order",
                     keys.len(),
@@ -365,56 +444,45 @@ impl<'a> Reader<'a> {
             .enumerate()
             .map(|(i, k)| (k, values.get(i).cloned().unwrap_or_default()))
             .collect();
-        Ok(HeaderValues { pairs })
+        self.values = HeaderValues { pairs };
     }
 
     /// Lines between the header values and the `Frame#` row: the thesis'
-    /// `Child Parent` hierarchy extension, or nothing.
-    fn hierarchy_until_names(&mut self) -> Result<Vec<HierarchyEntry>, ParseError> {
-        let mut entries = Vec::new();
-        loop {
-            let Some((n, line)) = self.lines.peek_line() else {
-                return Err(ParseError::at_line(
-                    self.lines.number + 1,
-                    "the file ends in the header; expected the marker-names row starting with `Frame#`",
-                ));
-            };
-            if is_blank(line) {
-                self.lines.next_line();
-                continue;
-            }
-            let fields: Vec<&[u8]> = split_fields(line)
-                .into_iter()
-                .filter(|f| !f.is_empty())
-                .collect();
-            if fields
-                .first()
-                .is_some_and(|f| f.eq_ignore_ascii_case(b"Frame#"))
-            {
-                return Ok(entries);
-            }
-            self.lines.next_line();
-            if let [child, parent] = fields[..] {
-                let child = text(child, &mut self.latin1_seen);
-                let parent = text(parent, &mut self.latin1_seen);
-                entries.push(HierarchyEntry::new(child, &parent, Some(n)));
-            } else {
-                self.warn(
-                    WarningCode::IgnoredLine,
-                    Some(n),
-                    format!(
-                        "header line not understood and skipped (expected `Child Parent` or the `Frame#` row): {}",
-                        shown(line)
-                    ),
-                );
-            }
+    /// `Child Parent` hierarchy extension, blank lines, or the names row.
+    fn before_names(&mut self, n: usize, line: &[u8]) {
+        if is_blank(line) {
+            return;
+        }
+        let fields: Vec<&[u8]> = split_fields(line)
+            .into_iter()
+            .filter(|f| !f.is_empty())
+            .collect();
+        if fields
+            .first()
+            .is_some_and(|f| f.eq_ignore_ascii_case(b"Frame#"))
+        {
+            self.names_row(n, line);
+            self.state = State::AfterNames;
+            return;
+        }
+        if let [child, parent] = fields[..] {
+            let child = text(child, &mut self.latin1_seen);
+            let parent = text(parent, &mut self.latin1_seen);
+            self.hierarchy
+                .push(HierarchyEntry::new(child, &parent, Some(n)));
+        } else {
+            self.warn(
+                WarningCode::IgnoredLine,
+                Some(n),
+                format!(
+                    "header line not understood and skipped (expected `Child Parent` or the `Frame#` row): {}",
+                    shown(line)
+                ),
+            );
         }
     }
 
-    fn names_row(&mut self) -> Result<Vec<String>, ParseError> {
-        let Some((n, line)) = self.lines.next_line() else {
-            return Err(ParseError::in_file("expected the marker-names row"));
-        };
+    fn names_row(&mut self, n: usize, line: &[u8]) {
         let fields = split_fields(line);
         if fields
             .get(1)
@@ -447,7 +515,7 @@ impl<'a> Reader<'a> {
             );
         }
         self.make_unique(&mut names, n);
-        Ok(names)
+        self.names = names;
     }
 
     fn make_unique(&mut self, names: &mut [String], line: usize) {
@@ -478,12 +546,10 @@ impl<'a> Reader<'a> {
         }
     }
 
-    /// The `X1 Y1 Z1 …` row, checked against the names; a missing one is
-    /// reported and the line is left for the data.
-    fn coordinate_row(&mut self, marker_count: usize) {
-        let Some((n, line)) = self.lines.peek_line() else {
-            return;
-        };
+    /// The `X1 Y1 Z1 …` row, checked against the names. Returns false (and
+    /// reports it) when the line is not one, so it is read as data.
+    fn coordinate_row(&mut self, n: usize, line: &[u8]) -> bool {
+        let marker_count = self.names.len();
         let fields = split_fields(line);
         let labels: Vec<(usize, &[u8])> = fields
             .iter()
@@ -503,9 +569,8 @@ impl<'a> Reader<'a> {
                 "no `X1 Y1 Z1 …` row after the marker names; the data is taken to start here"
                     .to_owned(),
             );
-            return;
+            return false;
         }
-        self.lines.next_line();
         if labels.len() != 3 * marker_count {
             self.warn(
                 WarningCode::CoordinateRow,
@@ -538,126 +603,207 @@ impl<'a> Reader<'a> {
                 );
             }
         }
+        true
     }
 
-    fn data_rows(&mut self, names: &[String]) -> Result<Rows, ParseError> {
-        let markers = names.len();
-        let needed = 2 + 3 * markers;
-        // Reserve from the size of what is left, assuming ~8 bytes a value.
-        let estimate = self.lines.remaining() / (8 * needed).max(16);
-        let mut rows = Rows {
-            frames: Vec::with_capacity(estimate),
-            times: Vec::with_capacity(estimate),
-            positions: Vec::with_capacity(estimate * markers),
-            lines: Vec::with_capacity(estimate),
+    /// Reserves the rows once, from the first row's length and the bytes the
+    /// caller said are coming, so a long take is not copied as it grows.
+    fn reserve(&mut self, row_len: usize) {
+        self.reserved = true;
+        let Some(total) = self.size_hint else { return };
+        let left = total.saturating_sub(self.fed) + row_len;
+        // 2% over the estimate absorbs rows a little shorter than the first.
+        let rows = left / row_len.max(1);
+        let rows = rows + rows / 50 + 16;
+        let markers = self.names.len();
+        self.rows.frames.reserve(rows);
+        self.rows.times.reserve(rows);
+        self.rows.lines.reserve(rows);
+        self.rows.positions.reserve(rows.saturating_mul(markers));
+    }
+
+    /// One data row: frame number, time, then X Y Z per named marker.
+    fn data_row(&mut self, n: usize, line: &[u8]) -> Result<(), ParseError> {
+        if is_blank(line) {
+            if !self.rows.frames.is_empty() && self.pending_blank.is_none() {
+                self.pending_blank = Some(n);
+            }
+            return Ok(());
+        }
+        if let Some(blank) = self.pending_blank.take() {
+            self.tallies.blank.add(blank);
+        }
+        if !self.reserved {
+            self.reserve(line.len() + 1);
+        }
+        let tabbed = memchr::memchr(b'\t', line).is_some();
+        let mut fields = Cursor {
+            line,
+            pos: 0,
+            tabbed,
+            done: false,
         };
-        let mut tallies = Tallies::default();
-        let mut pending_blank: Option<usize> = None;
-        let mut values: Vec<Value> = Vec::with_capacity(3 * markers);
-        while let Some((n, line)) = self.lines.next_line() {
-            if is_blank(line) {
-                if !rows.frames.is_empty() && pending_blank.is_none() {
-                    pending_blank = Some(n);
-                }
-                continue;
-            }
-            if let Some(blank) = pending_blank.take() {
-                tallies.blank.add(blank);
-            }
-            values.clear();
-            let mut frame = None;
-            let mut time = None;
-            let mut field_count = 0usize;
-            let mut extra_values = 0usize;
-            let mut each_field = |index: usize, field: &[u8]| -> Result<(), ParseError> {
-                field_count = index + 1;
-                match index {
-                    0 => {
-                        frame = Some(parse_integer(field).ok_or_else(|| {
-                            ParseError::at_field(
-                                n,
-                                1,
-                                format!("expected a frame number, found {}", shown(field)),
-                            )
-                        })?);
-                    }
-                    1 => match parse_value(field) {
-                        Some(Value::Number(t)) => time = Some(t),
-                        _ => {
-                            return Err(ParseError::at_field(
-                                n,
-                                2,
-                                format!("expected a time in seconds, found {}", shown(field)),
-                            ));
-                        }
-                    },
-                    i if i < needed => {
-                        let value = parse_value(field).ok_or_else(|| {
-                            let m = (i - 2) / 3;
-                            ParseError::at_field(
-                                n,
-                                i + 1,
-                                format!(
-                                    "expected a number for marker {} {}, found {}",
-                                    names[m],
-                                    COORDS[(i - 2) % 3],
-                                    shown(field)
-                                ),
-                            )
-                        })?;
-                        values.push(value);
-                    }
-                    _ => {
-                        if !field.is_empty() {
-                            extra_values += 1;
-                        }
-                    }
-                }
-                Ok(())
-            };
-            if memchr::memchr(b'\t', line).is_some() {
-                for (i, field) in line.split(|&b| b == b'\t').enumerate() {
-                    each_field(i, trim_spaces(field))?;
-                }
-            } else {
-                for (i, field) in line
-                    .split(u8::is_ascii_whitespace)
-                    .filter(|f| !f.is_empty())
-                    .enumerate()
-                {
-                    each_field(i, field)?;
-                }
-            }
-            let (Some(frame), Some(time)) = (frame, time) else {
+        let frame_field = fields.next_raw().unwrap_or_default();
+        let frame = parse_integer(frame_field).ok_or_else(|| {
+            ParseError::at_field(
+                n,
+                1,
+                format!("expected a frame number, found {}", shown(frame_field)),
+            )
+        })?;
+        let time = match fields.next_value() {
+            Some(Ok(Value::Number(t))) => t,
+            None => {
                 return Err(ParseError::at_field(
                     n,
-                    field_count + 1,
+                    2,
                     "the row ends before its time column; expected `Frame# Time X1 Y1 Z1 …`",
                 ));
-            };
-            if field_count < needed {
-                tallies.short.add(n);
             }
-            if extra_values > 0 {
-                tallies.extra.add(n);
-                tallies.extra_values += extra_values;
+            Some(Ok(_)) => {
+                return Err(ParseError::at_field(
+                    n,
+                    2,
+                    "expected a time in seconds, found a blank or NaN",
+                ));
             }
-            rows.frames.push(frame);
-            rows.times.push(time);
-            rows.lines.push(n);
-            let options = self.options;
-            for m in 0..markers {
-                let triple = [
-                    values.get(3 * m),
-                    values.get(3 * m + 1),
-                    values.get(3 * m + 2),
-                ];
-                rows.positions
-                    .push(sample(triple, options, n, &mut tallies));
+            Some(Err(field)) => {
+                return Err(ParseError::at_field(
+                    n,
+                    2,
+                    format!("expected a time in seconds, found {}", shown(field)),
+                ));
             }
+        };
+        let options = self.options;
+        // The common row — tab-separated plain decimals and blanks, exactly
+        // one triple per marker — in one tight pass; anything else falls
+        // back to the general loop below, from the same place.
+        if tabbed && !fields.done {
+            let before = self.rows.positions.len();
+            let markers = self.names.len();
+            if fast_row(
+                line,
+                fields.pos,
+                markers,
+                &mut self.rows.positions,
+                &mut self.tallies.zeros,
+                n,
+                options,
+            ) {
+                self.rows.frames.push(frame);
+                self.rows.times.push(time);
+                self.rows.lines.push(n);
+                return Ok(());
+            }
+            self.rows.positions.truncate(before);
         }
-        self.report_tallies(&tallies, markers);
-        Ok(rows)
+        let mut short = false;
+        for m in 0..self.names.len() {
+            let mut triple = [Value::Missing; 3];
+            for (k, slot) in triple.iter_mut().enumerate() {
+                match fields.next_value() {
+                    Some(Ok(v)) => *slot = v,
+                    None => {
+                        short = true;
+                        break;
+                    }
+                    Some(Err(field)) => {
+                        return Err(ParseError::at_field(
+                            n,
+                            3 + 3 * m + k,
+                            format!(
+                                "expected a number for marker {} {}, found {}",
+                                self.names[m],
+                                COORDS[k],
+                                shown(field)
+                            ),
+                        ));
+                    }
+                }
+            }
+            let p = sample(triple, options, n, &mut self.tallies);
+            self.rows.positions.push(p);
+        }
+        let extra_values = fields.count_rest();
+        if short {
+            self.tallies.short.add(n);
+        }
+        if extra_values > 0 {
+            self.tallies.extra.add(n);
+            self.tallies.extra_values += extra_values;
+        }
+        self.rows.frames.push(frame);
+        self.rows.times.push(time);
+        self.rows.lines.push(n);
+        Ok(())
+    }
+
+    fn finish_motion(mut self) -> Result<TrcFile, ParseError> {
+        let values = std::mem::take(&mut self.values);
+        let mut header = std::mem::take(&mut self.header);
+        let header_rate = values.get("DataRate").and_then(|v| v.parse::<f64>().ok());
+        header.camera_rate_hz = values.get("CameraRate").and_then(|v| v.parse().ok());
+        header.orig_data_rate_hz = values.get("OrigDataRate").and_then(|v| v.parse().ok());
+        header.orig_data_start_frame = values
+            .get("OrigDataStartFrame")
+            .and_then(|v| parse_integer(v.as_bytes()));
+        header.orig_num_frames = values
+            .get("OrigNumFrames")
+            .and_then(|v| parse_integer(v.as_bytes()));
+
+        let tallies = std::mem::take(&mut self.tallies);
+        self.report_tallies(&tallies, self.names.len());
+        let rows = std::mem::take(&mut self.rows);
+        let names = std::mem::take(&mut self.names);
+
+        let frame_rate_hz = self.frame_rate(header_rate, values.get("DataRate"), &rows.times)?;
+        let units = match values.get("Units") {
+            Some(u) => Units::new(u),
+            None => {
+                self.warn(
+                    WarningCode::UnknownUnits,
+                    Some(3),
+                    "the header gives no Units; positions are kept as written and taken as mm"
+                        .to_owned(),
+                );
+                Units::new("mm")
+            }
+        };
+        if units.metres_per_unit().is_none() {
+            self.warn(
+                WarningCode::UnknownUnits,
+                Some(3),
+                format!(
+                    "units \"{}\" are not recognised (expected mm, cm, m, in, …); positions are kept as written",
+                    units.name
+                ),
+            );
+        }
+        self.check_counts(&values, rows.frames.len(), names.len());
+        let mut motion = Motion::new(
+            names,
+            frame_rate_hz,
+            units,
+            rows.frames,
+            rows.times,
+            rows.positions,
+        );
+        motion.trc_header = header;
+        self.check_timing(&motion, &rows.lines);
+        self.summarise_missing(&motion);
+        if self.latin1_seen {
+            self.warn(
+                WarningCode::Encoding,
+                None,
+                "the header is not UTF-8; it was read as Latin-1".to_owned(),
+            );
+        }
+        Ok(TrcFile {
+            motion,
+            hierarchy: self.hierarchy,
+            warnings: self.warnings,
+        })
     }
 
     fn report_tallies(&mut self, t: &Tallies, markers: usize) {
@@ -913,6 +1059,202 @@ impl<'a> Reader<'a> {
     }
 }
 
+/// The fields of a data row: at tabs when the row has any (trimmed of
+/// spaces), otherwise at runs of whitespace. Values are parsed in the same
+/// pass that finds the field's end: this is the reader's hot loop.
+struct Cursor<'a> {
+    line: &'a [u8],
+    pos: usize,
+    tabbed: bool,
+    done: bool,
+}
+
+impl<'a> Cursor<'a> {
+    /// The next field as text.
+    #[inline]
+    fn next_raw(&mut self) -> Option<&'a [u8]> {
+        if self.done {
+            return None;
+        }
+        let rest = &self.line[self.pos..];
+        if self.tabbed {
+            if let Some(i) = memchr::memchr(b'\t', rest) {
+                self.pos += i + 1;
+                Some(trim_spaces(&rest[..i]))
+            } else {
+                self.done = true;
+                Some(trim_spaces(rest))
+            }
+        } else {
+            let Some(start) = rest.iter().position(|b| !b.is_ascii_whitespace()) else {
+                self.done = true;
+                return None;
+            };
+            let rest = &rest[start..];
+            let len = rest
+                .iter()
+                .position(u8::is_ascii_whitespace)
+                .unwrap_or(rest.len());
+            self.pos += start + len;
+            Some(&rest[..len])
+        }
+    }
+
+    /// The next field as a value: `Some(Ok)` for a number or a gap,
+    /// `Some(Err(text))` for a field that is neither, `None` past the end.
+    #[inline(always)]
+    fn next_value(&mut self) -> Option<Result<Value, &'a [u8]>> {
+        if self.tabbed
+            && !self.done
+            && let Some((value, end)) = fast_tab_field(self.line, self.pos)
+        {
+            {
+                if end < self.line.len() {
+                    self.pos = end + 1;
+                } else {
+                    self.pos = self.line.len();
+                    self.done = true;
+                }
+                return Some(Ok(value));
+            }
+        }
+        let field = self.next_raw()?;
+        Some(parse_value(field).ok_or(field))
+    }
+
+    /// How many non-empty fields are left.
+    fn count_rest(&mut self) -> usize {
+        let mut n = 0;
+        while let Some(f) = self.next_raw() {
+            n += usize::from(!f.is_empty());
+        }
+        n
+    }
+}
+
+/// The value of 8 ASCII digits read little-endian (fast_float's SWAR).
+#[inline]
+fn eight_digits(mut v: u64) -> u64 {
+    const MASK: u64 = 0x0000_00FF_0000_00FF;
+    const MUL1: u64 = 0x000F_4240_0000_0064;
+    const MUL2: u64 = 0x0000_2710_0000_0001;
+    v = v.wrapping_sub(0x3030_3030_3030_3030);
+    v = v.wrapping_mul(10).wrapping_add(v >> 8);
+    ((v & MASK)
+        .wrapping_mul(MUL1)
+        .wrapping_add(((v >> 16) & MASK).wrapping_mul(MUL2)))
+        >> 32
+}
+
+/// Powers of ten as integers, for joining digit groups.
+const POW10_U64: [u64; 9] = [
+    1,
+    10,
+    100,
+    1000,
+    10_000,
+    100_000,
+    1_000_000,
+    10_000_000,
+    100_000_000,
+];
+
+/// Digits from `i`, eight at a time: adds them to `mantissa`, returns the
+/// new index and how many digits there were. Gives up (`None`) past 19.
+#[inline(always)]
+fn digits(line: &[u8], mut i: usize, mantissa: &mut u64, count: &mut usize) -> Option<usize> {
+    loop {
+        // Eight bytes from `i`, padded with NUL (a non-digit) past the end.
+        let v = match line.get(i..i + 8) {
+            Some(bytes) => {
+                let mut word = [0u8; 8];
+                word.copy_from_slice(bytes);
+                u64::from_le_bytes(word)
+            }
+            None => {
+                let mut word = [0u8; 8];
+                for (w, b) in word.iter_mut().zip(line.get(i..).unwrap_or_default()) {
+                    *w = *b;
+                }
+                u64::from_le_bytes(word)
+            }
+        };
+        // A byte's high bit is set in `flags` where it is not a digit: after
+        // `^ '0'` digits are 0..=9, and `+ 0x76` reaches 0x80 from 10 on. A
+        // carry only leaves a byte that is flagged already, so the first
+        // flagged byte is exact, which is all that is used.
+        let x = v ^ 0x3030_3030_3030_3030;
+        let flags = (x.wrapping_add(0x7676_7676_7676_7676) | x) & 0x8080_8080_8080_8080;
+        let n = (flags.trailing_zeros() / 8) as usize;
+        if n == 0 {
+            return Some(i);
+        }
+        if *count + n > 19 {
+            return None;
+        }
+        // Keep the n digits, move them to the top, and fill the low (most
+        // significant) places with '0' so the 8-digit SWAR gives their value.
+        let aligned = if n == 8 {
+            v
+        } else {
+            (v << (64 - 8 * n)) | (0x3030_3030_3030_3030 >> (8 * n))
+        };
+        *mantissa = mantissa
+            .wrapping_mul(POW10_U64[n])
+            .wrapping_add(eight_digits(aligned));
+        *count += n;
+        i += n;
+        if n < 8 {
+            return Some(i);
+        }
+    }
+}
+
+/// A tab-separated field that is blank or a plain decimal, parsed where it
+/// stands: the value and the index of the tab (or the line's end) after it.
+/// `None` sends the field to the full parser (exponents, NaN, long
+/// mantissas, anything odd), which gives the same value for what this takes.
+#[inline(always)]
+fn fast_tab_field(line: &[u8], start: usize) -> Option<(Value, usize)> {
+    let mut i = start;
+    while line.get(i) == Some(&b' ') {
+        i += 1;
+    }
+    let negative = match line.get(i) {
+        None | Some(b'\t') => return Some((Value::Missing, i)),
+        Some(b'-') => {
+            i += 1;
+            true
+        }
+        Some(b'+') => {
+            i += 1;
+            false
+        }
+        Some(_) => false,
+    };
+    let mut mantissa = 0u64;
+    let mut count = 0usize;
+    i = digits(line, i, &mut mantissa, &mut count)?;
+    let mut fraction = 0usize;
+    if line.get(i) == Some(&b'.') {
+        let before = count;
+        i = digits(line, i + 1, &mut mantissa, &mut count)?;
+        fraction = count - before;
+    }
+    if count == 0 || mantissa >= 1 << 53 || fraction >= POW10.len() {
+        return None;
+    }
+    while line.get(i) == Some(&b' ') {
+        i += 1;
+    }
+    if i < line.len() && line[i] != b'\t' {
+        return None;
+    }
+    #[expect(clippy::cast_precision_loss, reason = "mantissa < 2^53 is exact")]
+    let v = mantissa as f64 / POW10[fraction];
+    Some((Value::Number(if negative { -v } else { v }), i))
+}
+
 /// The smallest power of ten (10⁰ … 10⁻⁹) that every time is a multiple of:
 /// the resolution the time column was written with.
 fn time_resolution(times: &[f64]) -> f64 {
@@ -929,6 +1271,7 @@ fn time_resolution(times: &[f64]) -> f64 {
     0.0
 }
 
+#[derive(Debug, Default)]
 struct Rows {
     frames: Vec<i64>,
     times: Vec<f64>,
@@ -937,7 +1280,7 @@ struct Rows {
     lines: Vec<usize>,
 }
 
-#[derive(Default)]
+#[derive(Debug, Default)]
 struct Tallies {
     short: LineTally,
     extra: LineTally,
@@ -948,26 +1291,118 @@ struct Tallies {
     blank: LineTally,
 }
 
-/// One marker's sample from its three value fields (any of them absent when
-/// the row was cut short).
+/// The markers of a tab-separated row from byte `pos`, when every value is
+/// blank or a plain decimal (Clinger's fast path: a mantissa below 2⁵³ over
+/// an exact power of ten is correctly rounded) and the row holds exactly the
+/// fields the markers need (trailing blank fields allowed). Pushes one
+/// sample per marker and returns true; returns false, having pushed some,
+/// for anything else, which the general path then reads.
 #[inline]
-fn sample(
-    triple: [Option<&Value>; 3],
+fn fast_row(
+    line: &[u8],
+    mut i: usize,
+    markers: usize,
+    out: &mut Vec<DVec3>,
+    zeros: &mut LineTally,
+    n: usize,
     options: ReadOptions,
-    line: usize,
-    tallies: &mut Tallies,
-) -> DVec3 {
+) -> bool {
+    let len = line.len();
+    let at = |i: usize| -> u8 { if i < len { line[i] } else { b'\t' } };
+    for _ in 0..markers {
+        let mut xyz = [0.0f64; 3];
+        let mut blanks = 0;
+        for slot in &mut xyz {
+            if i > len {
+                return false; // The row ended before this field.
+            }
+            let field_start = i;
+            let mut c = at(i);
+            if c == b'\t' {
+                blanks += 1;
+                i += 1;
+                continue;
+            }
+            let negative = c == b'-';
+            if negative {
+                i += 1;
+                c = at(i);
+            }
+            let _ = c;
+            let mut mantissa = 0u64;
+            let mut count = 0usize;
+            let mut fraction = 0usize;
+            let mut long = false;
+            match digits(line, i, &mut mantissa, &mut count) {
+                Some(next) => i = next,
+                None => long = true,
+            }
+            if !long && at(i) == b'.' {
+                let before = count;
+                match digits(line, i + 1, &mut mantissa, &mut count) {
+                    Some(next) => {
+                        i = next;
+                        fraction = count - before;
+                    }
+                    None => long = true,
+                }
+            }
+            if long || mantissa >= 1 << 53 {
+                // More digits than the fast path takes (a float32 written in
+                // full, say): the full parser, on this field alone.
+                let end =
+                    memchr::memchr(b'\t', &line[field_start..]).map_or(len, |k| field_start + k);
+                match fast_float2::parse::<f64, _>(&line[field_start..end]) {
+                    Ok(v) if v.is_finite() => *slot = v,
+                    _ => return false,
+                }
+                i = end + 1;
+                continue;
+            }
+            if count == 0 || at(i) != b'\t' {
+                return false;
+            }
+            #[expect(clippy::cast_precision_loss, reason = "mantissa < 2^53 is exact")]
+            let v = mantissa as f64 / POW10[fraction];
+            *slot = if negative { -v } else { v };
+            i += 1;
+        }
+        out.push(match blanks {
+            0 => {
+                if xyz == [0.0; 3] {
+                    zeros.add(n);
+                    if options.zeros_are_missing {
+                        MISSING
+                    } else {
+                        DVec3::ZERO
+                    }
+                } else {
+                    DVec3::from_array(xyz)
+                }
+            }
+            3 => MISSING,
+            _ => return false, // A partial sample: the general path reports it.
+        });
+    }
+    // What is left must be blank fields (trailing tabs, spaces).
+    i >= len || line[i..].iter().all(|&b| b == b'\t' || b == b' ')
+}
+
+/// One marker's sample from its three value fields (missing where the row
+/// was cut short).
+#[inline]
+fn sample(triple: [Value; 3], options: ReadOptions, line: usize, tallies: &mut Tallies) -> DVec3 {
     let mut xyz = [0.0; 3];
     let mut numbers = 0;
     let mut infinite = false;
     for (k, v) in triple.iter().enumerate() {
         match v {
-            Some(Value::Number(x)) => {
+            Value::Number(x) => {
                 xyz[k] = *x;
                 numbers += 1;
             }
-            Some(Value::Infinite) => infinite = true,
-            Some(Value::Missing) | None => {}
+            Value::Infinite => infinite = true,
+            Value::Missing => {}
         }
     }
     if infinite {
@@ -988,6 +1423,76 @@ fn sample(
         _ => {
             tallies.partial.add(line);
             MISSING
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn fast(text: &str) -> Option<f64> {
+        match fast_tab_field(text.as_bytes(), 0) {
+            Some((Value::Number(v), end)) => {
+                assert_eq!(end, text.len());
+                Some(v)
+            }
+            _ => None,
+        }
+    }
+
+    #[test]
+    fn fast_path_takes_plain_decimals_and_leaves_the_rest() {
+        assert_eq!(fast("3532.741943359375"), Some(3532.741943359375));
+        assert_eq!(fast("-0.0517"), Some(-0.0517));
+        assert_eq!(fast(" 12 "), Some(12.0));
+        assert_eq!(fast("+.5"), Some(0.5));
+        assert_eq!(fast("7."), Some(7.0));
+        assert_eq!(fast("1e5"), None);
+        assert_eq!(fast("NaN"), None);
+        assert_eq!(fast("."), None);
+        assert_eq!(fast("-"), None);
+        assert_eq!(fast("12345678901234567890"), None);
+        assert!(matches!(
+            fast_tab_field(b"\t1", 0),
+            Some((Value::Missing, 0))
+        ));
+        assert!(matches!(
+            fast_tab_field(b"  ", 0),
+            Some((Value::Missing, 2))
+        ));
+    }
+
+    proptest! {
+        #[test]
+        fn fast_path_equals_the_full_parser(
+            sign in prop_oneof![Just(""), Just("-"), Just("+")],
+            int in "[0-9]{0,17}",
+            frac in proptest::option::of("[0-9]{0,20}"),
+        ) {
+            let text = match &frac {
+                Some(f) => format!("{sign}{int}.{f}"),
+                None => format!("{sign}{int}"),
+            };
+            let full: Option<f64> = text.parse().ok();
+            if let Some(v) = fast(&text) {
+                prop_assert_eq!(Some(v), full, "{}", text);
+            }
+            // Whatever the fast path passes on, the row reader still reads.
+            match parse_value(text.as_bytes()) {
+                Some(Value::Number(v)) => prop_assert_eq!(Some(v), full, "{}", text),
+                _ => prop_assert!(full.is_none(), "{}", text),
+            }
+        }
+
+        #[test]
+        fn any_f64_written_shortest_reads_back(v in any::<f64>().prop_filter("finite", |v| v.is_finite())) {
+            let text = format!("{v}");
+            match parse_value(text.as_bytes()) {
+                Some(Value::Number(back)) => prop_assert_eq!(back, v),
+                _ => prop_assert!(false, "{} did not read", text),
+            }
         }
     }
 }

@@ -1,0 +1,42 @@
+//! Every input the fuzzer kept (`fuzz/corpus/trc`) runs through the reader,
+//! the skeleton inference and the writer again in `cargo test`, so what the
+//! fuzzer once found stays fixed without nightly or cargo-fuzz.
+
+use mokey_core::trc::{self, ReadOptions, WriteOptions};
+
+#[test]
+fn the_fuzz_corpus_reads_or_errs_and_round_trips() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../fuzz/corpus/trc");
+    let mut count = 0;
+    let mut read_ok = 0;
+    for entry in std::fs::read_dir(&dir)
+        .expect("fuzz/corpus/trc exists")
+        .flatten()
+    {
+        let bytes = std::fs::read(entry.path()).expect("corpus file reads");
+        count += 1;
+        let zeros_are_missing = bytes.first().is_some_and(|b| b & 1 == 1);
+        let Ok(file) = trc::read(&bytes, &ReadOptions { zeros_are_missing }) else {
+            continue;
+        };
+        read_ok += 1;
+        let _ = mokey_core::Skeleton::infer(&file.motion);
+        let text = trc::write(&file.motion, &WriteOptions::default());
+        let back = trc::read(text.as_bytes(), &ReadOptions::default()).unwrap_or_else(|e| {
+            panic!(
+                "{}: written file does not read: {e}",
+                entry.path().display()
+            )
+        });
+        assert_eq!(back.motion.marker_names, file.motion.marker_names);
+        for (p, q) in back.motion.positions().iter().zip(file.motion.positions()) {
+            assert!(
+                (p.is_nan() && q.is_nan()) || p == q,
+                "{}",
+                entry.path().display()
+            );
+        }
+    }
+    assert!(count >= 100, "only {count} corpus files");
+    assert!(read_ok >= 10, "only {read_ok} corpus files read as TRC");
+}

@@ -1,0 +1,87 @@
+//! Property tests: the reader never panics, whatever the bytes, and writing
+//! then reading is the identity on generated motions.
+
+use glam::DVec3;
+use mokey_core::trc::{self, ReadOptions, WriteOptions};
+use mokey_core::{Motion, Units};
+use mokey_tests::fixture;
+use proptest::prelude::*;
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(512))]
+
+    #[test]
+    fn arbitrary_bytes_never_panic(bytes in proptest::collection::vec(any::<u8>(), 0..4096)) {
+        let _ = trc::read(&bytes, &ReadOptions::default());
+    }
+
+    #[test]
+    fn edited_real_files_never_panic(
+        which in 0usize..3,
+        edits in proptest::collection::vec((any::<prop::sample::Index>(), 0u8..3, any::<u8>()), 1..12),
+    ) {
+        let name = ["opensim-core/exampleFormat.trc", "trc-data-reader/test_file_05.trc", "opensim-core/dataWithNaNsOfDifferentCases.trc"][which];
+        let mut bytes = fixture(name);
+        for (at, op, byte) in edits {
+            if bytes.is_empty() { break; }
+            let i = at.index(bytes.len());
+            match op {
+                0 => bytes[i] = byte,
+                1 => { bytes.remove(i); }
+                _ => bytes.insert(i, byte),
+            }
+        }
+        if let Ok(file) = trc::read(&bytes, &ReadOptions::default()) {
+            let _ = mokey_core::Skeleton::infer(&file.motion);
+        }
+    }
+
+    #[test]
+    fn write_then_read_is_the_identity(motion in motions()) {
+        let text = trc::write(&motion, &WriteOptions::default());
+        let back = trc::read(text.as_bytes(), &ReadOptions::default()).expect("written file reads").motion;
+        prop_assert_eq!(&back.marker_names, &motion.marker_names);
+        prop_assert_eq!(back.frame_rate_hz, motion.frame_rate_hz);
+        prop_assert_eq!(&back.units, &motion.units);
+        prop_assert_eq!(&back.frame_numbers, &motion.frame_numbers);
+        prop_assert_eq!(&back.times_secs, &motion.times_secs);
+        for (p, q) in back.positions().iter().zip(motion.positions()) {
+            prop_assert!((p.is_nan() && q.is_nan()) || p == q, "{} vs {}", p, q);
+        }
+    }
+}
+
+fn coordinate() -> impl Strategy<Value = f64> {
+    prop_oneof![
+        4 => -5000.0f64..5000.0,
+        1 => any::<f64>().prop_filter("finite", |v| v.is_finite()),
+        1 => Just(0.0),
+    ]
+}
+
+fn sample() -> impl Strategy<Value = DVec3> {
+    prop_oneof![
+        6 => (coordinate(), coordinate(), coordinate()).prop_map(|(x, y, z)| DVec3::new(x, y, z)),
+        1 => Just(DVec3::NAN),
+    ]
+}
+
+prop_compose! {
+    fn motions()(
+        markers in 1usize..7,
+        frames in 0usize..30,
+    )(
+        names in proptest::collection::hash_set("[A-Za-z][A-Za-z0-9_.]{0,8}", markers),
+        rate in prop_oneof![Just(100.0), Just(119.88012), 0.5f64..2000.0],
+        units in prop_oneof![Just("mm"), Just("m"), Just("cm")],
+        first_frame in -5i64..500,
+        start in -10.0f64..10.0,
+        positions in proptest::collection::vec(sample(), frames * markers),
+        frames in Just(frames),
+    ) -> Motion {
+        let names: Vec<String> = names.into_iter().collect();
+        let frame_numbers = (0..frames as i64).map(|k| first_frame + k).collect();
+        let times = (0..frames).map(|k| start + k as f64 / rate).collect();
+        Motion::new(names, rate, Units::new(units), frame_numbers, times, positions)
+    }
+}
