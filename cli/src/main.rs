@@ -2,10 +2,31 @@
 //! bad input with a one-line error naming the file and the place.
 
 use std::path::{Path, PathBuf};
+
+/// `println!` that ignores a closed stdout (`mokey info … | head`), where
+/// `println!` would panic.
+macro_rules! outln {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout().lock(), $($arg)*);
+    }};
+}
+
+/// `print!` likewise.
+macro_rules! out {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = write!(std::io::stdout().lock(), $($arg)*);
+    }};
+}
+
 use std::process::ExitCode;
 
 use anyhow::{Context as _, Result};
 use clap::{Args, Parser, Subcommand};
+use mokey_core::extract::{self, Algorithm};
+use mokey_core::pipeline;
+use mokey_core::recover::Recovery;
 use mokey_core::{Format, LoadOptions, Loaded, Location, Warning};
 use serde::Serialize;
 use serde_json::{Map, Value, json};
@@ -32,6 +53,57 @@ enum Command {
         #[command(flatten)]
         read: ReadArgs,
     },
+    /// Extract key frames, recover the motion from them and measure it.
+    Extract {
+        file: PathBuf,
+        #[command(flatten)]
+        knobs: Knobs,
+        /// Write the key-frame file here.
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        /// Write the recovered motion as TRC here.
+        #[arg(long)]
+        recovered_trc: Option<PathBuf>,
+        /// Write the key frames alone (and reference frames) as TRC here.
+        #[arg(long)]
+        keyframes_trc: Option<PathBuf>,
+        /// Print one JSON object instead of text.
+        #[arg(long)]
+        json: bool,
+        #[command(flatten)]
+        read: ReadArgs,
+    },
+    /// Recover the full motion from a key-frame file alone, as TRC.
+    Recover {
+        keys: PathBuf,
+        #[arg(short, long)]
+        output: PathBuf,
+    },
+    /// Rate against error for several algorithms: a CSV table and an SVG plot.
+    Sweep {
+        file: PathBuf,
+        /// Comma-separated algorithm names.
+        #[arg(
+            long,
+            value_delimiter = ',',
+            default_value = "cluster3,cluster4,uniform,simplify,optimal"
+        )]
+        algorithms: Vec<String>,
+        /// Comma-separated key-frame rates (0–1).
+        #[arg(long, value_delimiter = ',', default_value = "0.02,0.05,0.1,0.2")]
+        rates: Vec<f64>,
+        #[arg(long, default_value = "linear")]
+        recovery: String,
+        #[arg(long)]
+        csv: Option<PathBuf>,
+        #[arg(long)]
+        svg: Option<PathBuf>,
+        /// Print one JSON object instead of the table.
+        #[arg(long)]
+        json: bool,
+        #[command(flatten)]
+        read: ReadArgs,
+    },
     /// Read any input format and write it as TRC (OpenSim reads it).
     Convert {
         input: PathBuf,
@@ -42,6 +114,90 @@ enum Command {
         #[command(flatten)]
         read: ReadArgs,
     },
+}
+
+/// The knobs of `extract` (SPEC §11).
+#[derive(Args, Debug, Clone)]
+struct Knobs {
+    /// cluster1 | cluster2 | cluster3 | cluster4 | uniform | simplify | optimal.
+    #[arg(long)]
+    algorithm: Option<String>,
+    /// θ in degrees (clusterings).
+    #[arg(long, conflicts_with_all = ["rate", "count"])]
+    threshold: Option<f64>,
+    /// Target key frames / frames.
+    #[arg(long, conflicts_with = "count")]
+    rate: Option<f64>,
+    /// Target number of key frames.
+    #[arg(long)]
+    count: Option<usize>,
+    /// A: weight of the root's curvature (Cluster 4).
+    #[arg(long)]
+    curvature_weight: Option<f64>,
+    /// B: weight of the root's |torsion| (Cluster 4).
+    #[arg(long)]
+    torsion_weight: Option<f64>,
+    /// Low-pass cutoff (Hz) of the root path before differencing; 0 = none.
+    #[arg(long)]
+    smoothing: Option<f64>,
+    /// Fixed learning rate η for the centres (default: the mean).
+    #[arg(long)]
+    eta: Option<f64>,
+    /// Weights per tree level, comma-separated (depth 1, 2, …).
+    #[arg(long, value_delimiter = ',')]
+    level_weights: Vec<f64>,
+    /// slerp | linear.
+    #[arg(long, default_value = "linear")]
+    recovery: String,
+}
+
+impl Knobs {
+    fn request(&self) -> Result<pipeline::Request> {
+        let algorithm = match &self.algorithm {
+            None => pipeline::DEFAULT_ALGORITHM,
+            Some(a) => Algorithm::from_name(a).ok_or_else(|| {
+                InputError(format!(
+                    "--algorithm: expected one of cluster1, cluster2, cluster3, cluster4, uniform, simplify, optimal, found {a:?}"
+                ))
+            })?,
+        };
+        let recovery = parse_recovery(&self.recovery)?;
+        let target = match (self.threshold, self.rate, self.count) {
+            (Some(t), _, _) => pipeline::Target::Threshold(t),
+            (_, Some(r), _) => pipeline::Target::Rate(r),
+            (_, _, Some(k)) => pipeline::Target::Count(k),
+            _ => pipeline::DEFAULT_TARGET,
+        };
+        let mut params = extract::Params::default();
+        if let Some(a) = self.curvature_weight {
+            params.curvature_weight = a;
+        }
+        if let Some(b) = self.torsion_weight {
+            params.torsion_weight = b;
+        }
+        if let Some(s) = self.smoothing {
+            params.smoothing_hz = (s > 0.0).then_some(s);
+        }
+        if let Some(eta) = self.eta {
+            params.centre = extract::CentreUpdate::LearningRate(eta);
+        }
+        params.level_weights.clone_from(&self.level_weights);
+        Ok(pipeline::Request {
+            algorithm,
+            target,
+            params,
+            recovery,
+        })
+    }
+}
+
+fn parse_recovery(name: &str) -> Result<Recovery> {
+    Recovery::from_name(name).ok_or_else(|| {
+        InputError(format!(
+            "--recovery: expected slerp or linear, found {name:?}"
+        ))
+        .into()
+    })
 }
 
 #[derive(Args, Debug, Clone, Copy)]
@@ -93,6 +249,43 @@ fn main() -> ExitCode {
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Info { file, json, read } => info(&file, json, read),
+        Command::Extract {
+            file,
+            knobs,
+            output,
+            recovered_trc,
+            keyframes_trc,
+            json,
+            read,
+        } => extract_command(
+            &file,
+            &knobs,
+            output.as_deref(),
+            recovered_trc.as_deref(),
+            keyframes_trc.as_deref(),
+            json,
+            read,
+        ),
+        Command::Recover { keys, output } => recover_command(&keys, &output),
+        Command::Sweep {
+            file,
+            algorithms,
+            rates,
+            recovery,
+            csv,
+            svg,
+            json,
+            read,
+        } => sweep::run(
+            &file,
+            &algorithms,
+            &rates,
+            &recovery,
+            csv.as_deref(),
+            svg.as_deref(),
+            json,
+            read,
+        ),
         Command::Convert {
             input,
             output,
@@ -230,11 +423,11 @@ fn info(path: &Path, as_json: bool, read: ReadArgs) -> Result<()> {
             "parents": parents,
             "warnings": warnings_json(&loaded.warnings),
         });
-        println!("{out}");
+        outln!("{out}");
     } else {
         let duration = m.frame_count().saturating_sub(1) as f64 / m.frame_rate_hz;
-        println!("{}", path.display());
-        println!(
+        outln!("{}", path.display());
+        outln!(
             "  {} {} frames at {} Hz ({duration:.3} s), {} markers in {}",
             loaded.format.as_str().to_uppercase(),
             m.frame_count(),
@@ -243,15 +436,15 @@ fn info(path: &Path, as_json: bool, read: ReadArgs) -> Result<()> {
             m.units.name
         );
         let samples = m.frame_count() * m.marker_count();
-        println!(
+        outln!(
             "  missing: {} of {samples} samples ({:.1}%)",
             m.missing_count(),
             100.0 * m.missing_count() as f64 / samples.max(1) as f64
         );
-        println!("  skeleton ({:?}), root {root}:", s.source);
+        outln!("  skeleton ({:?}), root {root}:", s.source);
         print_tree(s);
         for w in &loaded.warnings {
-            println!("  warning: {w}");
+            outln!("  warning: {w}");
         }
     }
     Ok(())
@@ -268,7 +461,7 @@ fn print_tree(s: &mokey_core::Skeleton) {
     let mut stack = vec![s.root()];
     while let Some(i) = stack.pop() {
         let indent = "  ".repeat(s.depth(i) + 2);
-        println!("{indent}{}", s.names()[i]);
+        outln!("{indent}{}", s.names()[i]);
         stack.extend(children[i].iter().rev());
     }
 }
@@ -292,11 +485,172 @@ fn convert(input: &Path, output: &Path, decimals: Option<usize>, read: ReadArgs)
         std::fs::write(&sidecar, loaded.skeleton.to_hierarchy_text())
             .with_context(|| format!("{}: cannot write", sidecar.display()))?;
     }
-    println!(
+    outln!(
         "wrote {}: {} frames, {} markers",
         output.display(),
         loaded.motion.frame_count(),
         loaded.motion.marker_count()
+    );
+    Ok(())
+}
+
+mod sweep;
+
+fn extract_command(
+    path: &Path,
+    knobs: &Knobs,
+    output: Option<&Path>,
+    recovered_trc: Option<&Path>,
+    keyframes_trc: Option<&Path>,
+    as_json: bool,
+    read: ReadArgs,
+) -> Result<()> {
+    let request = knobs.request()?;
+    let loaded = load(path, read)?;
+    let start = std::time::Instant::now();
+    let poses = mokey_core::pose::Poses::from_markers(&loaded.motion, &loaded.skeleton);
+    let outcome = pipeline::run(&poses, &loaded.motion, &request)
+        .map_err(|e| InputError(format!("{}: {e}", path.display())))?;
+    let elapsed_ms = start.elapsed().as_secs_f64() * 1e3;
+    if let Some(out) = output {
+        std::fs::write(out, outcome.keyfile.to_bytes())
+            .with_context(|| format!("{}: cannot write", out.display()))?;
+    }
+    if let Some(out) = recovered_trc {
+        let m = motion_from(&loaded.motion, outcome.recovered.clone());
+        write_trc(out, &m)?;
+    }
+    if let Some(out) = keyframes_trc {
+        let anchors = outcome.keyfile.anchors();
+        let frames: Vec<usize> = anchors.iter().map(|a| a.frame).collect();
+        let n = loaded.motion.marker_count();
+        let mut positions = Vec::with_capacity(frames.len() * n);
+        for &f in &frames {
+            positions.extend_from_slice(&outcome.recovered[f * n..(f + 1) * n]);
+        }
+        let m = mokey_core::Motion::new(
+            loaded.motion.marker_names.clone(),
+            loaded.motion.frame_rate_hz,
+            loaded.motion.units.clone(),
+            frames
+                .iter()
+                .map(|&f| loaded.motion.frame_numbers[f])
+                .collect(),
+            frames
+                .iter()
+                .map(|&f| loaded.motion.times_secs[f])
+                .collect(),
+            positions,
+        );
+        write_trc(out, &m)?;
+    }
+    let m = &outcome.measures;
+    let keyframes = outcome.selection.keyframes();
+    if as_json {
+        let worst = m.worst.map(|w| {
+            json!({"frame": w.frame, "marker": loaded.motion.marker_names[w.marker], "error_mm": w.error_mm})
+        });
+        let out = json!({
+            "frames": m.frames,
+            "keyframes": keyframes,
+            "reference_frames": m.reference_frames,
+            "keyframe_rate": m.keyframe_rate,
+            "mean_error_mm": m.mean_error_mm,
+            "max_error_mm": m.max_error_mm,
+            "payload_bytes": outcome.payload_bytes,
+            "elapsed_ms": elapsed_ms,
+            "algorithm": request.algorithm.as_str(),
+            "recovery": request.recovery.as_str(),
+            "threshold_deg": outcome.threshold_deg,
+            "max_error_frame": m.max_error_frame,
+            "worst_sample": worst,
+            "raw_bytes": outcome.raw_bytes,
+            "warnings": warnings_json(&loaded.warnings),
+        });
+        outln!("{out}");
+    } else {
+        outln!(
+            "{}: {} with {} recovery{}",
+            path.display(),
+            request.algorithm.as_str(),
+            request.recovery.as_str(),
+            outcome
+                .threshold_deg
+                .map_or_else(String::new, |t| format!(", θ = {t:.4}°"))
+        );
+        outln!(
+            "  key frames {} of {} ({:.2}%), reference frames {}",
+            keyframes.len(),
+            m.frames,
+            100.0 * m.keyframe_rate,
+            m.reference_frames
+        );
+        outln!(
+            "  error: mean {:.3} mm, max {:.3} mm (frame {})",
+            m.mean_error_mm,
+            m.max_error_mm,
+            m.max_error_frame
+        );
+        outln!(
+            "  payload {} bytes ({:.2}% of {} raw f32 bytes), {elapsed_ms:.1} ms",
+            outcome.payload_bytes,
+            100.0 * outcome.payload_bytes as f64 / outcome.raw_bytes.max(1) as f64,
+            outcome.raw_bytes
+        );
+        for w in &loaded.warnings {
+            outln!("  warning: {w}");
+        }
+    }
+    Ok(())
+}
+
+/// A motion like `like` with other positions.
+fn motion_from(like: &mokey_core::Motion, positions: Vec<glam::DVec3>) -> mokey_core::Motion {
+    let mut m = mokey_core::Motion::new(
+        like.marker_names.clone(),
+        like.frame_rate_hz,
+        like.units.clone(),
+        like.frame_numbers.clone(),
+        like.times_secs.clone(),
+        positions,
+    );
+    m.trc_header = like.trc_header.clone();
+    m
+}
+
+fn write_trc(path: &Path, motion: &mokey_core::Motion) -> Result<()> {
+    let text = mokey_core::trc::write(motion, &mokey_core::trc::WriteOptions::default());
+    std::fs::write(path, text).with_context(|| format!("{}: cannot write", path.display()))
+}
+
+fn recover_command(keys: &Path, output: &Path) -> Result<()> {
+    let bytes = std::fs::read(keys)
+        .map_err(|e| InputError(format!("{}: cannot read: {e}", keys.display())))?;
+    let file = mokey_core::keyfile::KeyFile::from_bytes(&bytes)
+        .map_err(|e| InputError(format!("{}: {e}", keys.display())))?;
+    let positions = file.recover();
+    let frames = file.frames;
+    let motion = mokey_core::Motion::new(
+        file.rig.skeleton.names().to_vec(),
+        file.rate_hz,
+        mokey_core::Units::new(file.units.clone()),
+        (0..frames as i64)
+            .map(|k| file.first_frame_number + k)
+            .collect(),
+        (0..frames)
+            .map(|k| file.first_time_secs + k as f64 / file.rate_hz)
+            .collect(),
+        positions,
+    );
+    write_trc(output, &motion)?;
+    let sidecar = sidecar_path(output);
+    std::fs::write(&sidecar, file.rig.skeleton.to_hierarchy_text())
+        .with_context(|| format!("{}: cannot write", sidecar.display()))?;
+    let (keys_n, refs) = file.counts();
+    outln!(
+        "wrote {}: {frames} frames from {keys_n} key frames and {refs} reference frames ({})",
+        output.display(),
+        file.algorithm
     );
     Ok(())
 }

@@ -4,8 +4,16 @@
 //! GPU, so the same code runs in the command line, the desktop app and the
 //! browser. See `README.md` beside this crate for the module map.
 
+pub mod extract;
+pub mod geometry;
+pub mod keyfile;
 pub mod load;
+pub mod measure;
 pub mod motion;
+pub mod pipeline;
+pub mod pose;
+pub mod quat;
+pub mod recover;
 pub mod report;
 pub mod skeleton;
 pub mod trc;

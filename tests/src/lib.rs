@@ -55,3 +55,22 @@ pub fn trc_fixtures() -> Vec<String> {
     out.sort();
     out
 }
+
+pub mod motions;
+
+/// A loaded fixture and its pose sequence.
+///
+/// # Panics
+/// If the fixture does not load.
+#[must_use]
+pub fn poses(name: &str) -> (mokey_core::Loaded, mokey_core::pose::Poses) {
+    let loaded = mokey_core::load(
+        name,
+        &fixture(name),
+        None,
+        &mokey_core::LoadOptions::default(),
+    )
+    .unwrap_or_else(|e| panic!("{name}: {e}"));
+    let poses = mokey_core::pose::Poses::from_markers(&loaded.motion, &loaded.skeleton);
+    (loaded, poses)
+}

@@ -1,0 +1,118 @@
+//! Measures of a recovery (thesis §10.2, SPEC §9), with where the worst
+//! error happened (as ACL's `track_error` does).
+
+use glam::DVec3;
+
+use crate::motion::is_present;
+use crate::pose::Poses;
+
+/// Error of one recovered frame: the mean over the markers the file has in
+/// that frame of the distance to the original, in mm; `None` if the file has
+/// no marker in that frame.
+#[must_use]
+#[inline]
+pub fn frame_error_mm(poses: &Poses, frame: usize, recovered: &[DVec3]) -> Option<f64> {
+    let original = poses.original(frame);
+    let mut sum = 0.0;
+    let mut count = 0usize;
+    for (o, r) in original.iter().zip(recovered) {
+        if is_present(*o) {
+            sum += o.distance(*r);
+            count += 1;
+        }
+    }
+    (count > 0).then(|| sum / count as f64 * poses.mm_per_unit())
+}
+
+/// The worst single sample.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WorstSample {
+    pub frame: usize,
+    pub marker: usize,
+    pub error_mm: f64,
+}
+
+/// How good a recovery is.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Measures {
+    pub frames: usize,
+    pub keyframes: usize,
+    pub reference_frames: usize,
+    /// Key frames / frames.
+    pub keyframe_rate: f64,
+    /// Mean of per-frame errors (frames with no marker left out), mm.
+    pub mean_error_mm: f64,
+    /// The largest per-frame error, mm, and its frame.
+    pub max_error_mm: f64,
+    pub max_error_frame: usize,
+    /// The single (frame, marker) sample furthest from the original.
+    pub worst: Option<WorstSample>,
+    /// Per-frame error, mm; NaN where the file has no marker.
+    pub per_frame_mm: Vec<f64>,
+    /// Frames with no marker at all, left out of the means.
+    pub frames_without_markers: usize,
+    /// Sum of per-frame errors, mm (what the optimum minimises).
+    pub total_error_mm: f64,
+}
+
+/// Measures a recovered motion against the file.
+#[must_use]
+pub fn measure(
+    poses: &Poses,
+    recovered: &[DVec3],
+    keyframes: usize,
+    reference_frames: usize,
+) -> Measures {
+    let n = poses.node_count();
+    let frames = poses.frame_count();
+    let mut per_frame = Vec::with_capacity(frames);
+    let mut total = 0.0;
+    let mut counted = 0usize;
+    let (mut max, mut max_frame) = (0.0f64, 0usize);
+    let mut worst: Option<WorstSample> = None;
+    for f in 0..frames {
+        let rec = &recovered[f * n..(f + 1) * n];
+        let e = frame_error_mm(poses, f, rec);
+        match e {
+            Some(e) => {
+                total += e;
+                counted += 1;
+                if e > max {
+                    max = e;
+                    max_frame = f;
+                }
+                per_frame.push(e);
+            }
+            None => per_frame.push(f64::NAN),
+        }
+        for (m, (o, r)) in poses.original(f).iter().zip(rec).enumerate() {
+            if is_present(*o) {
+                let d = o.distance(*r) * poses.mm_per_unit();
+                if worst.is_none_or(|w| d > w.error_mm) {
+                    worst = Some(WorstSample {
+                        frame: f,
+                        marker: m,
+                        error_mm: d,
+                    });
+                }
+            }
+        }
+    }
+    Measures {
+        frames,
+        keyframes,
+        reference_frames,
+        keyframe_rate: keyframes as f64 / frames.max(1) as f64,
+        mean_error_mm: if counted > 0 {
+            total / counted as f64
+        } else {
+            0.0
+        },
+        max_error_mm: max,
+        max_error_frame: max_frame,
+        worst,
+        per_frame_mm: per_frame,
+        frames_without_markers: frames - counted,
+        total_error_mm: total,
+    }
+}

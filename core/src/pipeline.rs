@@ -1,0 +1,188 @@
+//! One call from a pose sequence to key frames, recovered motion and
+//! measures: what the command line's `extract` and the app's knobs run.
+
+use glam::DVec3;
+
+use crate::extract::{self, Algorithm, Params, Selection};
+use crate::keyfile::KeyFile;
+use crate::measure::{Measures, measure};
+use crate::motion::Motion;
+use crate::pose::Poses;
+use crate::recover::Recovery;
+
+/// How many key frames to aim for.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Target {
+    /// θ in degrees (clusterings only).
+    Threshold(f64),
+    /// A number of key frames.
+    Count(usize),
+    /// Key frames / frames.
+    Rate(f64),
+}
+
+impl Target {
+    /// The key-frame count a target means for `frames` frames (at least 2,
+    /// at most all); `None` for a threshold.
+    #[must_use]
+    pub fn count(self, frames: usize) -> Option<usize> {
+        let lo = 2.min(frames);
+        match self {
+            Self::Threshold(_) => None,
+            Self::Count(k) => Some(k.clamp(lo, frames)),
+            Self::Rate(r) => Some(((r * frames as f64).round() as usize).clamp(lo, frames)),
+        }
+    }
+}
+
+/// The product's default algorithm (`mokey extract` with no `--algorithm`).
+pub const DEFAULT_ALGORITHM: Algorithm = Algorithm::Optimal;
+/// The default target when none is given: 5 % key frames.
+pub const DEFAULT_TARGET: Target = Target::Rate(0.05);
+
+/// What to run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Request {
+    pub algorithm: Algorithm,
+    pub target: Target,
+    pub params: Params,
+    pub recovery: Recovery,
+}
+
+impl Default for Request {
+    fn default() -> Self {
+        Self {
+            algorithm: DEFAULT_ALGORITHM,
+            target: DEFAULT_TARGET,
+            params: Params::default(),
+            recovery: Recovery::default(),
+        }
+    }
+}
+
+/// A request that cannot be run.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum RequestError {
+    #[error("{0} takes a key-frame count or rate, not a threshold")]
+    ThresholdForBaseline(&'static str),
+    #[error("the motion has no frames")]
+    NoFrames,
+}
+
+/// What came of it.
+#[derive(Clone, Debug)]
+pub struct Outcome {
+    pub selection: Selection,
+    /// θ used (given, or found by the search), for the clusterings.
+    pub threshold_deg: Option<f64>,
+    pub keyfile: KeyFile,
+    /// Recovered positions, frame-major, file units.
+    pub recovered: Vec<DVec3>,
+    pub measures: Measures,
+    /// Bytes of the key-frame file.
+    pub payload_bytes: usize,
+    /// Bytes of the raw positions as f32 (frames × markers × 12).
+    pub raw_bytes: usize,
+}
+
+/// Extracts, recovers from the key-frame file's values, and measures.
+///
+/// # Errors
+/// A threshold for a baseline, or no frames.
+pub fn run(poses: &Poses, motion: &Motion, request: &Request) -> Result<Outcome, RequestError> {
+    let frames = poses.frame_count();
+    if frames == 0 {
+        return Err(RequestError::NoFrames);
+    }
+    let algorithm = request.algorithm;
+    let (selection, threshold) = match (algorithm.is_clustering(), request.target) {
+        (true, Target::Threshold(theta)) => {
+            let p = Params {
+                threshold_deg: theta,
+                ..request.params.clone()
+            };
+            (extract::cluster(poses, algorithm, &p), Some(theta))
+        }
+        (true, target) => {
+            let count = target.count(frames).unwrap_or(2);
+            let (theta, s) = extract::cluster_to_count(poses, algorithm, &request.params, count);
+            (s, Some(theta))
+        }
+        (false, Target::Threshold(_)) => {
+            return Err(RequestError::ThresholdForBaseline(algorithm.as_str()));
+        }
+        (false, target) => {
+            let count = target.count(frames).unwrap_or(2);
+            let s = match algorithm {
+                Algorithm::Uniform => extract::uniform(frames, count),
+                Algorithm::Simplify => {
+                    extract::simplify(poses, request.recovery, Some(count), None)
+                }
+                _ => extract::optimal(poses, request.recovery, count),
+            };
+            (s, None)
+        }
+    };
+    let params = describe(request, threshold);
+    let keyfile = KeyFile::new(
+        poses,
+        &selection,
+        motion.frame_numbers.first().copied().unwrap_or(1),
+        motion.times_secs.first().copied().unwrap_or(0.0),
+        &motion.units.name,
+        algorithm.as_str(),
+        request.recovery,
+        &params,
+    );
+    let recovered = keyfile.recover();
+    let measures = measure(
+        poses,
+        &recovered,
+        selection.keyframe_count(),
+        selection.reference_count(),
+    );
+    let payload_bytes = keyfile.to_bytes().len();
+    Ok(Outcome {
+        selection,
+        threshold_deg: threshold,
+        keyfile,
+        recovered,
+        measures,
+        payload_bytes,
+        raw_bytes: frames * poses.node_count() * 12,
+    })
+}
+
+/// The parameters as `key=value;…` for the file's header.
+fn describe(request: &Request, threshold: Option<f64>) -> String {
+    let p = &request.params;
+    let mut parts = vec![format!("recovery={}", request.recovery.as_str())];
+    if let Some(t) = threshold {
+        parts.push(format!("threshold_deg={t}"));
+    }
+    match request.target {
+        Target::Count(k) => parts.push(format!("count={k}")),
+        Target::Rate(r) => parts.push(format!("rate={r}")),
+        Target::Threshold(_) => {}
+    }
+    if request.algorithm == Algorithm::Cluster4 {
+        parts.push(format!("curvature_weight={}", p.curvature_weight));
+        parts.push(format!("torsion_weight={}", p.torsion_weight));
+        parts.push(format!(
+            "smoothing_hz={}",
+            p.smoothing_hz
+                .map_or_else(|| "none".to_owned(), |h| h.to_string())
+        ));
+    }
+    if request.algorithm.is_clustering() {
+        match p.centre {
+            extract::CentreUpdate::Mean => parts.push("centre=mean".to_owned()),
+            extract::CentreUpdate::LearningRate(eta) => parts.push(format!("eta={eta}")),
+        }
+        if !p.level_weights.is_empty() {
+            let w: Vec<String> = p.level_weights.iter().map(ToString::to_string).collect();
+            parts.push(format!("level_weights={}", w.join(",")));
+        }
+    }
+    parts.join(";")
+}

@@ -1,0 +1,344 @@
+//! The pose sequence key frames are chosen on (thesis §6.4, §9.2; SPEC §3).
+//!
+//! For marker data, frame t is the root position `p(t)` and, for every other
+//! node i with parent π(i), the bone `b_i(t) = x_i(t) − x_π(i)(t)` stored as
+//! the smallest rotation `q_i(t)` taking its reference direction to `b_i(t)`
+//! and its length `l_i(t)`. Reconstruction in tree order:
+//! `x_root = p`, `x_i = x_π(i) + l_i · q_i b̂_i`.
+//!
+//! Gaps: each marker's missing samples are first filled in time (linear
+//! between its own samples, held at the ends), so every bone has a value in
+//! every frame and a frame given in full reconstructs exactly where the file
+//! had positions. Which bone samples were real is kept (`valid`): frame
+//! distances skip the filled ones, and errors are measured only on the
+//! positions the file had.
+
+use glam::{DQuat, DVec3};
+
+use crate::motion::{Motion, is_present};
+use crate::quat;
+use crate::skeleton::Skeleton;
+
+/// Bones shorter than this (in file units) have no direction; their
+/// rotation is held from the previous frame.
+const MIN_BONE: f64 = 1e-9;
+
+/// One frame in the tree representation.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Pose {
+    /// The root's position (file units).
+    pub root: DVec3,
+    /// Per node; the root's entry is the identity.
+    pub rotations: Vec<DQuat>,
+    /// Per node; the root's entry is 0.
+    pub lengths: Vec<f64>,
+}
+
+/// What turns a pose into positions: the tree and each bone's reference
+/// direction. A key-frame file carries it, so recovery needs nothing else.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Rig {
+    pub skeleton: Skeleton,
+    /// Unit reference direction per node (zero for the root).
+    pub reference: Vec<DVec3>,
+}
+
+impl Rig {
+    /// Positions from a pose, in tree order (SPEC §3), into `out`.
+    pub fn reconstruct_into(&self, pose: &Pose, out: &mut [DVec3]) {
+        reconstruct(
+            &self.skeleton,
+            &self.reference,
+            pose.root,
+            &pose.rotations,
+            &pose.lengths,
+            out,
+        );
+    }
+
+    #[must_use]
+    pub fn node_count(&self) -> usize {
+        self.skeleton.len()
+    }
+}
+
+/// A motion in the tree representation, with what is needed to measure it.
+#[derive(Clone, Debug)]
+pub struct Poses {
+    rig: Rig,
+    frames: usize,
+    root_positions: Vec<DVec3>,
+    /// Frame-major, node-minor.
+    rotations: Vec<DQuat>,
+    lengths: Vec<f64>,
+    /// Whether a bone sample had both ends in the file (frame-major).
+    valid: Vec<bool>,
+    /// The gap-filled positions (frame-major, marker-minor).
+    filled: Vec<DVec3>,
+    /// The file's positions: what errors are measured against.
+    original: Vec<DVec3>,
+    mm_per_unit: f64,
+    rate_hz: f64,
+    metres_per_unit: f64,
+}
+
+impl Poses {
+    /// The tree representation of a marker motion on its skeleton.
+    ///
+    /// # Panics
+    /// If the skeleton is not over the motion's markers (a programming error:
+    /// loaders build them together).
+    #[must_use]
+    pub fn from_markers(motion: &Motion, skeleton: &Skeleton) -> Self {
+        let n = motion.marker_count();
+        assert_eq!(
+            skeleton.len(),
+            n,
+            "the skeleton must be over the motion's markers"
+        );
+        let frames = motion.frame_count();
+        let filled = fill_gaps(motion, skeleton);
+        let mut reference = vec![DVec3::ZERO; n];
+        let mut valid = vec![false; frames * n];
+        let present = |f: usize, m: usize| is_present(motion.positions()[f * n + m]);
+        for node in 0..n {
+            match skeleton.parent(node) {
+                None => {
+                    for f in 0..frames {
+                        valid[f * n + node] = present(f, node);
+                    }
+                }
+                Some(parent) => {
+                    for f in 0..frames {
+                        valid[f * n + node] = present(f, node) && present(f, parent);
+                    }
+                    // First frame with a real, non-degenerate bone; else any
+                    // non-degenerate one; else no direction (length 0 always).
+                    let bone = |f: usize| filled[f * n + node] - filled[f * n + parent];
+                    let pick = (0..frames)
+                        .find(|&f| valid[f * n + node] && bone(f).length() > MIN_BONE)
+                        .or_else(|| (0..frames).find(|&f| bone(f).length() > MIN_BONE));
+                    reference[node] = pick
+                        .and_then(|f| bone(f).try_normalize())
+                        .unwrap_or(DVec3::X);
+                }
+            }
+        }
+        let mut rotations = vec![DQuat::IDENTITY; frames * n];
+        let mut lengths = vec![0.0; frames * n];
+        let mut root_positions = Vec::with_capacity(frames);
+        let root = skeleton.root();
+        for f in 0..frames {
+            root_positions.push(filled[f * n + root]);
+            for node in 0..n {
+                let Some(parent) = skeleton.parent(node) else {
+                    continue;
+                };
+                let b = filled[f * n + node] - filled[f * n + parent];
+                let l = b.length();
+                lengths[f * n + node] = l;
+                rotations[f * n + node] = if l > MIN_BONE {
+                    canonical(quat::swing(reference[node], b))
+                } else if f > 0 {
+                    rotations[(f - 1) * n + node]
+                } else {
+                    DQuat::IDENTITY
+                };
+            }
+        }
+        let metres = motion.units.metres_per_unit().unwrap_or(1e-3);
+        Self {
+            rig: Rig {
+                skeleton: skeleton.clone(),
+                reference,
+            },
+            frames,
+            root_positions,
+            rotations,
+            lengths,
+            valid,
+            filled,
+            original: motion.positions().to_vec(),
+            mm_per_unit: metres * 1e3,
+            rate_hz: motion.frame_rate_hz,
+            metres_per_unit: metres,
+        }
+    }
+
+    #[must_use]
+    pub fn skeleton(&self) -> &Skeleton {
+        &self.rig.skeleton
+    }
+
+    #[must_use]
+    pub fn rig(&self) -> &Rig {
+        &self.rig
+    }
+
+    #[must_use]
+    pub fn frame_count(&self) -> usize {
+        self.frames
+    }
+
+    #[must_use]
+    pub fn node_count(&self) -> usize {
+        self.rig.skeleton.len()
+    }
+
+    #[must_use]
+    pub fn rate_hz(&self) -> f64 {
+        self.rate_hz
+    }
+
+    /// Millimetres per file unit (errors are reported in mm).
+    #[must_use]
+    pub fn mm_per_unit(&self) -> f64 {
+        self.mm_per_unit
+    }
+
+    #[must_use]
+    pub fn metres_per_unit(&self) -> f64 {
+        self.metres_per_unit
+    }
+
+    /// The root's (filled) path, in file units.
+    #[must_use]
+    pub fn root_path(&self) -> &[DVec3] {
+        &self.root_positions
+    }
+
+    /// Rotations of one frame, per node.
+    #[must_use]
+    pub fn rotations(&self, frame: usize) -> &[DQuat] {
+        let n = self.node_count();
+        &self.rotations[frame * n..(frame + 1) * n]
+    }
+
+    /// Bone lengths of one frame, per node.
+    #[must_use]
+    pub fn lengths(&self, frame: usize) -> &[f64] {
+        let n = self.node_count();
+        &self.lengths[frame * n..(frame + 1) * n]
+    }
+
+    /// Which bone samples of a frame were real (both ends in the file).
+    #[must_use]
+    pub fn valid(&self, frame: usize) -> &[bool] {
+        let n = self.node_count();
+        &self.valid[frame * n..(frame + 1) * n]
+    }
+
+    /// Unit reference directions, per node (zero for the root).
+    #[must_use]
+    pub fn reference(&self) -> &[DVec3] {
+        &self.rig.reference
+    }
+
+    /// The frame as a [`Pose`].
+    #[must_use]
+    pub fn pose(&self, frame: usize) -> Pose {
+        Pose {
+            root: self.root_positions[frame],
+            rotations: self.rotations(frame).to_vec(),
+            lengths: self.lengths(frame).to_vec(),
+        }
+    }
+
+    /// Gap-filled positions of a frame (what a full recovery gives back).
+    #[must_use]
+    pub fn filled(&self, frame: usize) -> &[DVec3] {
+        let n = self.node_count();
+        &self.filled[frame * n..(frame + 1) * n]
+    }
+
+    /// The file's positions of a frame; missing ones are NaN.
+    #[must_use]
+    pub fn original(&self, frame: usize) -> &[DVec3] {
+        let n = self.node_count();
+        &self.original[frame * n..(frame + 1) * n]
+    }
+
+    /// Positions from a pose, in tree order (SPEC §3), into `out`.
+    pub fn reconstruct_into(&self, pose: &Pose, out: &mut [DVec3]) {
+        self.rig.reconstruct_into(pose, out);
+    }
+}
+
+/// `x_root = p`, `x_i = x_π(i) + l_i · q_i b̂_i`, parents first.
+pub(crate) fn reconstruct(
+    skeleton: &Skeleton,
+    reference: &[DVec3],
+    root: DVec3,
+    rotations: &[DQuat],
+    lengths: &[f64],
+    out: &mut [DVec3],
+) {
+    for &node in skeleton.order() {
+        out[node] = match skeleton.parent(node) {
+            None => root,
+            Some(p) => out[p] + lengths[node] * (rotations[node] * reference[node]),
+        };
+    }
+}
+
+/// q with w ≥ 0: one of the two quaternions of a rotation, fixed, so that
+/// stored and recomputed values agree to the bit.
+#[must_use]
+#[inline]
+pub fn canonical(q: DQuat) -> DQuat {
+    if q.w < 0.0 { -q } else { q }
+}
+
+/// Each marker's gaps filled in time: linear between its own samples, held
+/// before the first and after the last. A marker with no sample at all sits
+/// on its parent (or at the origin if it is the root).
+fn fill_gaps(motion: &Motion, skeleton: &Skeleton) -> Vec<DVec3> {
+    let n = motion.marker_count();
+    let frames = motion.frame_count();
+    let mut out = motion.positions().to_vec();
+    let mut empty = Vec::new();
+    for m in 0..n {
+        let mut last: Option<usize> = None;
+        for f in 0..frames {
+            if !is_present(out[f * n + m]) {
+                continue;
+            }
+            match last {
+                None => {
+                    for g in 0..f {
+                        out[g * n + m] = out[f * n + m];
+                    }
+                }
+                Some(l) if f > l + 1 => {
+                    let (a, b) = (out[l * n + m], out[f * n + m]);
+                    for g in l + 1..f {
+                        let u = (g - l) as f64 / (f - l) as f64;
+                        out[g * n + m] = a.lerp(b, u);
+                    }
+                }
+                Some(_) => {}
+            }
+            last = Some(f);
+        }
+        match last {
+            Some(l) => {
+                for g in l + 1..frames {
+                    out[g * n + m] = out[l * n + m];
+                }
+            }
+            None => empty.push(m),
+        }
+    }
+    // Markers never seen: on their parent, parents first.
+    for &node in skeleton.order() {
+        if !empty.contains(&node) {
+            continue;
+        }
+        for f in 0..frames {
+            out[f * n + node] = skeleton
+                .parent(node)
+                .map_or(DVec3::ZERO, |p| out[f * n + p]);
+        }
+    }
+    out
+}

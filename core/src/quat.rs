@@ -1,0 +1,170 @@
+//! Quaternion tools on glam's `DQuat` (thesis ch. 3, SPEC §4): distance in
+//! degrees, short-arc slerp with the near-zero fallback, nlerp, exp / log /
+//! pow, and the smallest rotation between two directions.
+//!
+//! q and −q are the same rotation: every function here treats them alike.
+
+use glam::{DQuat, DVec3};
+
+/// Below this angle (radians) between two quaternions on the 4-sphere,
+/// slerp falls back to normalised lerp (thesis §7.2: sin θ → 0).
+const SLERP_EPSILON: f64 = 1e-6;
+
+/// The angle of the rotation `q2 q1⁻¹` in degrees, in [0, 180]:
+/// `2·acos(|⟨q1, q2⟩|)`. The absolute value makes q and −q one rotation.
+#[must_use]
+#[inline]
+pub fn distance_deg(q1: DQuat, q2: DQuat) -> f64 {
+    distance_rad(q1, q2).to_degrees()
+}
+
+/// [`distance_deg`] in radians, in [0, π].
+#[must_use]
+#[inline]
+pub fn distance_rad(q1: DQuat, q2: DQuat) -> f64 {
+    // 2·acos(|⟨q1,q2⟩|) loses half its digits near 0 (acos(1 − ε) ≈ √2ε);
+    // the angle φ between the 4-vectors is 2·atan2(|a − b|, |a + b|) to full
+    // precision, and the rotation's angle is 2φ. The sign flip makes q and
+    // −q one rotation.
+    let q2 = if q1.dot(q2) < 0.0 { -q2 } else { q2 };
+    let diff = (q1 - q2).length();
+    let sum = (q1 + q2).length();
+    4.0 * diff.atan2(sum)
+}
+
+/// Spherical linear interpolation on the short arc: `t = 0` gives `q1`,
+/// `t = 1` gives `q2` (or `−q2`, the same rotation).
+///
+/// # Preconditions
+/// `q1` and `q2` are unit quaternions.
+#[must_use]
+pub fn slerp(q1: DQuat, q2: DQuat, t: f64) -> DQuat {
+    let mut dot = q1.dot(q2);
+    // The short arc: q2 and −q2 are the same rotation, take the nearer one.
+    let q2 = if dot < 0.0 {
+        dot = -dot;
+        -q2
+    } else {
+        q2
+    };
+    let theta = dot.min(1.0).acos();
+    if theta < SLERP_EPSILON {
+        // sin θ ≈ 0: lim sin(tθ)/sin θ = t, so slerp is lerp (thesis §7.2).
+        return nlerp_aligned(q1, q2, t);
+    }
+    let sin_theta = theta.sin();
+    let a = ((1.0 - t) * theta).sin() / sin_theta;
+    let b = (t * theta).sin() / sin_theta;
+    DQuat::from_xyzw(
+        a * q1.x + b * q2.x,
+        a * q1.y + b * q2.y,
+        a * q1.z + b * q2.z,
+        a * q1.w + b * q2.w,
+    )
+}
+
+/// Normalised linear interpolation on the short arc.
+#[must_use]
+pub fn nlerp(q1: DQuat, q2: DQuat, t: f64) -> DQuat {
+    let q2 = if q1.dot(q2) < 0.0 { -q2 } else { q2 };
+    nlerp_aligned(q1, q2, t)
+}
+
+fn nlerp_aligned(q1: DQuat, q2: DQuat, t: f64) -> DQuat {
+    let q = DQuat::from_xyzw(
+        q1.x + t * (q2.x - q1.x),
+        q1.y + t * (q2.y - q1.y),
+        q1.z + t * (q2.z - q1.z),
+        q1.w + t * (q2.w - q1.w),
+    );
+    normalize_or(q, q1)
+}
+
+/// `q / |q|`, or `fallback` when `q` is (near) zero or not finite.
+#[must_use]
+#[inline]
+pub fn normalize_or(q: DQuat, fallback: DQuat) -> DQuat {
+    let len = q.length();
+    if len > 1e-12 && len.is_finite() {
+        q * (1.0 / len)
+    } else {
+        fallback
+    }
+}
+
+/// The exponential of a pure quaternion `(v, 0)`: `cos|v| + v̂ sin|v|`.
+#[must_use]
+pub fn exp(v: DVec3) -> DQuat {
+    let angle = v.length();
+    if angle < 1e-12 {
+        // sin|v|/|v| → 1.
+        return normalize_or(DQuat::from_xyzw(v.x, v.y, v.z, 1.0), DQuat::IDENTITY);
+    }
+    let s = angle.sin() / angle;
+    DQuat::from_xyzw(v.x * s, v.y * s, v.z * s, angle.cos())
+}
+
+/// The logarithm of a unit quaternion as a pure quaternion `v` with
+/// `exp(v) = q`, |v| in [0, π]; for q and −q it gives the short-arc one
+/// (|v| ≤ π/2), so `exp(2·log q)` is the rotation of q.
+#[must_use]
+pub fn log(q: DQuat) -> DVec3 {
+    let q = if q.w < 0.0 { -q } else { q };
+    let v = DVec3::new(q.x, q.y, q.z);
+    let s = v.length();
+    if s < 1e-12 {
+        return v;
+    }
+    let angle = s.atan2(q.w);
+    v * (angle / s)
+}
+
+/// `q^t = exp(t · log q)`: the rotation of q scaled to `t` of its angle.
+#[must_use]
+pub fn pow(q: DQuat, t: f64) -> DQuat {
+    exp(log(q) * t)
+}
+
+/// The smallest rotation taking direction `from` to direction `to` (thesis
+/// §9.2): axis `from × to`, angle `atan2(|from × to|, from · to)` — not the
+/// thesis' `arcsin`, which is wrong past 90°. Parallel directions give the
+/// identity; opposite ones a half turn about any axis perpendicular to
+/// `from` (the singular case of §9.3). Zero vectors give the identity.
+#[must_use]
+pub fn swing(from: DVec3, to: DVec3) -> DQuat {
+    let (Some(a), Some(b)) = (from.try_normalize(), to.try_normalize()) else {
+        return DQuat::IDENTITY;
+    };
+    let axis = a.cross(b);
+    let sin = axis.length();
+    let cos = a.dot(b);
+    let angle = sin.atan2(cos);
+    if sin < 1e-12 {
+        if cos > 0.0 {
+            return DQuat::IDENTITY;
+        }
+        return DQuat::from_axis_angle(a.any_orthonormal_vector(), std::f64::consts::PI);
+    }
+    DQuat::from_axis_angle(axis / sin, angle)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn swing_is_exact_past_ninety_degrees() {
+        let from = DVec3::X;
+        for deg in [0.0f64, 30.0, 89.0, 90.0, 91.0, 135.0, 179.0, 180.0] {
+            let r = deg.to_radians();
+            let to = DVec3::new(r.cos(), r.sin(), 0.0) * 3.0;
+            let q = swing(from, to);
+            let got = q * from;
+            assert!((got - to / 3.0).length() < 1e-12, "{deg}: {got}");
+            assert!(
+                (distance_deg(DQuat::IDENTITY, q) - deg).abs() < 1e-9,
+                "{deg}"
+            );
+        }
+    }
+}

@@ -1,0 +1,204 @@
+//! Recovery of the full motion from anchors (thesis §7.2, SPEC §8).
+//!
+//! Anchors are key frames (their own pose) and reference frames (their
+//! cluster's centre pose at their own root position). Between two anchors:
+//! - **slerp**: the root linear, each rotation by slerp, each length linear;
+//! - **linear**: every marker's position linear (the thesis' experiments).
+
+use glam::{DQuat, DVec3};
+
+use crate::pose::{Pose, Rig, reconstruct};
+
+/// How frames between anchors are filled in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Recovery {
+    /// Rotations by slerp, root and lengths linear.
+    Slerp,
+    /// Marker positions linear.
+    #[default]
+    Linear,
+}
+
+impl Recovery {
+    #[must_use]
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Slerp => "slerp",
+            Self::Linear => "linear",
+        }
+    }
+
+    /// From its name (`slerp`, `linear`).
+    #[must_use]
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "slerp" => Some(Self::Slerp),
+            "linear" => Some(Self::Linear),
+            _ => None,
+        }
+    }
+}
+
+/// A frame the recovery passes through exactly.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Anchor {
+    pub frame: usize,
+    pub pose: Pose,
+}
+
+/// Slerp between two fixed rotations, with the arc worked out once.
+#[derive(Clone, Copy, Debug)]
+struct Arc {
+    q1: DQuat,
+    q2: DQuat,
+    theta: f64,
+    inv_sin: f64,
+}
+
+impl Arc {
+    fn new(q1: DQuat, q2: DQuat) -> Self {
+        let dot = q1.dot(q2);
+        // The short arc (thesis §7.2): −q2 is the same rotation as q2.
+        let (q2, dot) = if dot < 0.0 { (-q2, -dot) } else { (q2, dot) };
+        let theta = dot.min(1.0).acos();
+        let inv_sin = if theta < 1e-6 { 0.0 } else { 1.0 / theta.sin() };
+        Self {
+            q1,
+            q2,
+            theta,
+            inv_sin,
+        }
+    }
+
+    #[inline]
+    fn at(&self, t: f64) -> DQuat {
+        if self.inv_sin == 0.0 {
+            // Nearly equal: lerp, the limit of slerp (thesis §7.2).
+            return crate::quat::nlerp(self.q1, self.q2, t);
+        }
+        let a = ((1.0 - t) * self.theta).sin() * self.inv_sin;
+        let b = (t * self.theta).sin() * self.inv_sin;
+        DQuat::from_xyzw(
+            a * self.q1.x + b * self.q2.x,
+            a * self.q1.y + b * self.q2.y,
+            a * self.q1.z + b * self.q2.z,
+            a * self.q1.w + b * self.q2.w,
+        )
+    }
+}
+
+/// Recovers frames strictly between two anchors, calling `each(frame,
+/// positions)` for every one. Positions are in file units.
+pub struct Segment<'a> {
+    rig: &'a Rig,
+    a: &'a Anchor,
+    b: &'a Anchor,
+    mode: Recovery,
+    arcs: Vec<Arc>,
+    xa: Vec<DVec3>,
+    xb: Vec<DVec3>,
+    rotations: Vec<DQuat>,
+    lengths: Vec<f64>,
+}
+
+impl std::fmt::Debug for Segment<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Segment")
+            .field("a", &self.a.frame)
+            .field("b", &self.b.frame)
+            .field("mode", &self.mode)
+            .finish_non_exhaustive()
+    }
+}
+
+impl<'a> Segment<'a> {
+    #[must_use]
+    pub fn new(rig: &'a Rig, a: &'a Anchor, b: &'a Anchor, mode: Recovery) -> Self {
+        let n = rig.node_count();
+        let mut xa = Vec::new();
+        let mut xb = Vec::new();
+        let mut arcs = Vec::new();
+        match mode {
+            Recovery::Linear => {
+                xa = vec![DVec3::ZERO; n];
+                xb = vec![DVec3::ZERO; n];
+                rig.reconstruct_into(&a.pose, &mut xa);
+                rig.reconstruct_into(&b.pose, &mut xb);
+            }
+            Recovery::Slerp => {
+                arcs = (0..n)
+                    .map(|i| Arc::new(a.pose.rotations[i], b.pose.rotations[i]))
+                    .collect();
+            }
+        }
+        Self {
+            rig,
+            a,
+            b,
+            mode,
+            arcs,
+            xa,
+            xb,
+            rotations: vec![DQuat::IDENTITY; n],
+            lengths: vec![0.0; n],
+        }
+    }
+
+    /// Positions of frame `t` (between the anchors, or at one of them).
+    pub fn frame_into(&mut self, t: usize, out: &mut [DVec3]) {
+        let span = (self.b.frame - self.a.frame).max(1) as f64;
+        let u = (t - self.a.frame) as f64 / span;
+        match self.mode {
+            Recovery::Linear => {
+                for ((o, p), q) in out.iter_mut().zip(&self.xa).zip(&self.xb) {
+                    *o = p.lerp(*q, u);
+                }
+            }
+            Recovery::Slerp => {
+                for (i, arc) in self.arcs.iter().enumerate() {
+                    self.rotations[i] = arc.at(u);
+                    self.lengths[i] = self.a.pose.lengths[i]
+                        + u * (self.b.pose.lengths[i] - self.a.pose.lengths[i]);
+                }
+                let root = self.a.pose.root.lerp(self.b.pose.root, u);
+                reconstruct(
+                    &self.rig.skeleton,
+                    &self.rig.reference,
+                    root,
+                    &self.rotations,
+                    &self.lengths,
+                    out,
+                );
+            }
+        }
+    }
+}
+
+/// The whole motion recovered from its anchors (sorted by frame, the first
+/// at frame 0 and the last at frame `frames − 1`), frame-major positions.
+///
+/// # Panics
+/// If there are no anchors, or they do not span the motion.
+#[must_use]
+pub fn recover(rig: &Rig, frames: usize, anchors: &[Anchor], mode: Recovery) -> Vec<DVec3> {
+    let n = rig.node_count();
+    let mut out = vec![DVec3::ZERO; frames * n];
+    assert!(!anchors.is_empty(), "recovery needs anchors");
+    assert_eq!(anchors[0].frame, 0, "the first frame is an anchor");
+    assert_eq!(
+        anchors[anchors.len() - 1].frame,
+        frames - 1,
+        "the last frame is an anchor"
+    );
+    for w in anchors.windows(2) {
+        let mut seg = Segment::new(rig, &w[0], &w[1], mode);
+        for t in w[0].frame + 1..w[1].frame {
+            seg.frame_into(t, &mut out[t * n..(t + 1) * n]);
+        }
+    }
+    // Anchors themselves exactly as their pose says.
+    for a in anchors {
+        rig.reconstruct_into(&a.pose, &mut out[a.frame * n..(a.frame + 1) * n]);
+    }
+    out
+}

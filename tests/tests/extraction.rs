@@ -1,0 +1,311 @@
+//! Key frames and recovery (SPEC §3, §7–§10) on every real fixture and on
+//! hand-built motions whose answers are known.
+
+use mokey_core::extract::{self, Algorithm, FrameKind, Params, Selection};
+use mokey_core::keyfile::KeyFile;
+use mokey_core::measure::measure;
+use mokey_core::pipeline::{self, Request, Target};
+use mokey_core::pose::Poses;
+use mokey_core::recover::Recovery;
+use mokey_tests::{motions, poses, trc_fixtures};
+
+const MODES: [Recovery; 2] = [Recovery::Linear, Recovery::Slerp];
+
+fn recover_selection(p: &Poses, s: &Selection, mode: Recovery) -> mokey_core::measure::Measures {
+    let file = KeyFile::new(p, s, 1, 0.0, "mm", "test", mode, "");
+    measure(p, &file.recover(), s.keyframe_count(), s.reference_count())
+}
+
+#[test]
+fn every_frame_a_key_frame_recovers_exactly() {
+    for name in trc_fixtures() {
+        let (_, p) = poses(&name);
+        let all: Vec<usize> = (0..p.frame_count()).collect();
+        let s = Selection::from_keyframes(p.frame_count(), &all);
+        for mode in MODES {
+            let m = recover_selection(&p, &s, mode);
+            assert!(
+                m.max_error_mm < 1e-6,
+                "{name} {mode:?}: max error {} mm at frame {}",
+                m.max_error_mm,
+                m.max_error_frame
+            );
+        }
+    }
+}
+
+/// Fixtures small enough for the optimum in a debug test run, and the
+/// rates tried on them.
+const SMALL: [&str; 6] = [
+    "opensim-core/walk_free_01.trc",
+    "opensim-core/init100.trc",
+    "opensim-core/hist_walk1.trc",
+    "pose2sim/S00_P00_T01_BalancingTrial_0-100.trc",
+    "opensim-core/std_walking2_markers.trc",
+    "trc-data-reader/test_file_03.trc",
+];
+
+fn total(p: &Poses, s: &Selection, mode: Recovery) -> f64 {
+    recover_selection(p, s, mode).total_error_mm
+}
+
+#[test]
+fn the_optimum_is_never_beaten_at_its_count() {
+    for name in SMALL {
+        let (_, p) = poses(name);
+        let n = p.frame_count();
+        for mode in MODES {
+            for rate in [0.05, 0.1] {
+                let count = Target::Rate(rate).count(n).unwrap();
+                let best = total(&p, &extract::optimal(&p, mode, count), mode);
+                let mut rivals = vec![
+                    ("uniform", extract::uniform(n, count)),
+                    ("simplify", extract::simplify(&p, mode, Some(count), None)),
+                ];
+                for a in [Algorithm::Cluster1, Algorithm::Cluster2] {
+                    rivals.push((
+                        a.as_str(),
+                        extract::cluster_to_count(&p, a, &Params::default(), count).1,
+                    ));
+                }
+                for (rival, s) in rivals {
+                    let k = s.keyframe_count();
+                    let opt = if k == count {
+                        best
+                    } else {
+                        total(&p, &extract::optimal(&p, mode, k), mode)
+                    };
+                    let theirs = total(&p, &s, mode);
+                    assert!(
+                        opt <= theirs * (1.0 + 1e-9) + 1e-9,
+                        "{name} {mode:?} {rate}: optimal {opt} > {rival} {theirs} at {k} key frames"
+                    );
+                }
+                // Reference frames are anchors too: Cluster 3 and 4 are
+                // compared with the optimum over as many anchors.
+                for a in [Algorithm::Cluster3, Algorithm::Cluster4] {
+                    let s = extract::cluster_to_count(&p, a, &Params::default(), count).1;
+                    let anchors = s.keyframe_count() + s.reference_count();
+                    let opt = total(&p, &extract::optimal(&p, mode, anchors), mode);
+                    let theirs = total(&p, &s, mode);
+                    assert!(
+                        opt <= theirs * (1.0 + 1e-9) + 1e-9,
+                        "{name} {mode:?} {rate}: optimal {opt} > {} {theirs} at {anchors} anchors",
+                        a.as_str()
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn the_segment_bound_does_not_change_the_optimum_on_the_fixtures() {
+    for name in SMALL {
+        let (_, p) = poses(name);
+        let n = p.frame_count();
+        let mode = Recovery::Linear;
+        let unbounded = extract::SegmentCosts::new(&p, mode, n);
+        for rate in [0.02, 0.05, 0.1, 0.2] {
+            let count = Target::Rate(rate).count(n).unwrap();
+            let bounded = extract::SegmentCosts::new(&p, mode, extract::default_bound(n, count));
+            let (_, a) = bounded.optimal(count);
+            let (_, b) = unbounded.optimal(count);
+            assert!(
+                (a - b).abs() <= 1e-9 * b.max(1.0),
+                "{name} {rate}: bound {} gives {a}, no bound {b}",
+                bounded.bound()
+            );
+        }
+    }
+}
+
+#[test]
+fn the_optimum_never_gets_worse_with_more_key_frames() {
+    for name in SMALL {
+        let (_, p) = poses(name);
+        let n = p.frame_count();
+        for mode in MODES {
+            let table = extract::SegmentCosts::new(&p, mode, n);
+            let mut last = f64::INFINITY;
+            for rate in [0.02, 0.05, 0.1, 0.2, 0.5] {
+                let count = Target::Rate(rate).count(n).unwrap();
+                let (_, t) = table.optimal(count);
+                assert!(
+                    t <= last * (1.0 + 1e-12) + 1e-12,
+                    "{name} {mode:?}: {t} after {last} at rate {rate}"
+                );
+                last = t;
+            }
+        }
+    }
+}
+
+#[test]
+fn the_threshold_search_lands_within_one_frame_where_reachable() {
+    for name in SMALL {
+        let (_, p) = poses(name);
+        let n = p.frame_count();
+        for a in [
+            Algorithm::Cluster1,
+            Algorithm::Cluster2,
+            Algorithm::Cluster3,
+            Algorithm::Cluster4,
+        ] {
+            for rate in [0.05, 0.1, 0.2] {
+                let target = Target::Rate(rate).count(n).unwrap();
+                let (theta, s) = extract::cluster_to_count(&p, a, &Params::default(), target);
+                let got = s.keyframe_count();
+                if got.abs_diff(target) <= 1 {
+                    continue;
+                }
+                // Not within one: then no θ on a fine grid does better.
+                let best = (0..=1800)
+                    .map(|k| {
+                        let params = Params {
+                            threshold_deg: f64::from(k) * 0.1,
+                            ..Params::default()
+                        };
+                        extract::cluster(&p, a, &params)
+                            .keyframe_count()
+                            .abs_diff(target)
+                    })
+                    .min()
+                    .unwrap();
+                assert!(
+                    best >= got.abs_diff(target),
+                    "{name} {a:?} {rate}: θ {theta} gives {got} for {target}, a grid θ is {best} away"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn a_repeated_cycle_collapses_keeps_or_references() {
+    let m = motions::repeated_cycle(5, 3);
+    let s = motions::chain();
+    let p = Poses::from_markers(&m, &s);
+    let params = Params {
+        threshold_deg: 10.0,
+        ..Params::default()
+    };
+    let n = m.frame_count();
+    // Cluster 1: one key frame per distinct pose, plus the last frame.
+    let c1 = extract::cluster(&p, Algorithm::Cluster1, &params);
+    assert_eq!(c1.keyframes(), vec![0, 5, 10, n - 1]);
+    assert_eq!(c1.reference_count(), 0);
+    // Cluster 2: one key frame per change of pose.
+    let c2 = extract::cluster(&p, Algorithm::Cluster2, &params);
+    let changes: Vec<usize> = (0..9).map(|k| 5 * k).chain([n - 1]).collect();
+    assert_eq!(c2.keyframes(), changes);
+    // Cluster 3: the first cycle's key frames; repeats of the earlier
+    // poses are reference frames, and those of the latest cluster's pose
+    // (60°) simply join it (fig. 17: only an earlier cluster is memorised).
+    let c3 = extract::cluster(&p, Algorithm::Cluster3, &params);
+    assert_eq!(c3.keyframes(), vec![0, 5, 10, n - 1]);
+    for f in 15..n - 1 {
+        let latest_pose = f % 15 >= 10;
+        match c3.kinds[f] {
+            FrameKind::Reference { cluster } => {
+                assert!(!latest_pose && cluster == (f % 15) / 5, "frame {f}")
+            }
+            FrameKind::Interpolated => assert!(latest_pose, "frame {f} should be a reference"),
+            FrameKind::Key { .. } => panic!("frame {f} is a key frame"),
+        }
+    }
+    // The references make its recovery far better than Cluster 1's.
+    for mode in MODES {
+        let e1 = recover_selection(&p, &c1, mode).mean_error_mm;
+        let e3 = recover_selection(&p, &c3, mode).mean_error_mm;
+        assert!(
+            e3 < 0.75 * e1 && e1 > 10.0,
+            "{mode:?}: cluster3 {e3} mm, cluster1 {e1} mm"
+        );
+    }
+}
+
+#[test]
+fn cluster4_keeps_the_corner_where_cluster3_does_not() {
+    let leg = 40;
+    let m = motions::corner(leg);
+    let p = Poses::from_markers(&m, &motions::chain());
+    let params = Params {
+        threshold_deg: 10.0,
+        smoothing_hz: None,
+        ..Params::default()
+    };
+    let anchors = |s: &Selection| -> Vec<usize> {
+        (0..s.kinds.len())
+            .filter(|&f| !matches!(s.kinds[f], FrameKind::Interpolated))
+            .collect()
+    };
+    let c3 = extract::cluster(&p, Algorithm::Cluster3, &params);
+    let c4 = extract::cluster(&p, Algorithm::Cluster4, &params);
+    assert_eq!(
+        anchors(&c3),
+        vec![0, 2 * leg],
+        "the pose never changes: Cluster 3 keeps only the ends"
+    );
+    assert!(
+        anchors(&c4).iter().any(|f| f.abs_diff(leg) <= 1),
+        "Cluster 4 anchors {:?} miss the corner at {leg}",
+        anchors(&c4)
+    );
+    for mode in MODES {
+        let e3 = recover_selection(&p, &c3, mode).mean_error_mm;
+        let e4 = recover_selection(&p, &c4, mode).mean_error_mm;
+        assert!(
+            e4 < 0.1 * e3,
+            "{mode:?}: cluster4 {e4} mm vs cluster3 {e3} mm"
+        );
+    }
+}
+
+#[test]
+fn the_key_frame_file_recovers_bit_for_bit() {
+    for name in SMALL {
+        let (loaded, p) = poses(name);
+        for algorithm in [Algorithm::Cluster3, Algorithm::Cluster4, Algorithm::Optimal] {
+            for recovery in MODES {
+                let request = Request {
+                    algorithm,
+                    target: Target::Rate(0.1),
+                    params: Params::default(),
+                    recovery,
+                };
+                let o = pipeline::run(&p, &loaded.motion, &request).unwrap();
+                let bytes = o.keyfile.to_bytes();
+                assert_eq!(bytes.len(), o.payload_bytes);
+                let back = KeyFile::from_bytes(&bytes).unwrap();
+                assert_eq!(back, o.keyfile, "{name} {algorithm:?}");
+                let again = back.recover();
+                assert_eq!(again.len(), o.recovered.len());
+                for (a, b) in again.iter().zip(&o.recovered) {
+                    assert_eq!(
+                        a.to_array().map(f64::to_bits),
+                        b.to_array().map(f64::to_bits),
+                        "{name} {algorithm:?} {recovery:?}"
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn a_broken_key_frame_file_is_an_error_not_a_panic() {
+    let (loaded, p) = poses("opensim-core/walk_free_01.trc");
+    let o = pipeline::run(&p, &loaded.motion, &Request::default()).unwrap();
+    let bytes = o.keyfile.to_bytes();
+    assert!(
+        KeyFile::from_bytes(b"MOKEYKF2....")
+            .unwrap_err()
+            .message
+            .contains("version")
+    );
+    assert!(KeyFile::from_bytes(b"hello").is_err());
+    for cut in [9, bytes.len() / 2, bytes.len() - 1] {
+        assert!(KeyFile::from_bytes(&bytes[..cut]).is_err(), "cut at {cut}");
+    }
+}
