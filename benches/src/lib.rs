@@ -11,8 +11,17 @@ use mokey_core::trc::{self, ReadOptions};
 /// If the fixture does not read: the benchmark cannot run without it.
 #[must_use]
 pub fn tiled_motion(fixture: &str, min_frames: usize) -> Motion {
+    tiled_motion_with(fixture, min_frames, ReadOptions::default())
+}
+
+/// [`tiled_motion`] with read options (zeros as gaps, say).
+///
+/// # Panics
+/// If the fixture does not read.
+#[must_use]
+pub fn tiled_motion_with(fixture: &str, min_frames: usize, options: ReadOptions) -> Motion {
     let bytes = mokey_tests::fixture(fixture);
-    let m = trc::read(&bytes, &ReadOptions::default())
+    let m = trc::read(&bytes, &options)
         .unwrap_or_else(|e| panic!("{fixture}: {e}"))
         .motion;
     let copies = min_frames.div_ceil(m.frame_count().max(1));

@@ -173,3 +173,180 @@ fn usage_errors_exit_2() {
     let out = mokey(&["info"]);
     assert_eq!(out.status.code(), Some(2));
 }
+
+#[test]
+fn extract_json_has_the_contract_fields_and_writes_a_key_frame_file() {
+    let keys = scratch("walk.keys");
+    let recovered = scratch("walk_recovered.trc");
+    let out = mokey(&[
+        "extract",
+        &fixture_path("opensim-core/walk_free_01.trc"),
+        "--algorithm",
+        "cluster3",
+        "--rate",
+        "0.1",
+        "--recovery",
+        "slerp",
+        "-o",
+        keys.to_str().unwrap(),
+        "--recovered-trc",
+        recovered.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let keys_in_order: Vec<&str> = v
+        .as_object()
+        .unwrap()
+        .keys()
+        .map(String::as_str)
+        .take(8)
+        .collect();
+    assert_eq!(
+        keys_in_order,
+        [
+            "frames",
+            "keyframes",
+            "reference_frames",
+            "keyframe_rate",
+            "mean_error_mm",
+            "max_error_mm",
+            "payload_bytes",
+            "elapsed_ms"
+        ]
+    );
+    assert_eq!(v["frames"], 73);
+    let kf: Vec<u64> = v["keyframes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|k| k.as_u64().unwrap())
+        .collect();
+    assert_eq!(kf.first(), Some(&0));
+    assert_eq!(kf.last(), Some(&72));
+    assert!(kf.len().abs_diff(7) <= 1, "{kf:?}");
+    assert!(v["mean_error_mm"].as_f64().unwrap() > 0.0);
+    assert!(v["max_error_mm"].as_f64().unwrap() >= v["mean_error_mm"].as_f64().unwrap());
+    assert_eq!(
+        v["payload_bytes"].as_u64().unwrap(),
+        std::fs::metadata(&keys).unwrap().len()
+    );
+
+    // Recovery from the file alone gives the same TRC as extract wrote.
+    let again = scratch("walk_again.trc");
+    let out = mokey(&[
+        "recover",
+        keys.to_str().unwrap(),
+        "-o",
+        again.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let a = mokey_core::trc::read(&std::fs::read(&recovered).unwrap(), &Default::default())
+        .unwrap()
+        .motion;
+    let b = mokey_core::trc::read(&std::fs::read(&again).unwrap(), &Default::default())
+        .unwrap()
+        .motion;
+    assert_eq!(a.positions(), b.positions());
+    assert_eq!(a.frame_numbers, b.frame_numbers);
+    assert_eq!(a.marker_names, b.marker_names);
+}
+
+#[test]
+fn extract_defaults_and_bad_knobs() {
+    let out = mokey(&[
+        "extract",
+        &fixture_path("opensim-core/init100.trc"),
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(
+        v["algorithm"],
+        mokey_core::pipeline::DEFAULT_ALGORITHM.as_str()
+    );
+    let out = mokey(&[
+        "extract",
+        &fixture_path("opensim-core/init100.trc"),
+        "--algorithm",
+        "kmeans",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--algorithm"));
+    let out = mokey(&[
+        "extract",
+        &fixture_path("opensim-core/init100.trc"),
+        "--algorithm",
+        "uniform",
+        "--threshold",
+        "5",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    let bad = scratch("bad.keys");
+    std::fs::write(&bad, b"MOKEYKF1 not deflate").unwrap();
+    let out = mokey(&[
+        "recover",
+        bad.to_str().unwrap(),
+        "-o",
+        scratch("x.trc").to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("bad.keys: byte 8"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+#[test]
+fn sweep_writes_csv_and_svg_with_a_line_per_algorithm() {
+    let csv = scratch("sweep.csv");
+    let svg = scratch("sweep.svg");
+    let out = mokey(&[
+        "sweep",
+        &fixture_path("opensim-core/init100.trc"),
+        "--algorithms",
+        "cluster3,uniform,optimal",
+        "--rates",
+        "0.05,0.1,0.2",
+        "--csv",
+        csv.to_str().unwrap(),
+        "--svg",
+        svg.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let table = std::fs::read_to_string(&csv).unwrap();
+    let lines: Vec<&str> = table.lines().collect();
+    assert!(lines[0].starts_with("algorithm,recovery,target_rate,keyframes"));
+    assert_eq!(lines.len(), 1 + 3 * 3);
+    let picture = std::fs::read_to_string(&svg).unwrap();
+    assert!(picture.starts_with("<svg"));
+    assert_eq!(picture.matches("<polyline").count(), 3);
+    // Optimal is never above uniform at the same count.
+    let mean = |alg: &str, rate: &str| -> f64 {
+        let row = lines
+            .iter()
+            .find(|l| l.starts_with(&format!("{alg},linear,{rate},")))
+            .unwrap();
+        row.split(',').nth(6).unwrap().parse().unwrap()
+    };
+    for rate in ["0.05", "0.1", "0.2"] {
+        assert!(mean("optimal", rate) <= mean("uniform", rate) + 1e-9);
+    }
+}

@@ -200,7 +200,7 @@ impl Default for Params {
             torsion_weight: 3.0,
             centre: CentreUpdate::Mean,
             level_weights: Vec::new(),
-            smoothing_hz: Some(6.0),
+            smoothing_hz: Some(2.0),
             guards: Guards::default(),
         }
     }
@@ -273,19 +273,55 @@ fn cluster_with(
     let theta = params.threshold_deg;
     let mut kinds = Vec::with_capacity(frames);
     let mut clusters: Vec<ClusterState> = Vec::new();
-    let open = |clusters: &mut Vec<ClusterState>, f: usize| {
+    // Triangle-inequality pruning (d is a weighted mean of metrics, so a
+    // metric when every bone counts): the pose that opened the latest
+    // cluster is a fixed pivot P, and d(x, c) ≥ |d(x, P) − d(P, c)|, with
+    // d(P, c) kept for every centre c.
+    let full_total: f64 = alpha.iter().sum();
+    let full = |a: &[DQuat], b: &[DQuat]| -> f64 {
+        if full_total <= 0.0 {
+            return 0.0;
+        }
+        let mut d = 0.0;
+        for i in 0..n {
+            if alpha[i] > 0.0 {
+                d += alpha[i] * quat::distance_deg(a[i], b[i]);
+            }
+        }
+        d / full_total
+    };
+    // Any fixed pose serves as the pivot; one near the current pose prunes
+    // best. It moves to a newly opened cluster every √K openings, so keeping
+    // d(P, c) costs O(K^1.5) distances in all, not O(K²).
+    let mut pivot: Vec<DQuat> = Vec::new();
+    let mut to_pivot: Vec<f64> = Vec::new();
+    let mut since_pivot = usize::MAX;
+    let mut open = |clusters: &mut Vec<ClusterState>,
+                    pivot: &mut Vec<DQuat>,
+                    to_pivot: &mut Vec<f64>,
+                    f: usize| {
         let r = poses.rotations(f).to_vec();
         clusters.push(ClusterState {
             sums: r.clone(),
-            rotations: r,
+            rotations: r.clone(),
             length_sums: poses.lengths(f).to_vec(),
             members: 1,
         });
-        clusters.len() - 1
+        let k = clusters.len();
+        if since_pivot >= 8usize.max(k.isqrt()) {
+            *pivot = r;
+            to_pivot.clear();
+            to_pivot.extend(clusters.iter().map(|c| full(pivot, &c.rotations)));
+            since_pivot = 0;
+        } else {
+            to_pivot.push(full(pivot, &clusters[k - 1].rotations));
+            since_pivot += 1;
+        }
+        k - 1
     };
     for f in 0..frames {
         if f == 0 || f + 1 == frames {
-            let c = open(&mut clusters, f);
+            let c = open(&mut clusters, &mut pivot, &mut to_pivot, f);
             kinds.push(FrameKind::Key { cluster: Some(c) });
             continue;
         }
@@ -315,13 +351,34 @@ fn cluster_with(
         // The nearest centre; ties go to the latest. Partial sums stop as
         // soon as they pass the best so far.
         let (mut j, mut dj) = (latest, d_latest);
-        for (k, c) in clusters.iter().enumerate().take(latest) {
+        let all_valid = (total - full_total).abs() <= 1e-12 * full_total.max(1.0);
+        let to_p = if all_valid {
+            full(rotations, &pivot)
+        } else {
+            0.0
+        };
+        // Cluster 2 only asks whether some earlier centre is nearer than the
+        // latest, and only when the latest is within θ: the first one found
+        // settles it.
+        let first_nearer_only = algorithm == Algorithm::Cluster2;
+        let skip_search = first_nearer_only && d_latest >= theta;
+        for (k, c) in clusters
+            .iter()
+            .enumerate()
+            .take(if skip_search { 0 } else { latest })
+        {
+            if all_valid && (to_p - to_pivot[k]).abs() >= dj - TIE_DEG {
+                continue;
+            }
             let d = distance(c, dj - TIE_DEG);
             // Nearer by more than rounding: identical poses averaged into a
             // centre differ in the last bits, and must still tie.
             if d < dj - TIE_DEG {
                 j = k;
                 dj = d;
+                if first_nearer_only {
+                    break;
+                }
             }
         }
         let join = match algorithm {
@@ -355,10 +412,11 @@ fn cluster_with(
         match join {
             Some((c, kind)) => {
                 update(&mut clusters[c], rotations, poses.lengths(f), params.centre);
+                to_pivot[c] = full(&pivot, &clusters[c].rotations);
                 kinds.push(kind);
             }
             None => {
-                let c = open(&mut clusters, f);
+                let c = open(&mut clusters, &mut pivot, &mut to_pivot, f);
                 kinds.push(FrameKind::Key { cluster: Some(c) });
             }
         }
@@ -626,16 +684,21 @@ impl SegmentCosts {
         let frames = poses.frame_count();
         let bound = bound.clamp(1, frames.saturating_sub(1).max(1));
         let mut costs = vec![f64::INFINITY; frames * bound];
-        let mut scratch = Vec::new();
-        for a in 0..frames {
-            for k in 1..=bound {
-                let b = a + k;
-                if b >= frames {
-                    break;
+        match mode {
+            Recovery::Linear => linear_costs(poses, bound, &mut costs),
+            Recovery::Slerp => {
+                let mut scratch = Vec::new();
+                for a in 0..frames {
+                    for k in 1..=bound {
+                        let b = a + k;
+                        if b >= frames {
+                            break;
+                        }
+                        let mut total = 0.0;
+                        segment_errors(poses, a, b, mode, &mut scratch, |_, e| total += e);
+                        costs[a * bound + k - 1] = total;
+                    }
                 }
-                let mut total = 0.0;
-                segment_errors(poses, a, b, mode, &mut scratch, |_, e| total += e);
-                costs[a * bound + k - 1] = total;
             }
         }
         Self {
@@ -709,6 +772,61 @@ impl SegmentCosts {
         keys.reverse();
         keys.dedup();
         (keys, total)
+    }
+}
+
+/// The linear-recovery cost table: every frame's anchor positions are
+/// reconstructed once, and the error of frame t between key frames a and b
+/// is summed straight from them, with no per-segment set-up.
+fn linear_costs(poses: &Poses, bound: usize, costs: &mut [f64]) {
+    let frames = poses.frame_count();
+    let n = poses.node_count();
+    let mut anchor = vec![DVec3::ZERO; frames * n];
+    for f in 0..frames {
+        poses.reconstruct_into(&poses.pose(f), &mut anchor[f * n..(f + 1) * n]);
+    }
+    // The file's samples, packed per frame with their marker index.
+    let mut present: Vec<(u32, DVec3)> = Vec::new();
+    let mut starts = Vec::with_capacity(frames + 1);
+    for f in 0..frames {
+        starts.push(present.len());
+        for (m, o) in poses.original(f).iter().enumerate() {
+            if crate::motion::is_present(*o) {
+                present.push((m as u32, *o));
+            }
+        }
+    }
+    starts.push(present.len());
+    let mm = poses.mm_per_unit();
+    let mut delta = vec![DVec3::ZERO; n];
+    for a in 0..frames {
+        let xa = &anchor[a * n..(a + 1) * n];
+        for k in 1..=bound {
+            let b = a + k;
+            if b >= frames {
+                break;
+            }
+            let xb = &anchor[b * n..(b + 1) * n];
+            for m in 0..n {
+                delta[m] = xb[m] - xa[m];
+            }
+            let mut total = 0.0;
+            let inv = 1.0 / k as f64;
+            for t in a + 1..b {
+                let samples = &present[starts[t]..starts[t + 1]];
+                if samples.is_empty() {
+                    continue;
+                }
+                let u = (t - a) as f64 * inv;
+                let mut sum = 0.0;
+                for &(m, o) in samples {
+                    let m = m as usize;
+                    sum += (o - (xa[m] + u * delta[m])).length();
+                }
+                total += sum / samples.len() as f64 * mm;
+            }
+            costs[a * bound + k - 1] = total;
+        }
     }
 }
 

@@ -256,7 +256,7 @@ impl KeyFile {
             }
         }
         let mut out = MAGIC.to_vec();
-        out.extend_from_slice(&miniz_oxide::deflate::compress_to_vec(&w.0, 9));
+        out.extend_from_slice(&miniz_oxide::deflate::compress_to_vec(&w.0, 1));
         out
     }
 

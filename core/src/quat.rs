@@ -135,17 +135,24 @@ pub fn swing(from: DVec3, to: DVec3) -> DQuat {
     let (Some(a), Some(b)) = (from.try_normalize(), to.try_normalize()) else {
         return DQuat::IDENTITY;
     };
-    let axis = a.cross(b);
-    let sin = axis.length();
     let cos = a.dot(b);
-    let angle = sin.atan2(cos);
-    if sin < 1e-12 {
-        if cos > 0.0 {
-            return DQuat::IDENTITY;
+    if cos < -1.0 + 1e-6 {
+        // (Nearly) opposite: the half-way vector is ill-conditioned. The
+        // rotation about a × b by atan2(|a × b|, a · b) — or, exactly
+        // opposite, a half turn about any axis perpendicular to `from`.
+        let axis = a.cross(b);
+        let sin = axis.length();
+        if sin < 1e-12 {
+            return DQuat::from_axis_angle(a.any_orthonormal_vector(), std::f64::consts::PI);
         }
-        return DQuat::from_axis_angle(a.any_orthonormal_vector(), std::f64::consts::PI);
+        return DQuat::from_axis_angle(axis / sin, sin.atan2(cos));
     }
-    DQuat::from_axis_angle(axis / sin, angle)
+    // The same rotation without trigonometry: the quaternion (a × b, 1 + a·b)
+    // has angle atan2(|a × b|, a · b) about a × b once normalised (its half
+    // angle's tangent is |a × b| / (1 + a · b)). Parallel gives the identity.
+    let axis = a.cross(b);
+    let q = DQuat::from_xyzw(axis.x, axis.y, axis.z, 1.0 + cos);
+    normalize_or(q, DQuat::IDENTITY)
 }
 
 #[cfg(test)]

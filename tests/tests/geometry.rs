@@ -1,7 +1,10 @@
 //! Root geometry (SPEC §6): the finite differences are exact on the
 //! polynomials their order claims; curvature and torsion of a helix; a
 //! straight line and a still root give 0, never NaN.
-#![expect(clippy::needless_range_loop, reason = "samples are compared by index with the formula")]
+#![expect(
+    clippy::needless_range_loop,
+    reason = "samples are compared by index with the formula"
+)]
 
 use glam::DVec3;
 use mokey_core::geometry::{Guards, curvature_torsion, derivatives, lowpass_zero_lag};

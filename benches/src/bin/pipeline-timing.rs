@@ -1,0 +1,85 @@
+//! The pipeline timed by itself, for running the same code natively and as
+//! wasm (`scripts/bench-wasm.sh` runs it under node's WASI): the real
+//! `test_walking.trc` is compiled in, tiled to 10 478 frames, and each
+//! algorithm's full pipeline (representation, extraction, recovery,
+//! measures) is timed, best of 5, printed as `name ms frames_per_s`.
+
+use std::time::Instant;
+
+use mokey_core::extract::{Algorithm, Params};
+use mokey_core::pipeline::{self, Request, Target};
+use mokey_core::pose::Poses;
+use mokey_core::recover::Recovery;
+use mokey_core::trc::{self, ReadOptions};
+use mokey_core::{Motion, Skeleton};
+
+const FIXTURE: &[u8] = include_bytes!("../../../tests/fixtures/opensim-core/test_walking.trc");
+
+fn main() {
+    let one = trc::read(
+        FIXTURE,
+        &ReadOptions {
+            zeros_are_missing: true,
+        },
+    )
+    .expect("fixture reads")
+    .motion;
+    let copies = 13;
+    let frames = copies * one.frame_count();
+    let mut positions = Vec::new();
+    for _ in 0..copies {
+        positions.extend_from_slice(one.positions());
+    }
+    let motion = Motion::new(
+        one.marker_names.clone(),
+        one.frame_rate_hz,
+        one.units.clone(),
+        (1..=frames as i64).collect(),
+        (0..frames).map(|k| k as f64 / one.frame_rate_hz).collect(),
+        positions,
+    );
+    let (skeleton, _) = Skeleton::infer(&motion);
+    let time = |name: &str, f: &dyn Fn() -> f64| {
+        let mut best = f64::INFINITY;
+        let mut check = 0.0;
+        for _ in 0..5 {
+            let t = Instant::now();
+            check = f();
+            best = best.min(t.elapsed().as_secs_f64());
+        }
+        println!(
+            "{name} {:.2} {:.0} {check:.4}",
+            best * 1e3,
+            frames as f64 / best
+        );
+    };
+    time("parse_trc", &|| {
+        trc::read(FIXTURE, &ReadOptions::default()).map_or(0.0, |f| f.motion.frame_count() as f64)
+    });
+    time("representation", &|| {
+        Poses::from_markers(&motion, &skeleton).frame_count() as f64
+    });
+    for algorithm in [
+        Algorithm::Cluster1,
+        Algorithm::Cluster3,
+        Algorithm::Cluster4,
+        Algorithm::Uniform,
+        Algorithm::Simplify,
+    ] {
+        let target = if algorithm.is_clustering() {
+            Target::Threshold(3.0)
+        } else {
+            Target::Rate(0.05)
+        };
+        let request = Request {
+            algorithm,
+            target,
+            params: Params::default(),
+            recovery: Recovery::Linear,
+        };
+        time(algorithm.as_str(), &|| {
+            let poses = Poses::from_markers(&motion, &skeleton);
+            pipeline::run(&poses, &motion, &request).map_or(f64::NAN, |o| o.measures.mean_error_mm)
+        });
+    }
+}
