@@ -48,3 +48,15 @@ table("Cluster 3: centre update (mean, or learning rate eta)",
 table("Recovery, for each algorithm (mean error at 5 % / 10 %)", [], lambda _: [])
 for algorithm in ("cluster3", "cluster4", "uniform", "simplify", "optimal"):
     table(f"  {algorithm}", ["linear", "slerp"], lambda r, a=algorithm: ["--algorithm", a, "--recovery", r])
+
+# Cluster 4's weights: A (curvature, 1/m) and B (|torsion|, 1/m) against θ in
+# degrees. The SPEC's defaults are the thesis' A = 5, B = 3.
+print("\nCluster 4: curvature weight A, torsion weight B (mean error, mm)")
+print(f"{'A':>6} {'B':>6} {'5%':>9} {'10%':>9}")
+for a in (0, 0.1, 0.5, 1, 5):
+    for b in (0, 0.1, 1, 3):
+        cells = []
+        for rate in ("0.05", "0.1"):
+            errors = [extract(f, "--rate", rate, "--algorithm", "cluster4", "--curvature-weight", str(a), "--torsion-weight", str(b))["mean_error_mm"] for f in FIXTURES]
+            cells.append(statistics.mean(errors))
+        print(f"{a:>6} {b:>6} {cells[0]:9.2f} {cells[1]:9.2f}")

@@ -309,3 +309,43 @@ fn a_broken_key_frame_file_is_an_error_not_a_panic() {
         assert!(KeyFile::from_bytes(&bytes[..cut]).is_err(), "cut at {cut}");
     }
 }
+
+mod keyfile_properties {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn valid_file() -> Vec<u8> {
+        let (loaded, p) = poses("opensim-core/exampleFormat.trc");
+        let request = Request { algorithm: Algorithm::Cluster3, target: Target::Threshold(1.0), ..Request::default() };
+        pipeline::run(&p, &loaded.motion, &request).unwrap().keyfile.to_bytes()
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(256))]
+
+        #[test]
+        fn arbitrary_bytes_never_panic_the_key_frame_reader(bytes in proptest::collection::vec(any::<u8>(), 0..512)) {
+            let mut with_magic = b"MOKEYKF1".to_vec();
+            with_magic.extend_from_slice(&bytes);
+            let _ = KeyFile::from_bytes(&bytes);
+            let _ = KeyFile::from_bytes(&with_magic);
+        }
+
+        #[test]
+        fn edited_bodies_read_or_err_and_recover_without_panicking(edits in proptest::collection::vec((any::<prop::sample::Index>(), any::<u8>()), 1..8)) {
+            // Edit the inflated body, deflate it again: the reader must
+            // check what it is told, not trust it.
+            let file = valid_file();
+            let mut body = miniz_oxide::inflate::decompress_to_vec(&file[8..]).unwrap();
+            for (at, byte) in edits {
+                let i = at.index(body.len());
+                body[i] = byte;
+            }
+            let mut bytes = b"MOKEYKF1".to_vec();
+            bytes.extend_from_slice(&miniz_oxide::deflate::compress_to_vec(&body, 1));
+            if let Ok(k) = KeyFile::from_bytes(&bytes) {
+                let _ = k.recover();
+            }
+        }
+    }
+}
