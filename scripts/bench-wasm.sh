@@ -7,12 +7,19 @@ rustup target add wasm32-wasip1 >/dev/null
 cargo build --release --quiet -p mokey-benches --bin pipeline-timing
 cargo build --release --quiet -p mokey-benches --bin pipeline-timing --target wasm32-wasip1
 native=$(target/release/pipeline-timing)
-wasm=$( (node --no-warnings -e '
+# node 20's experimental WASI can crash on exit; the wasm writes its lines
+# to a file, so nothing is lost with the process.
+out=$(mktemp)
+node --no-warnings -e '
 const fs = require("fs"); const { WASI } = require("node:wasi");
-const wasi = new WASI({ version: "preview1", args: [], env: {} });
+const fd = fs.openSync(process.argv[1], "w");
+const wasi = new WASI({ version: "preview1", args: [], env: {}, stdout: fd });
 const m = new WebAssembly.Module(fs.readFileSync("target/wasm32-wasip1/release/pipeline-timing.wasm"));
 const i = new WebAssembly.Instance(m, wasi.getImportObject());
-wasi.start(i);' 2>/dev/null || true) ) # node 20's experimental WASI can crash on exit, after the output
+wasi.start(i);
+fs.closeSync(fd);' "$out" 2>/dev/null || true
+wasm=$(cat "$out")
+rm -f "$out"
 printf "%-16s %12s %12s %8s\n" step native_ms wasm_ms ratio
 paste <(echo "$native") <(echo "$wasm") | while read -r name n _ _ _ w _ _; do
   printf "%-16s %12s %12s %8.2f\n" "$name" "$n" "$w" "$(echo "$w / $n" | bc -l)"

@@ -326,7 +326,10 @@ impl KeyFile {
         // A recovery holds frames × nodes positions: refuse what no capture
         // is (and what would exhaust memory) before allocating it.
         if frames.saturating_mul(nodes.max(1)) > 1 << 31 {
-            return Err(err(0, format!("{frames} frames × {nodes} nodes is more than a key-frame file can hold")));
+            return Err(err(
+                0,
+                format!("{frames} frames × {nodes} nodes is more than a key-frame file can hold"),
+            ));
         }
         let skeleton = Skeleton::from_parents(names, parents, SkeletonSource::File)
             .map_err(|e| err(r.pos, format!("the tree is not valid: {e}")))?;

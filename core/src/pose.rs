@@ -138,7 +138,7 @@ impl Poses {
                 let l = b.length();
                 lengths[f * n + node] = l;
                 rotations[f * n + node] = if l > MIN_BONE {
-                    canonical(quat::swing(reference[node], b))
+                    canonical(quat::swing_unit(reference[node], b / l))
                 } else if f > 0 {
                     rotations[(f - 1) * n + node]
                 } else {
@@ -296,14 +296,15 @@ fn fill_gaps(motion: &Motion, skeleton: &Skeleton) -> Vec<DVec3> {
     let n = motion.marker_count();
     let frames = motion.frame_count();
     let mut out = motion.positions().to_vec();
-    let mut empty = Vec::new();
-    for m in 0..n {
-        let mut last: Option<usize> = None;
-        for f in 0..frames {
+    // Frame-major, so the pass over the motion reads it in memory order; only
+    // the gaps themselves are written across frames.
+    let mut last: Vec<Option<usize>> = vec![None; n];
+    for f in 0..frames {
+        for m in 0..n {
             if !is_present(out[f * n + m]) {
                 continue;
             }
-            match last {
+            match last[m] {
                 None => {
                     for g in 0..f {
                         out[g * n + m] = out[f * n + m];
@@ -318,9 +319,12 @@ fn fill_gaps(motion: &Motion, skeleton: &Skeleton) -> Vec<DVec3> {
                 }
                 Some(_) => {}
             }
-            last = Some(f);
+            last[m] = Some(f);
         }
-        match last {
+    }
+    let mut empty = Vec::new();
+    for m in 0..n {
+        match last[m] {
             Some(l) => {
                 for g in l + 1..frames {
                     out[g * n + m] = out[l * n + m];

@@ -316,8 +316,15 @@ mod keyfile_properties {
 
     fn valid_file() -> Vec<u8> {
         let (loaded, p) = poses("opensim-core/exampleFormat.trc");
-        let request = Request { algorithm: Algorithm::Cluster3, target: Target::Threshold(1.0), ..Request::default() };
-        pipeline::run(&p, &loaded.motion, &request).unwrap().keyfile.to_bytes()
+        let request = Request {
+            algorithm: Algorithm::Cluster3,
+            target: Target::Threshold(1.0),
+            ..Request::default()
+        };
+        pipeline::run(&p, &loaded.motion, &request)
+            .expect("the pipeline runs")
+            .keyfile
+            .to_bytes()
     }
 
     proptest! {
@@ -336,7 +343,7 @@ mod keyfile_properties {
             // Edit the inflated body, deflate it again: the reader must
             // check what it is told, not trust it.
             let file = valid_file();
-            let mut body = miniz_oxide::inflate::decompress_to_vec(&file[8..]).unwrap();
+            let mut body = miniz_oxide::inflate::decompress_to_vec(&file[8..]).expect("a valid file inflates");
             for (at, byte) in edits {
                 let i = at.index(body.len());
                 body[i] = byte;
