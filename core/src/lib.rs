@@ -4,6 +4,7 @@
 //! GPU, so the same code runs in the command line, the desktop app and the
 //! browser. See `README.md` beside this crate for the module map.
 
+pub mod bvh;
 pub mod extract;
 pub mod geometry;
 pub mod keyfile;

@@ -11,6 +11,7 @@ use crate::trc;
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Format {
     Trc,
+    Bvh,
 }
 
 impl Format {
@@ -20,6 +21,7 @@ impl Format {
         let ext = name.rsplit_once('.')?.1.to_ascii_lowercase();
         match ext.as_str() {
             "trc" => Some(Self::Trc),
+            "bvh" => Some(Self::Bvh),
             _ => None,
         }
     }
@@ -29,15 +31,24 @@ impl Format {
     pub fn sniff(bytes: &[u8]) -> Option<Self> {
         let head = &bytes[..bytes.len().min(64)];
         let head = head.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(head);
-        head.get(..12)
-            .is_some_and(|h| h.eq_ignore_ascii_case(b"PathFileType"))
-            .then_some(Self::Trc)
+        let starts = |word: &[u8]| {
+            head.get(..word.len())
+                .is_some_and(|h| h.eq_ignore_ascii_case(word))
+        };
+        if starts(b"PathFileType") {
+            Some(Self::Trc)
+        } else if starts(b"HIERARCHY") {
+            Some(Self::Bvh)
+        } else {
+            None
+        }
     }
 
     #[must_use]
     pub fn as_str(self) -> &'static str {
         match self {
             Self::Trc => "trc",
+            Self::Bvh => "bvh",
         }
     }
 }
@@ -57,7 +68,7 @@ pub enum LoadError {
     Skeleton(#[from] SkeletonError),
     #[error("{sidecar}: {error}")]
     Sidecar { sidecar: String, error: ParseError },
-    #[error("not a format Mokey reads (expected a .trc file); the file starts {start:?}")]
+    #[error("not a format Mokey reads (expected a .trc or .bvh file); the file starts {start:?}")]
     UnknownFormat { start: String },
     #[error("the file names no markers")]
     NoMarkers,
@@ -103,6 +114,16 @@ pub fn load(
         })?;
     match format {
         Format::Trc => from_trc(trc::read(bytes, &options.trc)?, sidecar),
+        Format::Bvh => {
+            let file = crate::bvh::read(bytes)?;
+            let skeleton = file.skeleton()?;
+            Ok(Loaded {
+                format,
+                motion: file.to_motion(),
+                skeleton,
+                warnings: file.warnings,
+            })
+        }
     }
 }
 

@@ -85,3 +85,30 @@ prop_compose! {
         Motion::new(names, rate, Units::new(units), frame_numbers, times, positions)
     }
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(256))]
+
+    #[test]
+    fn arbitrary_and_edited_bvh_never_panic(
+        bytes in proptest::collection::vec(any::<u8>(), 0..2048),
+        edits in proptest::collection::vec((any::<prop::sample::Index>(), 0u8..3, any::<u8>()), 1..10),
+    ) {
+        let _ = mokey_core::bvh::read(&bytes);
+        let mut real = fixture("pybvh/cmu_12_01_walk.bvh");
+        real.truncate(12_000);
+        for (at, op, byte) in edits {
+            if real.is_empty() { break; }
+            let i = at.index(real.len());
+            match op {
+                0 => real[i] = byte,
+                1 => { real.remove(i); }
+                _ => real.insert(i, byte),
+            }
+        }
+        if let Ok(f) = mokey_core::bvh::read(&real) {
+            let _ = f.to_motion();
+            let _ = f.skeleton();
+        }
+    }
+}
