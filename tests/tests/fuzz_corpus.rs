@@ -40,3 +40,23 @@ fn the_fuzz_corpus_reads_or_errs_and_round_trips() {
     assert!(count >= 100, "only {count} corpus files");
     assert!(read_ok >= 10, "only {read_ok} corpus files read as TRC");
 }
+
+#[test]
+fn the_bvh_fuzz_corpus_reads_or_errs() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../fuzz/corpus/bvh");
+    let mut count = 0;
+    for entry in std::fs::read_dir(&dir)
+        .expect("fuzz/corpus/bvh exists")
+        .flatten()
+    {
+        let bytes = std::fs::read(entry.path()).expect("corpus file reads");
+        count += 1;
+        if let Ok(file) = mokey_core::bvh::read(&bytes) {
+            let motion = file.to_motion();
+            if let Ok(skeleton) = file.skeleton() {
+                let _ = mokey_core::pose::Poses::from_markers(&motion, &skeleton);
+            }
+        }
+    }
+    assert!(count >= 3, "only {count} corpus files");
+}

@@ -22,15 +22,7 @@ proptest! {
     ) {
         let name = ["opensim-core/exampleFormat.trc", "trc-data-reader/test_file_05.trc", "opensim-core/dataWithNaNsOfDifferentCases.trc"][which];
         let mut bytes = fixture(name);
-        for (at, op, byte) in edits {
-            if bytes.is_empty() { break; }
-            let i = at.index(bytes.len());
-            match op {
-                0 => bytes[i] = byte,
-                1 => { bytes.remove(i); }
-                _ => bytes.insert(i, byte),
-            }
-        }
+        apply(&mut bytes, &edits);
         if let Ok(file) = trc::read(&bytes, &ReadOptions::default()) {
             let _ = mokey_core::Skeleton::infer(&file.motion);
         }
@@ -97,18 +89,27 @@ proptest! {
         let _ = mokey_core::bvh::read(&bytes);
         let mut real = fixture("pybvh/cmu_12_01_walk.bvh");
         real.truncate(12_000);
-        for (at, op, byte) in edits {
-            if real.is_empty() { break; }
-            let i = at.index(real.len());
-            match op {
-                0 => real[i] = byte,
-                1 => { real.remove(i); }
-                _ => real.insert(i, byte),
-            }
-        }
+        apply(&mut real, &edits);
         if let Ok(f) = mokey_core::bvh::read(&real) {
             let _ = f.to_motion();
             let _ = f.skeleton();
+        }
+    }
+}
+
+/// Byte edits of a real file: 0 replaces, 1 deletes, 2 inserts.
+fn apply(bytes: &mut Vec<u8>, edits: &[(prop::sample::Index, u8, u8)]) {
+    for (at, op, byte) in edits {
+        if bytes.is_empty() {
+            break;
+        }
+        let i = at.index(bytes.len());
+        match op {
+            0 => bytes[i] = *byte,
+            1 => {
+                bytes.remove(i);
+            }
+            _ => bytes.insert(i, *byte),
         }
     }
 }
