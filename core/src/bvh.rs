@@ -461,3 +461,71 @@ pub fn read(bytes: &[u8]) -> Result<BvhFile, ParseError> {
         warnings,
     })
 }
+
+/// Writes a BVH file: the hierarchy as read (names, offsets, channels in
+/// their order; End Sites as `End Site`), then every frame's channel values.
+/// Numbers are the shortest text that reads back to the same `f64`, so
+/// `read(write(f))` gives the same nodes and values. Tabs indent, LF ends
+/// lines.
+#[must_use]
+pub fn write(file: &BvhFile) -> String {
+    use std::fmt::Write as _;
+    let mut out = String::from("HIERARCHY\n");
+    let mut children = vec![Vec::new(); file.nodes.len()];
+    let mut roots = Vec::new();
+    for (i, n) in file.nodes.iter().enumerate() {
+        match n.parent {
+            Some(p) => children[p].push(i),
+            None => roots.push(i),
+        }
+    }
+    fn node(out: &mut String, file: &BvhFile, children: &[Vec<usize>], i: usize, depth: usize) {
+        let pad = "\t".repeat(depth);
+        let n = &file.nodes[i];
+        let o = n.offset;
+        if n.end_site {
+            let _ = writeln!(
+                out,
+                "{pad}End Site\n{pad}{{\n{pad}\tOFFSET {} {} {}\n{pad}}}",
+                o.x, o.y, o.z
+            );
+            return;
+        }
+        let kind = if n.parent.is_none() { "ROOT" } else { "JOINT" };
+        let _ = writeln!(
+            out,
+            "{pad}{kind} {}\n{pad}{{\n{pad}\tOFFSET {} {} {}",
+            n.name, o.x, o.y, o.z
+        );
+        if !n.channels.is_empty() {
+            let names: Vec<String> = n
+                .channels
+                .iter()
+                .map(|c| match c {
+                    Channel::Position(a) => format!("{}position", ["X", "Y", "Z"][*a]),
+                    Channel::Rotation(a) => format!("{}rotation", ["X", "Y", "Z"][*a]),
+                })
+                .collect();
+            let _ = writeln!(out, "{pad}\tCHANNELS {} {}", names.len(), names.join(" "));
+        }
+        for &c in &children[i] {
+            node(out, file, children, c, depth + 1);
+        }
+        let _ = writeln!(out, "{pad}}}");
+    }
+    for &r in &roots {
+        node(&mut out, file, &children, r, 0);
+    }
+    let _ = writeln!(
+        out,
+        "MOTION\nFrames: {}\nFrame Time: {}",
+        file.frames, file.frame_time_secs
+    );
+    for f in 0..file.frames {
+        let row = &file.values[f * file.channel_count..(f + 1) * file.channel_count];
+        let line: Vec<String> = row.iter().map(ToString::to_string).collect();
+        out.push_str(&line.join(" "));
+        out.push('\n');
+    }
+    out
+}

@@ -194,3 +194,23 @@ fn bad_bvh_names_the_line() {
     let err = bvh::read(lines.join("\n").as_bytes()).expect_err("a short row is an error");
     assert!(err.to_string().contains("channel values"), "{err}");
 }
+
+#[test]
+fn write_then_read_is_the_identity_on_every_bvh_fixture() {
+    for (name, ..) in FILES {
+        let f = bvh::read(&fixture(name)).unwrap();
+        let text = bvh::write(&f);
+        let back = bvh::read(text.as_bytes())
+            .unwrap_or_else(|e| panic!("{name}: written BVH does not read: {e}"));
+        assert_eq!(back.nodes, f.nodes, "{name}");
+        assert_eq!(back.values, f.values, "{name}");
+        assert_eq!(back.frame_time_secs, f.frame_time_secs, "{name}");
+        assert_eq!(back.frames, f.frames, "{name}");
+        // The same joint positions, to the bit.
+        assert_eq!(
+            back.to_motion().positions(),
+            f.to_motion().positions(),
+            "{name}"
+        );
+    }
+}
