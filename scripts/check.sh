@@ -7,6 +7,12 @@ cd "$(dirname "$0")/.."
 
 step() { printf '\n== %s\n' "$*"; }
 
+# The channel, components and wasm32 target of rust-toolchain.toml, installed
+# if missing (some machines set RUSTUP_AUTO_INSTALL=0, so cargo will not).
+if command -v rustup >/dev/null 2>&1; then
+  rustup toolchain install >/dev/null
+fi
+
 step "cargo fmt --check"
 cargo fmt --all -- --check
 
