@@ -101,50 +101,10 @@ const POW10: [f64; 23] = [
     1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
 ];
 
-/// Plain decimals (`-1089.80`, `0.0745`) by Clinger's fast path: an integer
-/// mantissa below 2⁵³ divided by an exact power of ten is correctly rounded,
-/// so this gives the same `f64` as a full parser. `None` for anything else
-/// (exponents, long mantissas), which goes to the full parser.
-#[inline]
-fn fast_decimal(field: &[u8]) -> Option<f64> {
-    let (negative, digits) = match field.first()? {
-        b'-' => (true, &field[1..]),
-        b'+' => (false, &field[1..]),
-        _ => (false, field),
-    };
-    let mut mantissa: u64 = 0;
-    let mut fraction_digits = 0usize;
-    let mut seen_dot = false;
-    let mut any_digit = false;
-    for &b in digits {
-        if b.is_ascii_digit() {
-            mantissa = mantissa * 10 + u64::from(b - b'0');
-            if mantissa >= 1 << 53 {
-                return None;
-            }
-            any_digit = true;
-            fraction_digits += usize::from(seen_dot);
-        } else if b == b'.' && !seen_dot {
-            seen_dot = true;
-        } else {
-            return None;
-        }
-    }
-    if !any_digit || fraction_digits >= POW10.len() {
-        return None;
-    }
-    #[expect(clippy::cast_precision_loss, reason = "mantissa < 2^53 is exact")]
-    let v = mantissa as f64 / POW10[fraction_digits];
-    Some(if negative { -v } else { v })
-}
-
 #[inline]
 fn parse_value(field: &[u8]) -> Option<Value> {
     if field.is_empty() {
         return Some(Value::Missing);
-    }
-    if let Some(v) = fast_decimal(field) {
-        return Some(Value::Number(v));
     }
     match fast_float2::parse::<f64, _>(field) {
         Ok(v) if v.is_finite() => Some(Value::Number(v)),
@@ -1317,18 +1277,15 @@ fn fast_row(
                 return false; // The row ended before this field.
             }
             let field_start = i;
-            let mut c = at(i);
-            if c == b'\t' {
+            if at(i) == b'\t' {
                 blanks += 1;
                 i += 1;
                 continue;
             }
-            let negative = c == b'-';
+            let negative = at(i) == b'-';
             if negative {
                 i += 1;
-                c = at(i);
             }
-            let _ = c;
             let mut mantissa = 0u64;
             let mut count = 0usize;
             let mut fraction = 0usize;
