@@ -513,7 +513,7 @@ fn extract_command(
         .map_err(|e| InputError(format!("{}: {e}", path.display())))?;
     let elapsed_ms = start.elapsed().as_secs_f64() * 1e3;
     if let Some(out) = output {
-        std::fs::write(out, outcome.keyfile.to_bytes())
+        std::fs::write(out, &outcome.keyfile_bytes)
             .with_context(|| format!("{}: cannot write", out.display()))?;
     }
     if let Some(out) = recovered_trc {

@@ -278,18 +278,8 @@ fn cluster_with(
     // cluster is a fixed pivot P, and d(x, c) ≥ |d(x, P) − d(P, c)|, with
     // d(P, c) kept for every centre c.
     let full_total: f64 = alpha.iter().sum();
-    let full = |a: &[DQuat], b: &[DQuat]| -> f64 {
-        if full_total <= 0.0 {
-            return 0.0;
-        }
-        let mut d = 0.0;
-        for i in 0..n {
-            if alpha[i] > 0.0 {
-                d += alpha[i] * quat::distance_deg(a[i], b[i]);
-            }
-        }
-        d / full_total
-    };
+    let full =
+        |a: &[DQuat], b: &[DQuat]| frame_distance(a, b, &alpha, None, full_total, f64::INFINITY);
     // Any fixed pose serves as the pivot; one near the current pose prunes
     // best. It moves to a newly opened cluster every √K openings, so keeping
     // d(P, c) costs O(K^1.5) distances in all, not O(K²).
@@ -329,22 +319,8 @@ fn cluster_with(
         let valid = poses.valid(f);
         // Weights over the bones this frame really has.
         let total: f64 = (0..n).filter(|&i| valid[i]).map(|i| alpha[i]).sum();
-        let distance = |c: &ClusterState, bound: f64| -> f64 {
-            if total <= 0.0 {
-                return 0.0;
-            }
-            let mut d = 0.0;
-            let limit = bound * total;
-            for i in 0..n {
-                if valid[i] && alpha[i] > 0.0 {
-                    d += alpha[i] * quat::distance_deg(rotations[i], c.rotations[i]);
-                    // Partial sums only grow: stop once past the best so far.
-                    if d >= limit {
-                        return f64::INFINITY;
-                    }
-                }
-            }
-            d / total
+        let distance = |c: &ClusterState, bound: f64| {
+            frame_distance(rotations, &c.rotations, &alpha, Some(valid), total, bound)
         };
         let latest = clusters.len() - 1;
         let d_latest = distance(&clusters[latest], f64::INFINITY);
@@ -429,6 +405,34 @@ fn cluster_with(
         })
         .collect();
     Selection { kinds, centres }
+}
+
+/// d(F1, F2) = Σ α_i · dist(q_i¹, q_i²) / Σ α_i over the bones that count
+/// (`valid`, or all), in degrees (SPEC §5); `total` is that Σ α_i. Partial
+/// sums only grow, so once past `bound` it stops and returns +∞.
+#[inline]
+fn frame_distance(
+    a: &[DQuat],
+    b: &[DQuat],
+    alpha: &[f64],
+    valid: Option<&[bool]>,
+    total: f64,
+    bound: f64,
+) -> f64 {
+    if total <= 0.0 {
+        return 0.0;
+    }
+    let limit = bound * total;
+    let mut d = 0.0;
+    for i in 0..a.len() {
+        if alpha[i] > 0.0 && valid.is_none_or(|v| v[i]) {
+            d += alpha[i] * quat::distance_deg(a[i], b[i]);
+            if d >= limit {
+                return f64::INFINITY;
+            }
+        }
+    }
+    d / total
 }
 
 fn update(c: &mut ClusterState, rotations: &[DQuat], lengths: &[f64], mode: CentreUpdate) {

@@ -79,6 +79,8 @@ pub struct Outcome {
     /// Recovered positions, frame-major, file units.
     pub recovered: Vec<DVec3>,
     pub measures: Measures,
+    /// The key-frame file as written (`payload_bytes` is its length).
+    pub keyfile_bytes: Vec<u8>,
     /// Bytes of the key-frame file.
     pub payload_bytes: usize,
     /// Bytes of the raw positions as f32 (frames × markers × 12).
@@ -141,13 +143,15 @@ pub fn run(poses: &Poses, motion: &Motion, request: &Request) -> Result<Outcome,
         selection.keyframe_count(),
         selection.reference_count(),
     );
-    let payload_bytes = keyfile.to_bytes().len();
+    let keyfile_bytes = keyfile.to_bytes();
+    let payload_bytes = keyfile_bytes.len();
     Ok(Outcome {
         selection,
         threshold_deg: threshold,
         keyfile,
         recovered,
         measures,
+        keyfile_bytes,
         payload_bytes,
         raw_bytes: frames * poses.node_count() * 12,
     })

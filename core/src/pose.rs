@@ -210,22 +210,19 @@ impl Poses {
     /// Rotations of one frame, per node.
     #[must_use]
     pub fn rotations(&self, frame: usize) -> &[DQuat] {
-        let n = self.node_count();
-        &self.rotations[frame * n..(frame + 1) * n]
+        frame_row(&self.rotations, frame, self.node_count())
     }
 
     /// Bone lengths of one frame, per node.
     #[must_use]
     pub fn lengths(&self, frame: usize) -> &[f64] {
-        let n = self.node_count();
-        &self.lengths[frame * n..(frame + 1) * n]
+        frame_row(&self.lengths, frame, self.node_count())
     }
 
     /// Which bone samples of a frame were real (both ends in the file).
     #[must_use]
     pub fn valid(&self, frame: usize) -> &[bool] {
-        let n = self.node_count();
-        &self.valid[frame * n..(frame + 1) * n]
+        frame_row(&self.valid, frame, self.node_count())
     }
 
     /// Unit reference directions, per node (zero for the root).
@@ -247,21 +244,25 @@ impl Poses {
     /// Gap-filled positions of a frame (what a full recovery gives back).
     #[must_use]
     pub fn filled(&self, frame: usize) -> &[DVec3] {
-        let n = self.node_count();
-        &self.filled[frame * n..(frame + 1) * n]
+        frame_row(&self.filled, frame, self.node_count())
     }
 
     /// The file's positions of a frame; missing ones are NaN.
     #[must_use]
     pub fn original(&self, frame: usize) -> &[DVec3] {
-        let n = self.node_count();
-        &self.original[frame * n..(frame + 1) * n]
+        frame_row(&self.original, frame, self.node_count())
     }
 
     /// Positions from a pose, in tree order (SPEC §3), into `out`.
     pub fn reconstruct_into(&self, pose: &Pose, out: &mut [DVec3]) {
         self.rig.reconstruct_into(pose, out);
     }
+}
+
+/// Frame `frame` of frame-major, node-minor data.
+#[inline]
+fn frame_row<T>(data: &[T], frame: usize, nodes: usize) -> &[T] {
+    &data[frame * nodes..(frame + 1) * nodes]
 }
 
 /// `x_root = p`, `x_i = x_π(i) + l_i · q_i b̂_i`, parents first.

@@ -275,9 +275,10 @@ fn the_key_frame_file_recovers_bit_for_bit() {
                     recovery,
                 };
                 let o = pipeline::run(&p, &loaded.motion, &request).unwrap();
-                let bytes = o.keyfile.to_bytes();
+                let bytes = &o.keyfile_bytes;
                 assert_eq!(bytes.len(), o.payload_bytes);
-                let back = KeyFile::from_bytes(&bytes).unwrap();
+                assert_eq!(*bytes, o.keyfile.to_bytes(), "the bytes are the file's");
+                let back = KeyFile::from_bytes(bytes).unwrap();
                 assert_eq!(back, o.keyfile, "{name} {algorithm:?}");
                 let again = back.recover();
                 assert_eq!(again.len(), o.recovered.len());
