@@ -328,23 +328,205 @@ fn load(path: &Path, read: ReadArgs) -> Result<Loaded> {
         |e: mokey_core::LoadError| -> anyhow::Error { InputError(format!("{shown}: {e}")).into() };
     if format == Some(Format::Trc) {
         let mut parser = mokey_core::trc::Parser::new(options.trc, size);
-        let mut filled = first;
-        loop {
-            parser.feed(&chunk[..filled]).map_err(|e| fail(e.into()))?;
-            if filled < chunk.len() {
-                break;
-            }
-            filled = read_full(&mut file, &mut chunk).map_err(cannot)?;
-            if filled == 0 {
-                break;
-            }
+        // The header first, in small pieces, so the threads start as soon
+        // as the data rows do.
+        let mut fed = 0;
+        while fed < first && !parser.in_data() {
+            let end = (fed + (64 << 10)).min(first);
+            parser.feed(&chunk[fed..end]).map_err(|e| fail(e.into()))?;
+            fed = end;
         }
-        let trc = parser.finish().map_err(|e| fail(e.into()))?;
+        let trc = if first == chunk.len() {
+            read_trc_rest(path, &mut file, fed, size, parser, chunk).map_err(|e| match e {
+                RestError::Io(e) => cannot(e).into(),
+                RestError::Parse(e) => fail(e.into()),
+            })?
+        } else {
+            parser
+                .feed(&chunk[fed..first])
+                .map_err(|e| fail(e.into()))?;
+            parser.finish().map_err(|e| fail(e.into()))?
+        };
         return mokey_core::load::from_trc(trc, sidecar).map_err(fail);
     }
     let mut bytes = chunk[..first].to_vec();
     file.read_to_end(&mut bytes).map_err(cannot)?;
     mokey_core::load(&name, &bytes, sidecar, &options).map_err(fail)
+}
+
+enum RestError {
+    Io(std::io::Error),
+    Parse(mokey_core::ParseError),
+}
+
+/// Below this many bytes of data rows a TRC is read on one thread.
+const PARALLEL_FROM: u64 = 8 << 20;
+
+/// Reads the rest of a TRC after its first chunk, of which the parser has
+/// been fed the first `fed` bytes. Once the header is behind
+/// and much is left, the data rows are cut at line starts into one stretch
+/// per core, each read and parsed on its own thread and appended in file
+/// order — the same result, warnings and errors as one pass, in about
+/// `1/cores` of the time on a long take.
+fn read_trc_rest(
+    path: &Path,
+    file: &mut std::fs::File,
+    fed: usize,
+    size: Option<usize>,
+    mut parser: mokey_core::trc::Parser,
+    mut chunk: Vec<u8>,
+) -> std::result::Result<mokey_core::trc::TrcFile, RestError> {
+    let len = file.metadata().map_err(RestError::Io)?.len();
+    // The file's next byte to read, and the first not yet fed.
+    let next = chunk.len() as u64;
+    let at = fed as u64;
+    let threads = std::thread::available_parallelism()
+        .map_or(1, std::num::NonZero::get)
+        .min(8) as u64;
+    if !parser.in_data() || threads < 2 || len.saturating_sub(at) < PARALLEL_FROM || size.is_none()
+    {
+        parser.feed(&chunk[fed..]).map_err(RestError::Parse)?;
+        feed_until(file, &mut chunk, u64::MAX, &mut parser)?;
+        return parser.finish().map_err(RestError::Parse);
+    }
+    // Stretch k starts at the first line start at or after at + k·len/threads.
+    let mut bounds = vec![at];
+    for k in 1..threads {
+        let guess = at + (len - at) * k / threads;
+        let start = line_start_from(path, guess.max(*bounds.last().unwrap_or(&at)))
+            .map_err(RestError::Io)?;
+        bounds.push(start);
+    }
+    bounds.push(len);
+    bounds.dedup();
+    // Each worker sends its rows on every few MiB, so the main thread,
+    // done with its own stretch, appends them while the workers still read.
+    std::thread::scope(|scope| {
+        let workers: Vec<_> = bounds[1..]
+            .windows(2)
+            .map(|w| {
+                let (start, end) = (w[0], w[1]);
+                let part = parser.part(Some(BATCH));
+                let (send, receive) = std::sync::mpsc::channel();
+                scope.spawn(move || {
+                    let result = read_stretch(path, start, end, end == len, part, &send);
+                    if let Err(e) = result {
+                        let _ = send.send(Err(e));
+                    }
+                });
+                receive
+            })
+            .collect();
+        // The rest of the first chunk, then on to the first worker's start
+        // (which may lie inside that chunk: then only part of it is fed).
+        let own = usize::try_from(bounds[1] - at).unwrap_or(usize::MAX);
+        let in_chunk = (chunk.len() - fed).min(own);
+        parser
+            .feed(&chunk[fed..fed + in_chunk])
+            .map_err(RestError::Parse)?;
+        feed_until(
+            file,
+            &mut chunk,
+            bounds[1].saturating_sub(next),
+            &mut parser,
+        )?;
+        for receive in workers {
+            for batch in receive {
+                match batch {
+                    Ok(part) => parser.append(part).map_err(RestError::Parse)?,
+                    Err(RestError::Parse(e)) => {
+                        return Err(RestError::Parse(parser.part_error(e)));
+                    }
+                    Err(e) => return Err(e),
+                }
+            }
+        }
+        Ok(())
+    })?;
+    parser.finish().map_err(RestError::Parse)
+}
+
+/// Rows a worker reads before passing them on, in bytes of the file.
+const BATCH: usize = 4 << 20;
+
+/// A worker: reads the file from `start` to `end` (on to its end if `last`,
+/// should it have grown) into `part`, sending the rows on in batches.
+fn read_stretch(
+    path: &Path,
+    start: u64,
+    end: u64,
+    last: bool,
+    part: Option<mokey_core::trc::Parser>,
+    send: &std::sync::mpsc::Sender<std::result::Result<mokey_core::trc::Parser, RestError>>,
+) -> std::result::Result<(), RestError> {
+    use std::io::Seek as _;
+    let mut part =
+        part.ok_or_else(|| RestError::Io(std::io::Error::other("the reader left the data rows")))?;
+    let mut file = std::fs::File::open(path).map_err(RestError::Io)?;
+    file.seek(std::io::SeekFrom::Start(start))
+        .map_err(RestError::Io)?;
+    let mut chunk = vec![0u8; 1 << 20];
+    let mut left = if last { u64::MAX } else { end - start };
+    let mut batch = 0;
+    while left > 0 {
+        let want = usize::try_from(left).map_or(chunk.len(), |l| l.min(chunk.len()));
+        let filled = read_full(&mut file, &mut chunk[..want]).map_err(RestError::Io)?;
+        if filled == 0 {
+            break;
+        }
+        part.feed(&chunk[..filled]).map_err(RestError::Parse)?;
+        left -= filled as u64;
+        batch += filled;
+        if batch >= BATCH {
+            batch = 0;
+            if let Some(done) = part.take_part(Some(BATCH)) {
+                // The main thread stopped listening: it met an error.
+                if send.send(Ok(done)).is_err() {
+                    return Ok(());
+                }
+            }
+        }
+    }
+    let _ = send.send(Ok(part));
+    Ok(())
+}
+
+/// Feeds `parser` from `file` until `limit` bytes are read or the file ends.
+fn feed_until(
+    file: &mut std::fs::File,
+    chunk: &mut [u8],
+    mut limit: u64,
+    parser: &mut mokey_core::trc::Parser,
+) -> std::result::Result<(), RestError> {
+    while limit > 0 {
+        let want = usize::try_from(limit).map_or(chunk.len(), |l| l.min(chunk.len()));
+        let filled = read_full(file, &mut chunk[..want]).map_err(RestError::Io)?;
+        if filled == 0 {
+            break;
+        }
+        parser.feed(&chunk[..filled]).map_err(RestError::Parse)?;
+        limit -= filled as u64;
+    }
+    Ok(())
+}
+
+/// The offset of the first line start at or after `from`.
+fn line_start_from(path: &Path, from: u64) -> std::io::Result<u64> {
+    use std::io::Seek as _;
+    let mut file = std::fs::File::open(path)?;
+    file.seek(std::io::SeekFrom::Start(from.saturating_sub(1)))?;
+    let mut window = vec![0u8; 64 << 10];
+    let mut at = from.saturating_sub(1);
+    loop {
+        let filled = read_full(&mut file, &mut window)?;
+        if filled == 0 {
+            return Ok(at);
+        }
+        if let Some(i) = memchr::memchr(b'\n', &window[..filled]) {
+            return Ok(at + i as u64 + 1);
+        }
+        at += filled as u64;
+    }
 }
 
 /// Fills `buf` as far as the file allows; returns how much was read.

@@ -350,3 +350,61 @@ fn sweep_writes_csv_and_svg_with_a_line_per_algorithm() {
         assert!(mean("optimal", rate) <= mean("uniform", rate) + 1e-9);
     }
 }
+
+/// A long take (over the size read on several threads) tiled from the rows
+/// of a real fixture, with blank lines and gaps kept as written.
+fn long_take(name: &str, copies: usize) -> String {
+    let text = String::from_utf8(fixture(name)).unwrap();
+    let lines: Vec<&str> = text.split_inclusive('\n').collect();
+    let names_at = lines.iter().position(|l| l.starts_with("Frame#")).unwrap();
+    let (head, rows) = lines.split_at(names_at + 2);
+    let mut out: String = head.concat();
+    for _ in 0..copies {
+        out.extend(rows.iter().copied());
+    }
+    out
+}
+
+#[test]
+fn a_long_take_read_on_threads_gives_what_one_pass_gives() {
+    // 30 copies of a take with NaN gaps: about 18 MB, several batches.
+    let text = long_take("opensim-core/dataWithNaNsWithSpaces.trc", 30);
+    assert!(text.len() > 16 << 20, "{} bytes", text.len());
+    let path = scratch("long_take.trc");
+    std::fs::write(&path, &text).unwrap();
+    let v = info_json(&path.display().to_string(), &[]);
+    let one =
+        mokey_core::trc::read(text.as_bytes(), &mokey_core::trc::ReadOptions::default()).unwrap();
+    assert_eq!(v["frames"], one.motion.frame_count());
+    assert_eq!(v["missing"], one.motion.missing_count());
+    let messages: Vec<&str> = v["warnings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|w| w["message"].as_str().unwrap())
+        .collect();
+    let expected: Vec<&str> = one.warnings.iter().map(|w| w.message.as_str()).collect();
+    // The CLI adds the skeleton's own warnings after the reader's.
+    assert_eq!(&messages[..expected.len()], &expected[..]);
+
+    // A bad value near the end is reported at its own line of the file.
+    let lines: Vec<&str> = text.split_inclusive('\n').collect();
+    let bad_line = lines.len() - 3;
+    let mut broken: String = lines[..bad_line - 1].concat();
+    let row = lines[bad_line - 1];
+    let second_tab = row.match_indices('\t').nth(1).unwrap().0;
+    let row = format!("{}x{}", &row[..=second_tab], &row[second_tab + 1..]);
+    broken.push_str(&row);
+    broken.push_str(&lines[bad_line..].concat());
+    let bad = scratch("long_take_bad.trc");
+    std::fs::write(&bad, &broken).unwrap();
+    let out = mokey(&["info", &bad.display().to_string(), "--json"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    let one = mokey_core::trc::read(broken.as_bytes(), &mokey_core::trc::ReadOptions::default())
+        .unwrap_err();
+    assert!(
+        err.contains(&format!("line {bad_line}, field 3")) && err.contains(&one.to_string()),
+        "{err}"
+    );
+}

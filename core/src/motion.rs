@@ -74,6 +74,8 @@ pub struct Motion {
     /// The time column as written, in seconds.
     pub times_secs: Vec<f64>,
     positions: Vec<DVec3>,
+    /// Missing samples per marker, counted once (the motion is immutable).
+    missing_per_marker: Vec<usize>,
     pub trc_header: TrcHeaderInfo,
 }
 
@@ -95,7 +97,43 @@ impl Motion {
         times_secs: Vec<f64>,
         positions: Vec<DVec3>,
     ) -> Self {
+        let markers = marker_names.len();
+        let mut missing = vec![0; markers];
+        if markers > 0 {
+            for frame in positions.chunks_exact(markers) {
+                for (count, p) in missing.iter_mut().zip(frame) {
+                    *count += usize::from(!is_present(*p));
+                }
+            }
+        }
+        Self::counted(
+            marker_names,
+            frame_rate_hz,
+            units,
+            frame_numbers,
+            times_secs,
+            positions,
+            missing,
+        )
+    }
+
+    /// [`Motion::new`] with the missing samples per marker already counted
+    /// (by a reader, as it went).
+    pub(crate) fn counted(
+        marker_names: Vec<String>,
+        frame_rate_hz: f64,
+        units: Units,
+        frame_numbers: Vec<i64>,
+        times_secs: Vec<f64>,
+        positions: Vec<DVec3>,
+        missing_per_marker: Vec<usize>,
+    ) -> Self {
         assert_eq!(frame_numbers.len(), times_secs.len(), "frames and times");
+        assert_eq!(
+            missing_per_marker.len(),
+            marker_names.len(),
+            "counts per marker"
+        );
         assert_eq!(
             positions.len(),
             frame_numbers.len() * marker_names.len(),
@@ -108,6 +146,7 @@ impl Motion {
             frame_numbers,
             times_secs,
             positions,
+            missing_per_marker,
             trc_header: TrcHeaderInfo::default(),
         }
     }
@@ -145,7 +184,13 @@ impl Motion {
     /// The number of (frame, marker) samples with no position.
     #[must_use]
     pub fn missing_count(&self) -> usize {
-        self.positions.iter().filter(|p| !is_present(**p)).count()
+        self.missing_per_marker.iter().sum()
+    }
+
+    /// Missing samples of each marker.
+    #[must_use]
+    pub fn missing_per_marker(&self) -> &[usize] {
+        &self.missing_per_marker
     }
 
     /// The index of a marker by name.

@@ -234,4 +234,33 @@ impl LineTally {
     pub fn first(&self) -> Option<usize> {
         self.lines.first().copied()
     }
+
+    /// The tally's state now, to go back to with [`LineTally::restore`].
+    pub fn mark(&self) -> (usize, usize, usize, Option<usize>) {
+        (self.count, self.line_count, self.lines.len(), self.last)
+    }
+
+    pub fn restore(
+        &mut self,
+        (count, line_count, kept, last): (usize, usize, usize, Option<usize>),
+    ) {
+        self.count = count;
+        self.line_count = line_count;
+        self.lines.truncate(kept);
+        self.last = last;
+    }
+
+    /// Appends a tally of later lines, numbered from `offset + 1`.
+    pub fn append(&mut self, other: &Self, offset: usize) {
+        self.count += other.count;
+        self.line_count += other.line_count;
+        for &line in &other.lines {
+            if self.lines.len() < Self::KEEP {
+                self.lines.push(line + offset);
+            }
+        }
+        if let Some(last) = other.last {
+            self.last = Some(last + offset);
+        }
+    }
 }

@@ -518,27 +518,44 @@ fn sample_frames(count: usize, max: usize) -> Vec<usize> {
 /// `n × n` matrix.
 fn pair_costs(motion: &Motion, frames: &[usize]) -> Vec<f64> {
     let n = motion.marker_count();
-    // Welford's running mean and variance per pair.
+    // Mean and variance per pair from sums of the distance less the pair's
+    // first distance (shifted sums: no division in the loop, and no loss of
+    // precision when the spread is tiny beside the distance).
     let mut count = vec![0u32; n * n];
-    let mut mean = vec![0.0f64; n * n];
-    let mut m2 = vec![0.0f64; n * n];
+    let mut first = vec![0.0f64; n * n];
+    let mut sum = vec![0.0f64; n * n];
+    let mut sum2 = vec![0.0f64; n * n];
     for &f in frames {
         let pose = motion.frame(f);
         for (a, &pa) in pose.iter().enumerate() {
             if !is_present(pa) {
                 continue;
             }
+            let row = a * n;
             for (b, &pb) in pose.iter().enumerate().skip(a + 1) {
                 if !is_present(pb) {
                     continue;
                 }
                 let d = pa.distance(pb);
-                let k = a * n + b;
+                let k = row + b;
+                if count[k] == 0 {
+                    first[k] = d;
+                }
                 count[k] += 1;
-                let delta = d - mean[k];
-                mean[k] += delta / f64::from(count[k]);
-                m2[k] += delta * (d - mean[k]);
+                let e = d - first[k];
+                sum[k] += e;
+                sum2[k] += e * e;
             }
+        }
+    }
+    let mut mean = vec![0.0f64; n * n];
+    let mut m2 = vec![0.0f64; n * n];
+    for k in 0..n * n {
+        if count[k] > 0 {
+            let c = f64::from(count[k]);
+            let shift = sum[k] / c;
+            mean[k] = first[k] + shift;
+            m2[k] = (sum2[k] - sum[k] * shift).max(0.0);
         }
     }
     let mut cost = vec![f64::INFINITY; n * n];

@@ -111,3 +111,28 @@ fn every_prefix_of_a_real_file_reads_or_errs_without_panicking() {
         let _ = trc::read(&bytes[..end], &ReadOptions::default());
     }
 }
+
+#[test]
+fn a_row_read_twice_counts_its_zero_samples_once() {
+    // Row 1 has a (0, 0, 0) sample and then a partial one, so the fast path
+    // gives up on it after counting the zeros and the general path reads it
+    // again: the zeros must be counted once, in both option settings.
+    let text = "PathFileType\t4\t(X/Y/Z)\tz.trc\n\
+DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\n\
+100\t100\t2\t2\tmm\n\
+Frame#\tTime\tA\t\t\tB\n\
+\t\tX1\tY1\tZ1\tX2\tY2\tZ2\n\
+1\t0\t0\t0\t0\t1\t\t3\n\
+2\t0.01\t0\t0\t0\t1\t2\t3\n";
+    for zeros_are_missing in [false, true] {
+        let file = trc::read(text.as_bytes(), &ReadOptions { zeros_are_missing }).unwrap();
+        let zeros = file
+            .warnings
+            .iter()
+            .find(|w| w.code == mokey_core::WarningCode::ZeroSamples)
+            .unwrap();
+        assert!(zeros.message.starts_with("2 samples"), "{}", zeros.message);
+        let expected: &[usize] = if zeros_are_missing { &[2, 1] } else { &[0, 1] };
+        assert_eq!(file.motion.missing_per_marker(), expected);
+    }
+}

@@ -201,6 +201,11 @@ pub struct Parser {
     tallies: Tallies,
     pending_blank: Option<usize>,
     reserved: bool,
+    /// A part of the data made by [`Parser::part`]: lines are numbered from
+    /// the part's start, and blank lines before its first row are kept in
+    /// `leading_blank` for [`Parser::append`] to join to the run before.
+    is_part: bool,
+    leading_blank: Option<usize>,
 }
 
 impl Parser {
@@ -225,7 +230,123 @@ impl Parser {
             tallies: Tallies::default(),
             pending_blank: None,
             reserved: false,
+            is_part: false,
+            leading_blank: None,
         }
+    }
+
+    /// Whether the header is read and the parser is in the data rows, so
+    /// the rest of the input can be split into [parts](Self::part).
+    #[must_use]
+    pub fn in_data(&self) -> bool {
+        self.state == State::Data
+    }
+
+    /// A parser for a later stretch of the data rows, to be fed (on another
+    /// thread, say) with bytes that start at the beginning of a line and
+    /// then given back to [`append`](Self::append) in file order. `None`
+    /// until the parser is [in the data](Self::in_data). `size_hint` is the
+    /// stretch's length, for reserving its rows once.
+    #[must_use]
+    pub fn part(&self, size_hint: Option<usize>) -> Option<Self> {
+        if !self.in_data() {
+            return None;
+        }
+        let mut part = Self::new(self.options, size_hint);
+        part.state = State::Data;
+        part.names.clone_from(&self.names);
+        part.is_part = true;
+        Some(part)
+    }
+
+    /// Hands over a [part](Self::part) holding every complete line fed so
+    /// far and carries on as a fresh part with the rest (a line cut by the
+    /// end of the last chunk). A thread reading a long stretch can so pass
+    /// its rows on as it goes, to be [appended](Self::append) while it
+    /// reads on. `None` unless this parser is a part itself.
+    pub fn take_part(&mut self, size_hint: Option<usize>) -> Option<Self> {
+        if !self.is_part {
+            return None;
+        }
+        let mut fresh = self.part(size_hint)?;
+        fresh.carry = std::mem::take(&mut self.carry);
+        fresh.fed = fresh.carry.len();
+        self.fed -= fresh.fed;
+        Some(std::mem::replace(self, fresh))
+    }
+
+    /// Appends a [part](Self::part) that was fed the bytes right after the
+    /// ones this parser was fed, as if this parser had read them itself:
+    /// rows, tallies and line numbers continue.
+    ///
+    /// # Errors
+    /// The part's last line (kept until now, as it may have lacked its
+    /// newline) cannot be read; the error's line is the file's.
+    pub fn append(&mut self, mut part: Self) -> Result<(), ParseError> {
+        if !part.carry.is_empty() {
+            let line = std::mem::take(&mut part.carry);
+            part.line(&line).map_err(|e| self.part_error(e))?;
+        }
+        if !self.carry.is_empty() {
+            // Not at a line boundary: the part cannot follow. Read on
+            // sequentially instead so nothing is lost.
+            let line = std::mem::take(&mut self.carry);
+            self.line(&line)?;
+        }
+        let offset = self.line;
+        let part_leading = part.leading_blank.map(|b| b + offset);
+        let part_pending = part.pending_blank.map(|b| b + offset);
+        if self.rows.frames.is_empty() {
+            // No row read here yet: the part's leading blank lines continue
+            // this parser's own.
+            self.leading_blank = self.leading_blank.or(part_leading);
+            self.pending_blank = part_pending;
+        } else {
+            // A run of blank lines ending this parser and one starting the
+            // part are one run of the file.
+            let run = self.pending_blank.take().or(part_leading);
+            if part.rows.frames.is_empty() {
+                self.pending_blank = run;
+            } else {
+                if let Some(line) = run {
+                    self.tallies.blank.add(line);
+                }
+                self.pending_blank = part_pending;
+            }
+        }
+        let t = &mut self.tallies;
+        let p = &part.tallies;
+        t.short.append(&p.short, offset);
+        t.extra.append(&p.extra, offset);
+        t.extra_values += p.extra_values;
+        t.partial.append(&p.partial, offset);
+        t.infinite.append(&p.infinite, offset);
+        t.zeros.append(&p.zeros, offset);
+        t.blank.append(&p.blank, offset);
+        let rows = &mut self.rows;
+        rows.missing.resize(self.names.len(), 0);
+        for (a, b) in rows.missing.iter_mut().zip(&part.rows.missing) {
+            *a += b;
+        }
+        rows.frames.extend_from_slice(&part.rows.frames);
+        rows.times.extend_from_slice(&part.rows.times);
+        rows.positions.extend_from_slice(&part.rows.positions);
+        rows.lines
+            .extend(part.rows.lines.iter().map(|l| l + offset));
+        self.line += part.line;
+        self.fed += part.fed;
+        self.warnings.append(&mut part.warnings);
+        Ok(())
+    }
+
+    /// An error met while feeding a [part](Self::part) that follows this
+    /// parser (with every part before it appended), in the file's lines.
+    #[must_use]
+    pub fn part_error(&self, mut error: ParseError) -> ParseError {
+        if let crate::report::Location::Line { line, .. } = &mut error.location {
+            *line += self.line + usize::from(!self.carry.is_empty());
+        }
+        error
     }
 
     /// Reads every complete line of `chunk` (with what was left of the last).
@@ -299,7 +420,7 @@ impl Parser {
             end -= 1;
         }
         let mut line = &raw[..end];
-        if n == 1 {
+        if n == 1 && !self.is_part {
             line = line.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(line);
         }
         match self.state {
@@ -585,7 +706,11 @@ impl Parser {
     /// One data row: frame number, time, then X Y Z per named marker.
     fn data_row(&mut self, n: usize, line: &[u8]) -> Result<(), ParseError> {
         if is_blank(line) {
-            if !self.rows.frames.is_empty() && self.pending_blank.is_none() {
+            if self.rows.frames.is_empty() {
+                if self.is_part && self.leading_blank.is_none() {
+                    self.leading_blank = Some(n);
+                }
+            } else if self.pending_blank.is_none() {
                 self.pending_blank = Some(n);
             }
             return Ok(());
@@ -642,11 +767,16 @@ impl Parser {
         if tabbed && !fields.done {
             let before = self.rows.positions.len();
             let markers = self.names.len();
+            let zeros_before = self.tallies.zeros.mark();
+            if self.rows.missing.len() != markers {
+                self.rows.missing.resize(markers, 0);
+            }
             if fast_row(
                 line,
                 fields.pos,
                 markers,
                 &mut self.rows.positions,
+                &mut self.rows.missing,
                 &mut self.tallies.zeros,
                 n,
                 options,
@@ -656,7 +786,12 @@ impl Parser {
                 self.rows.lines.push(n);
                 return Ok(());
             }
+            // Undo what the fast path counted before it gave up.
+            for (m, p) in self.rows.positions[before..].iter().enumerate() {
+                self.rows.missing[m] -= usize::from(!crate::motion::is_present(*p));
+            }
             self.rows.positions.truncate(before);
+            self.tallies.zeros.restore(zeros_before);
         }
         let mut short = false;
         for m in 0..self.names.len() {
@@ -683,6 +818,12 @@ impl Parser {
                 }
             }
             let p = sample(triple, options, n, &mut self.tallies);
+            if !crate::motion::is_present(p) {
+                if self.rows.missing.len() != self.names.len() {
+                    self.rows.missing.resize(self.names.len(), 0);
+                }
+                self.rows.missing[m] += 1;
+            }
             self.rows.positions.push(p);
         }
         let extra_values = fields.count_rest();
@@ -741,13 +882,16 @@ impl Parser {
             );
         }
         self.check_counts(&values, rows.frames.len(), names.len());
-        let mut motion = Motion::new(
+        let mut missing = rows.missing;
+        missing.resize(names.len(), 0);
+        let mut motion = Motion::counted(
             names,
             frame_rate_hz,
             units,
             rows.frames,
             rows.times,
             rows.positions,
+            missing,
         );
         motion.trc_header = header;
         self.check_timing(&motion, &rows.lines);
@@ -958,14 +1102,7 @@ impl Parser {
         if markers == 0 || frames == 0 {
             return;
         }
-        let mut per_marker = vec![0usize; markers];
-        for f in 0..frames {
-            for (m, p) in motion.frame(f).iter().enumerate() {
-                if !crate::motion::is_present(*p) {
-                    per_marker[m] += 1;
-                }
-            }
-        }
+        let per_marker = motion.missing_per_marker();
         let total: usize = per_marker.iter().sum();
         if total == 0 {
             return;
@@ -1233,6 +1370,8 @@ fn time_resolution(times: &[f64]) -> f64 {
 
 #[derive(Debug, Default)]
 struct Rows {
+    /// Missing samples per marker so far.
+    missing: Vec<usize>,
     frames: Vec<i64>,
     times: Vec<f64>,
     positions: Vec<DVec3>,
@@ -1258,18 +1397,23 @@ struct Tallies {
 /// sample per marker and returns true; returns false, having pushed some,
 /// for anything else, which the general path then reads.
 #[inline]
+#[expect(
+    clippy::too_many_arguments,
+    reason = "the hot loop's state, passed apart so it borrows disjointly"
+)]
 fn fast_row(
     line: &[u8],
     mut i: usize,
     markers: usize,
     out: &mut Vec<DVec3>,
+    missing: &mut [usize],
     zeros: &mut LineTally,
     n: usize,
     options: ReadOptions,
 ) -> bool {
     let len = line.len();
     let at = |i: usize| -> u8 { if i < len { line[i] } else { b'\t' } };
-    for _ in 0..markers {
+    for count in missing.iter_mut().take(markers) {
         let mut xyz = [0.0f64; 3];
         let mut blanks = 0;
         for slot in &mut xyz {
@@ -1329,6 +1473,7 @@ fn fast_row(
                 if xyz == [0.0; 3] {
                     zeros.add(n);
                     if options.zeros_are_missing {
+                        *count += 1;
                         MISSING
                     } else {
                         DVec3::ZERO
@@ -1337,7 +1482,10 @@ fn fast_row(
                     DVec3::from_array(xyz)
                 }
             }
-            3 => MISSING,
+            3 => {
+                *count += 1;
+                MISSING
+            }
             _ => return false, // A partial sample: the general path reports it.
         });
     }
