@@ -8,9 +8,17 @@
 # written, until it passes the target size (default 75 MB). Nothing large is
 # committed; it lives in target/bench-peers/.
 #
-#   scripts/bench-peers.sh [FIXTURE] [MEGABYTES]
+#   scripts/bench-peers.sh [FIXTURE.trc] [MEGABYTES]
+#   scripts/bench-peers.sh bvh   # BVH against the `bvh` package (issue 4)
+#   scripts/bench-peers.sh c3d   # C3D against ezc3d and py-c3d (issue 4)
 set -euo pipefail
 cd "$(dirname "$0")/.."
+
+case "${1:-}" in
+bvh | c3d)
+  exec python3 scripts/bench-peers-formats.py "$1"
+  ;;
+esac
 
 fixture=${1:-tests/fixtures/opensim-core/test_walking.trc}
 megabytes=${2:-75}

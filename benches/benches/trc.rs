@@ -55,6 +55,81 @@ fn bench(c: &mut Criterion) {
         b.iter(|| black_box(&file).to_motion().frame_count())
     });
     g.finish();
+
+    // C3D: the Vicon walk's frames (float, 40 points and 12 analog channels)
+    // repeated to ≥ 10 000 frames.
+    let c3d = tiled_c3d("opensim-core/test_walking.c3d", 10_000);
+    let options = mokey_core::c3d::ReadOptions::default();
+    let frames_c3d = mokey_core::c3d::read(&c3d, &options)
+        .expect("tiled C3D reads")
+        .motion
+        .frame_count();
+    eprintln!(
+        "tiled C3D: {frames_c3d} frames, {:.1} MB",
+        c3d.len() as f64 / 1e6
+    );
+    let mut g = c.benchmark_group("c3d");
+    g.sample_size(20);
+    g.throughput(Throughput::Bytes(c3d.len() as u64));
+    g.bench_function("read", |b| {
+        b.iter(|| mokey_core::c3d::read(black_box(&c3d), &options).map(|f| f.motion.frame_count()))
+    });
+    g.finish();
+}
+
+/// A C3D fixture with its frames repeated until at least `min_frames` (at
+/// most 65 535, the header's limit), the header's last frame set to match.
+fn tiled_c3d(name: &str, min_frames: usize) -> Vec<u8> {
+    let bytes = mokey_tests::fixture(name);
+    let frames = mokey_core::c3d::read(&bytes, &mokey_core::c3d::ReadOptions::default())
+        .expect("fixture reads")
+        .motion
+        .frame_count();
+    let data_block = usize::from(u16::from_le_bytes([bytes[16], bytes[17]]));
+    let start = (data_block - 1) * 512;
+    let per_frame = (bytes.len() - start) / frames;
+    let data = &bytes[start..start + frames * per_frame];
+    let copies = min_frames.div_ceil(frames).min(65_535 / frames);
+    let mut out = bytes[..start].to_vec();
+    for _ in 0..copies {
+        out.extend_from_slice(data);
+    }
+    let first = u16::from_le_bytes([bytes[6], bytes[7]]);
+    let last = first + u16::try_from(copies * frames - 1).expect("below 65 535");
+    out[8..10].copy_from_slice(&last.to_le_bytes());
+    let count = u16::try_from(copies * frames).expect("below 65 535");
+    set_param(&mut out, "POINT", "FRAMES", &count.to_le_bytes());
+    let end = [last.to_le_bytes(), [0, 0]].concat();
+    set_param(&mut out, "TRIAL", "ACTUAL_END_FIELD", &end);
+    out
+}
+
+/// Overwrites the data of an Intel C3D file's parameter `GROUP:NAME`.
+fn set_param(bytes: &mut [u8], group: &str, name: &str, value: &[u8]) {
+    let mut at = (usize::from(bytes[0]) - 1) * 512 + 4;
+    let mut group_id = None;
+    loop {
+        let len = usize::from(i8::from_ne_bytes([bytes[at]]).unsigned_abs());
+        let id = i8::from_ne_bytes([bytes[at + 1]]);
+        if len == 0 {
+            break;
+        }
+        let label = &bytes[at + 2..at + 2 + len];
+        let next = at + 2 + len;
+        let offset = i16::from_le_bytes([bytes[next], bytes[next + 1]]);
+        if id < 0 && label == group.as_bytes() {
+            group_id = Some(-id);
+        } else if id > 0 && Some(id) == group_id && label == name.as_bytes() {
+            let data = next + 4 + usize::from(bytes[next + 3]);
+            bytes[data..data + value.len()].copy_from_slice(value);
+            return;
+        }
+        if offset <= 0 {
+            break;
+        }
+        at = next + usize::from(offset.unsigned_abs());
+    }
+    panic!("{group}:{name} not found");
 }
 
 criterion_group!(benches, bench);

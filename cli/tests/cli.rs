@@ -408,3 +408,33 @@ fn a_long_take_read_on_threads_gives_what_one_pass_gives() {
         "{err}"
     );
 }
+
+#[test]
+fn c3d_info_and_a_broken_c3d() {
+    let v = info_json(&fixture_path("opensim-core/test_walking.c3d"), &[]);
+    assert_eq!(v["format"], "c3d");
+    assert_eq!(v["frames"], 806);
+    assert_eq!(v["markers"], 40);
+    assert_eq!(v["rate"], 250.0);
+    assert_eq!(v["missing"], 10_455);
+    let codes: Vec<&str> = v["warnings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|w| w["code"].as_str().unwrap())
+        .collect();
+    assert!(codes.contains(&"analog_skipped"), "{codes:?}");
+    // The processor byte of the parameter section made a lie.
+    let mut bytes = fixture("opensim-core/test_walking.c3d");
+    bytes[512 + 3] = 7;
+    let bad = scratch("broken.c3d");
+    std::fs::write(&bad, &bytes).unwrap();
+    let out = mokey(&["info", &bad.display().to_string()]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(
+        err.contains("broken.c3d: byte 515: expected the processor type"),
+        "{err}"
+    );
+}

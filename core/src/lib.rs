@@ -5,6 +5,7 @@
 //! browser. See `README.md` beside this crate for the module map.
 
 pub mod bvh;
+pub mod c3d;
 pub mod extract;
 pub mod geometry;
 pub mod keyfile;

@@ -12,6 +12,7 @@ use crate::trc;
 pub enum Format {
     Trc,
     Bvh,
+    C3d,
 }
 
 impl Format {
@@ -22,6 +23,7 @@ impl Format {
         match ext.as_str() {
             "trc" => Some(Self::Trc),
             "bvh" => Some(Self::Bvh),
+            "c3d" => Some(Self::C3d),
             _ => None,
         }
     }
@@ -39,6 +41,9 @@ impl Format {
             Some(Self::Trc)
         } else if starts(b"HIERARCHY") {
             Some(Self::Bvh)
+        } else if bytes.len() >= 512 && bytes[1] == 0x50 && bytes[0] > 0 {
+            // The C3D key in the header's first word.
+            Some(Self::C3d)
         } else {
             None
         }
@@ -49,6 +54,7 @@ impl Format {
         match self {
             Self::Trc => "trc",
             Self::Bvh => "bvh",
+            Self::C3d => "c3d",
         }
     }
 }
@@ -68,7 +74,9 @@ pub enum LoadError {
     Skeleton(#[from] SkeletonError),
     #[error("{sidecar}: {error}")]
     Sidecar { sidecar: String, error: ParseError },
-    #[error("not a format Mokey reads (expected a .trc or .bvh file); the file starts {start:?}")]
+    #[error(
+        "not a format Mokey reads (expected a .trc, .bvh or .c3d file); the file starts {start:?}"
+    )]
     UnknownFormat { start: String },
     #[error("the file names no markers")]
     NoMarkers,
@@ -124,6 +132,13 @@ pub fn load(
                 warnings: file.warnings,
             })
         }
+        Format::C3d => {
+            let options = crate::c3d::ReadOptions {
+                zeros_are_missing: options.trc.zeros_are_missing,
+            };
+            let file = crate::c3d::read(bytes, &options)?;
+            from_markers(Format::C3d, file.motion, &[], file.warnings, sidecar)
+        }
     }
 }
 
@@ -134,8 +149,24 @@ pub fn load(
 /// # Errors
 /// No markers, or a hierarchy that is not a tree over the markers.
 pub fn from_trc(file: trc::TrcFile, sidecar: Option<(&str, &str)>) -> Result<Loaded, LoadError> {
-    let mut warnings = file.warnings;
-    let motion = file.motion;
+    from_markers(
+        Format::Trc,
+        file.motion,
+        &file.hierarchy,
+        file.warnings,
+        sidecar,
+    )
+}
+
+/// Marker data with its tree: from the sidecar, else the file's own
+/// hierarchy, else inferred from the motion.
+fn from_markers(
+    format: Format,
+    motion: Motion,
+    hierarchy: &[crate::skeleton::HierarchyEntry],
+    mut warnings: Vec<Warning>,
+    sidecar: Option<(&str, &str)>,
+) -> Result<Loaded, LoadError> {
     if motion.marker_count() == 0 {
         return Err(LoadError::NoMarkers);
     }
@@ -144,26 +175,22 @@ pub fn from_trc(file: trc::TrcFile, sidecar: Option<(&str, &str)>) -> Result<Loa
             sidecar: sidecar_name.to_owned(),
             error,
         })?;
-        if !file.hierarchy.is_empty() {
+        if !hierarchy.is_empty() {
             warnings.push(Warning::new(
                 crate::report::WarningCode::Skeleton,
                 format!("both the header and {sidecar_name} give a hierarchy; the sidecar is used"),
             ));
         }
         Skeleton::from_hierarchy(&motion.marker_names, &entries, SkeletonSource::Sidecar)?
-    } else if !file.hierarchy.is_empty() {
-        Skeleton::from_hierarchy(
-            &motion.marker_names,
-            &file.hierarchy,
-            SkeletonSource::Header,
-        )?
+    } else if !hierarchy.is_empty() {
+        Skeleton::from_hierarchy(&motion.marker_names, hierarchy, SkeletonSource::Header)?
     } else {
         let (skeleton, more) = Skeleton::infer(&motion);
         warnings.extend(more);
         skeleton
     };
     Ok(Loaded {
-        format: Format::Trc,
+        format,
         motion,
         skeleton,
         warnings,

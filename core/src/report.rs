@@ -114,6 +114,8 @@ pub enum WarningCode {
     Skeleton,
     /// Text that is not UTF-8 was read as Latin-1.
     Encoding,
+    /// A C3D file's analog channels (force plates, EMG) are not loaded.
+    AnalogSkipped,
 }
 
 impl WarningCode {
@@ -142,6 +144,7 @@ impl WarningCode {
             Self::TimeSteps => "time_steps",
             Self::Skeleton => "skeleton",
             Self::Encoding => "encoding",
+            Self::AnalogSkipped => "analog_skipped",
         }
     }
 }
@@ -263,4 +266,35 @@ impl LineTally {
             self.last = Some(last + offset);
         }
     }
+}
+
+/// Makes marker names unique: a repeated name becomes `NAME_2`, `NAME_3` …
+/// (a name not used yet). Returns the warning that lists the renames.
+pub(crate) fn make_unique(names: &mut [String], line: Option<usize>) -> Option<Warning> {
+    let mut seen = std::collections::HashSet::new();
+    let mut renamed = Vec::new();
+    for i in 0..names.len() {
+        if seen.insert(names[i].clone()) {
+            continue;
+        }
+        let mut k = 2;
+        let fresh = loop {
+            let candidate = format!("{}_{k}", names[i]);
+            if !names.contains(&candidate) && !seen.contains(&candidate) {
+                break candidate;
+            }
+            k += 1;
+        };
+        renamed.push(format!("{} (marker {}) → {fresh}", names[i], i + 1));
+        seen.insert(fresh.clone());
+        names[i] = fresh;
+    }
+    if renamed.is_empty() {
+        return None;
+    }
+    let message = format!("duplicate marker names renamed: {}", renamed.join(", "));
+    Some(match line {
+        Some(line) => Warning::at_line(WarningCode::DuplicateName, line, message),
+        None => Warning::new(WarningCode::DuplicateName, message),
+    })
 }

@@ -375,6 +375,10 @@ const MIN_COMMON: usize = 3;
 /// Weight of the mean distance in an edge's cost, beside the spread: breaks
 /// ties toward near neighbours when nothing moves (a static trial).
 const PROXIMITY_WEIGHT: f64 = 0.01;
+/// Past this many markers no tree is inferred: the pairwise tables grow as
+/// the square (5 × 8 bytes × n²: 40 MB at 1 000 markers), and no marker set
+/// on a body is that large — such a file is a point cloud or a lie.
+pub const INFER_MAX_MARKERS: usize = 1024;
 
 fn infer(motion: &Motion) -> (Skeleton, Vec<Warning>) {
     let n = motion.marker_count();
@@ -393,6 +397,20 @@ fn infer(motion: &Motion) -> (Skeleton, Vec<Warning>) {
             },
             warnings,
         );
+    }
+    if n > INFER_MAX_MARKERS {
+        let root = (0..n)
+            .filter_map(|i| pelvis_rank(&names[i]).map(|r| (r, i)))
+            .min()
+            .map_or(0, |(_, i)| i);
+        warnings.push(Warning::new(
+            WarningCode::Skeleton,
+            format!(
+                "{n} markers are more than the {INFER_MAX_MARKERS} a tree is inferred for; every marker hangs from the root `{}` (give a hierarchy sidecar for a real tree)",
+                names[root]
+            ),
+        ));
+        return (unreachable_tree(n, root, &names), warnings);
     }
     let frames = sample_frames(motion.frame_count(), INFER_FRAMES);
     let cost = pair_costs(motion, &frames);
@@ -602,6 +620,8 @@ fn spanning_forest(n: usize, cost: &[f64]) -> Vec<(usize, usize)> {
 
 /// How strongly a name says "pelvis": lower is better, `None` is no match.
 fn pelvis_rank(name: &str) -> Option<u8> {
+    // Vicon and Motive prefix labels with the subject: `Derrick:LASI`.
+    let name = name.rsplit_once(':').map_or(name, |(_, label)| label);
     let lower: String = name
         .chars()
         .filter(char::is_ascii_alphanumeric)

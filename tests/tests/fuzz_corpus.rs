@@ -60,3 +60,28 @@ fn the_bvh_fuzz_corpus_reads_or_errs() {
     }
     assert!(count >= 3, "only {count} corpus files");
 }
+
+#[test]
+fn the_c3d_fuzz_corpus_reads_or_errs() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../fuzz/corpus/c3d");
+    let (mut count, mut read_ok) = (0, 0);
+    for entry in std::fs::read_dir(&dir)
+        .expect("fuzz/corpus/c3d exists")
+        .flatten()
+    {
+        let bytes = std::fs::read(entry.path()).expect("corpus file reads");
+        count += 1;
+        let zeros_are_missing = bytes.get(2).is_some_and(|b| b & 1 == 1);
+        let options = mokey_core::c3d::ReadOptions { zeros_are_missing };
+        if let Ok(file) = mokey_core::c3d::read(&bytes, &options) {
+            read_ok += 1;
+            let motion = file.motion;
+            if motion.marker_count() > 0 {
+                let (skeleton, _) = mokey_core::Skeleton::infer(&motion);
+                let _ = mokey_core::pose::Poses::from_markers(&motion, &skeleton);
+            }
+        }
+    }
+    assert!(count >= 100, "only {count} corpus files");
+    assert!(read_ok >= 10, "only {read_ok} corpus files read as C3D");
+}

@@ -257,3 +257,27 @@ fn an_embedded_hierarchy_is_written_and_read_back() {
     assert_eq!(back.skeleton.source, SkeletonSource::Header);
     assert_eq!(back.skeleton.parents(), loaded.skeleton.parents());
 }
+
+#[test]
+fn too_many_markers_hang_from_the_root_instead_of_filling_memory() {
+    // A synthetic cloud of 1 500 markers, one frame: past the inference's
+    // limit, so the tree is flat, rooted at the pelvis-named marker.
+    let n = 1500;
+    let mut names: Vec<String> = (0..n).map(|i| format!("P{i}")).collect();
+    names[700] = "Pelvis".to_owned();
+    let positions = (0..n)
+        .map(|i| glam::DVec3::new(i as f64, 0.0, 0.0))
+        .collect();
+    let motion = mokey_core::Motion::new(
+        names,
+        100.0,
+        mokey_core::Units::new("mm"),
+        vec![1],
+        vec![0.0],
+        positions,
+    );
+    let (skeleton, warnings) = Skeleton::infer(&motion);
+    assert_eq!(skeleton.root(), 700);
+    assert!((0..n).all(|i| i == 700 || skeleton.parent(i) == Some(700)));
+    assert!(warnings.iter().any(|w| w.message.contains("1500 markers")));
+}

@@ -595,36 +595,10 @@ impl Parser {
                     .to_owned(),
             );
         }
-        self.make_unique(&mut names, n);
+        if let Some(w) = crate::report::make_unique(&mut names, Some(n)) {
+            self.warnings.push(w);
+        }
         self.names = names;
-    }
-
-    fn make_unique(&mut self, names: &mut [String], line: usize) {
-        let mut seen = std::collections::HashSet::new();
-        let mut renamed = Vec::new();
-        for i in 0..names.len() {
-            if seen.insert(names[i].clone()) {
-                continue;
-            }
-            let mut k = 2;
-            let fresh = loop {
-                let candidate = format!("{}_{k}", names[i]);
-                if !names.contains(&candidate) && !seen.contains(&candidate) {
-                    break candidate;
-                }
-                k += 1;
-            };
-            renamed.push(format!("{} (marker {}) → {fresh}", names[i], i + 1));
-            seen.insert(fresh.clone());
-            names[i] = fresh;
-        }
-        if !renamed.is_empty() {
-            self.warn(
-                WarningCode::DuplicateName,
-                Some(line),
-                format!("duplicate marker names renamed: {}", renamed.join(", ")),
-            );
-        }
     }
 
     /// The `X1 Y1 Z1 …` row, checked against the names. Returns false (and
