@@ -71,6 +71,8 @@ enum Command {
         #[arg(long)]
         json: bool,
         #[command(flatten)]
+        mode: ModeArgs,
+        #[command(flatten)]
         read: ReadArgs,
     },
     /// Recover the full motion from a key-frame file alone, as TRC.
@@ -102,9 +104,12 @@ enum Command {
         #[arg(long)]
         json: bool,
         #[command(flatten)]
+        mode: ModeArgs,
+        #[command(flatten)]
         read: ReadArgs,
     },
-    /// Read any input format and write it as TRC (OpenSim reads it).
+    /// Read any input format and write it as TRC (OpenSim reads it); BVH and
+    /// HTR also convert to each other (`OUT.bvh`, `OUT.htr`).
     Convert {
         input: PathBuf,
         output: PathBuf,
@@ -200,6 +205,44 @@ fn parse_recovery(name: &str) -> Result<Recovery> {
     })
 }
 
+/// The representation key frames are chosen on (SPEC §3).
+#[derive(Args, Debug, Clone)]
+struct ModeArgs {
+    /// markers | skeletal (default: skeletal for BVH and HTR, markers otherwise).
+    #[arg(long)]
+    mode: Option<String>,
+}
+
+impl ModeArgs {
+    fn mode(&self) -> Result<Option<mokey_core::Mode>> {
+        self.mode
+            .as_deref()
+            .map(|m| {
+                mokey_core::Mode::from_name(m).ok_or_else(|| {
+                    InputError(format!("--mode: expected markers or skeletal, found {m:?}")).into()
+                })
+            })
+            .transpose()
+    }
+}
+
+/// The pose sequence of a loaded file in the asked mode, with the mode's
+/// warnings added to the file's.
+fn poses_of(
+    path: &Path,
+    loaded: &mut Loaded,
+    mode: &ModeArgs,
+) -> Result<(mokey_core::pose::Poses, mokey_core::Mode)> {
+    let (poses, mode, warnings) = loaded
+        .poses(mode.mode()?)
+        .map_err(|e| InputError(format!("{}: {e}", path.display())))?;
+    for w in &warnings {
+        eprintln!("mokey: warning: {}: {w}", path.display());
+    }
+    loaded.warnings.extend(warnings);
+    Ok((poses, mode))
+}
+
 #[derive(Args, Debug, Clone, Copy)]
 struct ReadArgs {
     /// Treat samples written as exactly (0, 0, 0) as missing markers.
@@ -256,6 +299,7 @@ fn run(cli: Cli) -> Result<()> {
             recovered_trc,
             keyframes_trc,
             json,
+            mode,
             read,
         } => extract_command(
             &file,
@@ -264,6 +308,7 @@ fn run(cli: Cli) -> Result<()> {
             recovered_trc.as_deref(),
             keyframes_trc.as_deref(),
             json,
+            &mode,
             read,
         ),
         Command::Recover { keys, output } => recover_command(&keys, &output),
@@ -275,6 +320,7 @@ fn run(cli: Cli) -> Result<()> {
             csv,
             svg,
             json,
+            mode,
             read,
         } => sweep::run(
             &file,
@@ -284,6 +330,7 @@ fn run(cli: Cli) -> Result<()> {
             csv.as_deref(),
             svg.as_deref(),
             json,
+            &mode,
             read,
         ),
         Command::Convert {
@@ -653,6 +700,36 @@ fn convert(input: &Path, output: &Path, decimals: Option<usize>, read: ReadArgs)
     for w in &loaded.warnings {
         eprintln!("mokey: warning: {}: {w}", input.display());
     }
+    let out_format = Format::from_name(&output.to_string_lossy());
+    if matches!(out_format, Some(Format::Bvh | Format::Htr)) {
+        // Rotation formats from rotation data: the figure, not positions.
+        let Some(figure) = &loaded.figure else {
+            return Err(InputError(format!(
+                "{}: a {} file holds positions only; it converts to TRC, not to {}",
+                input.display(),
+                loaded.format.as_str(),
+                output.display()
+            ))
+            .into());
+        };
+        let text = if out_format == Some(Format::Bvh) {
+            mokey_core::bvh::write(&mokey_core::bvh::from_articulated(
+                figure,
+                mokey_core::articulated::EulerOrder::ZYX,
+            ))
+        } else {
+            mokey_core::htr::write(figure, &mokey_core::htr::WriteOptions::default())
+        };
+        std::fs::write(output, text)
+            .with_context(|| format!("{}: cannot write", output.display()))?;
+        outln!(
+            "wrote {}: {} frames, {} joints",
+            output.display(),
+            figure.frames,
+            figure.joint_count()
+        );
+        return Ok(());
+    }
     let text = mokey_core::trc::write(
         &loaded.motion,
         &mokey_core::trc::WriteOptions {
@@ -678,6 +755,7 @@ fn convert(input: &Path, output: &Path, decimals: Option<usize>, read: ReadArgs)
 
 mod sweep;
 
+#[expect(clippy::too_many_arguments, reason = "the command's flags, one each")]
 fn extract_command(
     path: &Path,
     knobs: &Knobs,
@@ -685,12 +763,13 @@ fn extract_command(
     recovered_trc: Option<&Path>,
     keyframes_trc: Option<&Path>,
     as_json: bool,
+    mode: &ModeArgs,
     read: ReadArgs,
 ) -> Result<()> {
     let request = knobs.request()?;
-    let loaded = load(path, read)?;
+    let mut loaded = load(path, read)?;
     let start = std::time::Instant::now();
-    let poses = mokey_core::pose::Poses::from_markers(&loaded.motion, &loaded.skeleton);
+    let (poses, mode) = poses_of(path, &mut loaded, mode)?;
     let outcome = pipeline::run(&poses, &loaded.motion, &request)
         .map_err(|e| InputError(format!("{}: {e}", path.display())))?;
     let elapsed_ms = start.elapsed().as_secs_f64() * 1e3;
@@ -743,6 +822,7 @@ fn extract_command(
             "elapsed_ms": elapsed_ms,
             "algorithm": request.algorithm.as_str(),
             "recovery": request.recovery.as_str(),
+            "mode": mode.as_str(),
             "threshold_deg": outcome.threshold_deg,
             "max_error_frame": m.max_error_frame,
             "worst_sample": worst,

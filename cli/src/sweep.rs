@@ -9,7 +9,7 @@ use mokey_core::extract::{Algorithm, Params};
 use mokey_core::pipeline::{self, Request, Target};
 use serde_json::json;
 
-use crate::{InputError, ReadArgs, load, parse_recovery};
+use crate::{InputError, ModeArgs, ReadArgs, load, parse_recovery, poses_of};
 
 /// One point of the sweep.
 #[derive(Debug, Clone)]
@@ -35,6 +35,7 @@ pub fn run(
     csv: Option<&Path>,
     svg: Option<&Path>,
     as_json: bool,
+    mode: &ModeArgs,
     read: ReadArgs,
 ) -> Result<()> {
     let recovery = parse_recovery(recovery)?;
@@ -50,8 +51,8 @@ pub fn run(
             return Err(InputError(format!("--rates: expected rates in (0, 1], found {r}")).into());
         }
     }
-    let loaded = load(path, read)?;
-    let poses = mokey_core::pose::Poses::from_markers(&loaded.motion, &loaded.skeleton);
+    let mut loaded = load(path, read)?;
+    let (poses, mode) = poses_of(path, &mut loaded, mode)?;
     let mut rows = Vec::new();
     for &algorithm in &algorithms {
         for &rate in rates {
@@ -107,7 +108,7 @@ pub fn run(
             .collect();
         outln!(
             "{}",
-            json!({"frames": poses.frame_count(), "recovery": recovery.as_str(), "rows": list})
+            json!({"frames": poses.frame_count(), "recovery": recovery.as_str(), "mode": mode.as_str(), "rows": list})
         );
     } else if csv.is_none() {
         out!("{table}");

@@ -438,3 +438,69 @@ fn c3d_info_and_a_broken_c3d() {
         "{err}"
     );
 }
+
+#[test]
+fn bvh_and_htr_convert_to_each_other_and_extract_in_both_modes() {
+    let bvh = fixture_path("mass-snu/walk.bvh");
+    let htr = scratch("walk.htr");
+    let htr_s = htr.display().to_string();
+    let out = mokey(&["convert", &bvh, &htr_s]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let back = scratch("walk_back.bvh");
+    let out = mokey(&["convert", &htr_s, &back.display().to_string()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // The three hold the same joints and frames.
+    let a = info_json(&bvh, &[]);
+    let b = info_json(&htr_s, &[]);
+    let c = info_json(&back.display().to_string(), &[]);
+    assert_eq!(b["format"], "htr");
+    for v in [&b, &c] {
+        assert_eq!(v["frames"], a["frames"]);
+        assert_eq!(v["markers"], a["markers"]);
+        assert_eq!(v["parents"], a["parents"]);
+    }
+    // HTR → TRC writes the file's tree beside it.
+    let trc = scratch("walk_from_htr.trc");
+    let out = mokey(&["convert", &htr_s, &trc.display().to_string()]);
+    assert!(out.status.success());
+    assert!(scratch("walk_from_htr.trc.hierarchy").exists());
+    // Extract: skeletal by default for rotation data, markers on request.
+    let run = |extra: &[&str]| {
+        let mut args = vec!["extract", htr_s.as_str(), "--json", "--recovery", "slerp"];
+        args.extend_from_slice(extra);
+        let out = mokey(&args);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        serde_json::from_slice::<Value>(&out.stdout).unwrap()
+    };
+    let skeletal = run(&[]);
+    assert_eq!(skeletal["mode"], "skeletal");
+    let markers = run(&["--mode", "markers"]);
+    assert_eq!(markers["mode"], "markers");
+    assert_ne!(skeletal["mean_error_mm"], markers["mean_error_mm"]);
+    // A TRC has no rotations: skeletal is refused, with exit status 2, and
+    // a TRC cannot become a BVH.
+    let trc_fixture = fixture_path("opensim-core/walk_free_01.trc");
+    let out = mokey(&["extract", &trc_fixture, "--mode", "skeletal"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("needs joint rotations"));
+    let out = mokey(&[
+        "convert",
+        &trc_fixture,
+        &scratch("x.bvh").display().to_string(),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    let out = mokey(&["extract", &bvh, "--mode", "bones"]);
+    assert_eq!(out.status.code(), Some(2));
+}

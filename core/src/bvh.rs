@@ -17,6 +17,7 @@
 
 use glam::{DQuat, DVec3};
 
+use crate::articulated::{Articulated, EulerOrder};
 use crate::motion::{Motion, Units};
 use crate::report::{ParseError, Warning, WarningCode};
 use crate::skeleton::{Skeleton, SkeletonSource};
@@ -106,6 +107,33 @@ impl BvhFile {
             }
         }
         (t, q)
+    }
+
+    /// The figure as local translations and rotations per frame (end sites
+    /// are joints with no rotation), for the skeletal mode and for writing
+    /// other formats.
+    #[must_use]
+    pub fn articulated(&self) -> Articulated {
+        let n = self.nodes.len();
+        let mut translations = Vec::with_capacity(self.frames * n);
+        let mut rotations = Vec::with_capacity(self.frames * n);
+        for f in 0..self.frames {
+            for node in &self.nodes {
+                let (t, q) = self.local(f, node);
+                translations.push(t);
+                rotations.push(q);
+            }
+        }
+        Articulated {
+            names: self.nodes.iter().map(|n| n.name.clone()).collect(),
+            parents: self.nodes.iter().map(|n| n.parent).collect(),
+            rest: self.nodes.iter().map(|n| n.offset).collect(),
+            frames: self.frames,
+            rate_hz: self.rate_hz(),
+            units: Units::new("cm"),
+            translations,
+            rotations,
+        }
     }
 
     /// Forward kinematics: every node's position in every frame, as a motion.
@@ -528,4 +556,74 @@ pub fn write(file: &BvhFile) -> String {
         out.push('\n');
     }
     out
+}
+
+/// A BVH file for a jointed figure: the root with position and rotation
+/// channels, every other joint with rotation channels (and position
+/// channels if its translation ever leaves its rest value), rotations in
+/// `order`, degrees. A leaf that never moves relative to its parent (as an
+/// HTR bone tip or a BVH end site read back) becomes an `End Site`, which
+/// reads back under the same name when it is named `<parent>_End`.
+#[must_use]
+pub fn from_articulated(figure: &Articulated, order: EulerOrder) -> BvhFile {
+    let n = figure.joint_count();
+    let mut has_children = vec![false; n];
+    for p in figure.parents.iter().flatten() {
+        has_children[*p] = true;
+    }
+    let moves = |i: usize| {
+        (0..figure.frames).any(|f| {
+            let t = figure.translations[f * n + i];
+            let q = figure.rotations[f * n + i];
+            t != figure.rest[i] || q.dot(DQuat::IDENTITY).abs() < 1.0 - 1e-15
+        })
+    };
+    let translates =
+        |i: usize| (0..figure.frames).any(|f| figure.translations[f * n + i] != figure.rest[i]);
+    let mut nodes = Vec::with_capacity(n);
+    let mut channel_count = 0;
+    for i in 0..n {
+        let root = figure.parents[i].is_none();
+        let end_site = !root && !has_children[i] && !moves(i);
+        let mut channels = Vec::new();
+        if !end_site {
+            if root || translates(i) {
+                channels.extend((0..3).map(Channel::Position));
+            }
+            channels.extend(order.0.iter().map(|&a| Channel::Rotation(a)));
+        }
+        nodes.push(Node {
+            name: figure.names[i].clone(),
+            parent: figure.parents[i],
+            offset: figure.rest[i],
+            first_channel: channel_count,
+            end_site,
+            channels,
+        });
+        channel_count += nodes[i].channels.len();
+    }
+    let mut values = Vec::with_capacity(figure.frames * channel_count);
+    for f in 0..figure.frames {
+        for (i, node) in nodes.iter().enumerate() {
+            if node.channels.is_empty() {
+                continue;
+            }
+            let t = figure.translations[f * n + i];
+            let angles = order.angles(figure.rotations[f * n + i]);
+            for ch in &node.channels {
+                values.push(match ch {
+                    Channel::Position(a) => t[*a],
+                    Channel::Rotation(a) => angles[*a].to_degrees(),
+                });
+            }
+        }
+    }
+    BvhFile {
+        nodes,
+        frame_time_secs: 1.0 / figure.rate_hz,
+        values,
+        channel_count,
+        frames: figure.frames,
+        warnings: Vec::new(),
+    }
 }

@@ -219,18 +219,26 @@ pub fn root_geometry(poses: &Poses, params: &Params) -> (Vec<f64>, Vec<f64>) {
     geometry::curvature_torsion(&path, 1.0 / poses.rate_hz(), params.guards)
 }
 
-/// Per-node weights α (root 0), from the level weights.
+/// Per-node weights α, from the level weights. Marker mode: node i's
+/// rotation is the bone from its parent, at level depth(i) (the root has
+/// none: 0). Skeletal mode: joint i's rotation turns the bones of level
+/// depth(i) + 1 below it (the root's turns the whole body), and a joint
+/// with no children turns nothing (0).
 fn node_weights(poses: &Poses, params: &Params) -> Vec<f64> {
     let s = poses.skeleton();
+    let local = poses.rig().local;
+    let mut has_children = vec![false; s.len()];
+    for i in 0..s.len() {
+        if let Some(p) = s.parent(i) {
+            has_children[p] = true;
+        }
+    }
+    let level = |l: usize| params.level_weights.get(l).copied().unwrap_or(1.0).max(0.0);
     (0..s.len())
-        .map(|i| match s.depth(i) {
-            0 => 0.0,
-            d => params
-                .level_weights
-                .get(d - 1)
-                .copied()
-                .unwrap_or(1.0)
-                .max(0.0),
+        .map(|i| match (local, s.depth(i)) {
+            (true, d) if has_children[i] => level(d),
+            (true, _) | (false, 0) => 0.0,
+            (false, d) => level(d - 1),
         })
         .collect()
 }

@@ -2,13 +2,16 @@
 //! else — the rig (names, tree, reference directions), the timing, the
 //! algorithm and its parameters, the anchors and the cluster centres.
 //!
-//! Layout (version 1): the 8 bytes `MOKEYKF1`, then a DEFLATE stream
-//! (RFC 1951, raw) of a little-endian body:
+//! Layout (version 2; version 1 files, from before the skeletal mode, still
+//! read): the 8 bytes `MOKEYKF2`, then a DEFLATE stream (RFC 1951, raw) of
+//! a little-endian body:
 //!
 //! ```text
 //! u32 frames · f64 rate_hz · i64 first_frame_number · f64 first_time_secs
 //! str units · str algorithm · str recovery · str params ("key=value;…")
-//! u32 nodes · nodes × (str name · i32 parent (−1 root) · 3×f64 reference)
+//! u32 nodes · u8 rig (0 markers: world swings; 1 skeletal: local
+//!     rotations; absent in version 1) ·
+//!     nodes × (str name · i32 parent (−1 root) · 3×f64 reference)
 //! u32 centres · centres × nodes × (3×f64 rotation xyz · f64 length)
 //! u32 anchors · anchors × (u32 frame · u8 kind · 3×f64 root ·
 //!     kind 0 (key): nodes × (3×f64 rotation xyz · f64 length)
@@ -32,7 +35,7 @@ use crate::recover::{Anchor, Recovery};
 use crate::report::ParseError;
 use crate::skeleton::{Skeleton, SkeletonSource};
 
-const MAGIC: &[u8; 8] = b"MOKEYKF1";
+const MAGIC: &[u8; 8] = b"MOKEYKF2";
 
 /// An anchor as stored.
 #[derive(Clone, Debug, PartialEq)]
@@ -216,6 +219,7 @@ impl KeyFile {
         w.str(&self.params);
         let s = &self.rig.skeleton;
         w.u32(s.len());
+        w.0.push(u8::from(self.rig.local));
         for i in 0..s.len() {
             w.str(&s.names()[i]);
             let parent = s
@@ -274,15 +278,16 @@ impl KeyFile {
         if bytes.len() < 8 || &bytes[..7] != b"MOKEYKF" {
             return Err(err(
                 0,
-                "not a Mokey key-frame file (expected `MOKEYKF1`)".to_owned(),
+                "not a Mokey key-frame file (expected `MOKEYKF2`)".to_owned(),
             ));
         }
-        if bytes[7] != b'1' {
+        let version = bytes[7];
+        if !matches!(version, b'1' | b'2') {
             return Err(err(
                 7,
                 format!(
-                    "key-frame file version {} is not one this build reads (1)",
-                    char::from(bytes[7])
+                    "key-frame file version {} is not one this build reads (1, 2)",
+                    char::from(version)
                 ),
             ));
         }
@@ -304,6 +309,21 @@ impl KeyFile {
             .ok_or_else(|| err(recovery_at, format!("unknown recovery {recovery_name:?}")))?;
         let params = r.str()?;
         let nodes = r.u32()?;
+        let local = if version == b'1' {
+            false
+        } else {
+            let at = r.pos;
+            match r.take(1)?[0] {
+                0 => false,
+                1 => true,
+                other => {
+                    return Err(err(
+                        at,
+                        format!("unknown rig kind {other} (expected 0 or 1)"),
+                    ));
+                }
+            }
+        };
         let mut names = Vec::with_capacity(nodes.min(1 << 16));
         let mut parents = Vec::with_capacity(nodes.min(1 << 16));
         let mut reference = Vec::with_capacity(nodes.min(1 << 16));
@@ -421,6 +441,7 @@ impl KeyFile {
             rig: Rig {
                 skeleton,
                 reference,
+                local,
             },
             centres,
             anchors,

@@ -4,10 +4,12 @@
 //! GPU, so the same code runs in the command line, the desktop app and the
 //! browser. See `README.md` beside this crate for the module map.
 
+pub mod articulated;
 pub mod bvh;
 pub mod c3d;
 pub mod extract;
 pub mod geometry;
+pub mod htr;
 pub mod keyfile;
 pub mod load;
 pub mod measure;
@@ -20,7 +22,7 @@ pub mod report;
 pub mod skeleton;
 pub mod trc;
 
-pub use load::{Format, LoadError, LoadOptions, Loaded, load};
+pub use load::{Format, LoadError, LoadOptions, Loaded, Mode, load};
 pub use motion::{Motion, Units};
 pub use report::{Location, ParseError, Warning, WarningCode};
 pub use skeleton::{HierarchyEntry, Skeleton, SkeletonError, SkeletonSource, parse_hierarchy};

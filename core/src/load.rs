@@ -2,6 +2,7 @@
 //! motion, its skeleton and every warning out. The command line and the app
 //! both load through here, so they agree on what a file holds.
 
+use crate::articulated::Articulated;
 use crate::motion::Motion;
 use crate::report::{Location, ParseError, Warning};
 use crate::skeleton::{Skeleton, SkeletonError, SkeletonSource, parse_hierarchy};
@@ -13,6 +14,7 @@ pub enum Format {
     Trc,
     Bvh,
     C3d,
+    Htr,
 }
 
 impl Format {
@@ -24,6 +26,7 @@ impl Format {
             "trc" => Some(Self::Trc),
             "bvh" => Some(Self::Bvh),
             "c3d" => Some(Self::C3d),
+            "htr" => Some(Self::Htr),
             _ => None,
         }
     }
@@ -41,6 +44,12 @@ impl Format {
             Some(Self::Trc)
         } else if starts(b"HIERARCHY") {
             Some(Self::Bvh)
+        } else if bytes[..bytes.len().min(4096)]
+            .windows(8)
+            .any(|w| w.eq_ignore_ascii_case(b"[header]"))
+        {
+            // HTR: comment lines may come first.
+            Some(Self::Htr)
         } else if bytes.len() >= 512 && bytes[1] == 0x50 && bytes[0] > 0 {
             // The C3D key in the header's first word.
             Some(Self::C3d)
@@ -55,6 +64,7 @@ impl Format {
             Self::Trc => "trc",
             Self::Bvh => "bvh",
             Self::C3d => "c3d",
+            Self::Htr => "htr",
         }
     }
 }
@@ -75,11 +85,15 @@ pub enum LoadError {
     #[error("{sidecar}: {error}")]
     Sidecar { sidecar: String, error: ParseError },
     #[error(
-        "not a format Mokey reads (expected a .trc, .bvh or .c3d file); the file starts {start:?}"
+        "not a format Mokey reads (expected a .trc, .c3d, .bvh or .htr file); the file starts {start:?}"
     )]
     UnknownFormat { start: String },
     #[error("the file names no markers")]
     NoMarkers,
+    #[error(
+        "the skeletal mode needs joint rotations (BVH or HTR); a {format} file has positions only (use the markers mode)"
+    )]
+    NoRotations { format: &'static str },
 }
 
 impl LoadError {
@@ -97,8 +111,12 @@ impl LoadError {
 #[derive(Clone, Debug)]
 pub struct Loaded {
     pub format: Format,
+    /// Marker or joint positions (for BVH and HTR, by forward kinematics).
     pub motion: Motion,
     pub skeleton: Skeleton,
+    /// For rotation formats (BVH, HTR): the joints' local translations and
+    /// rotations, for the skeletal mode; `motion` is its forward kinematics.
+    pub figure: Option<Articulated>,
     pub warnings: Vec<Warning>,
 }
 
@@ -129,6 +147,18 @@ pub fn load(
                 format,
                 motion: file.to_motion(),
                 skeleton,
+                figure: Some(file.articulated()),
+                warnings: file.warnings,
+            })
+        }
+        Format::Htr => {
+            let file = crate::htr::read(bytes)?;
+            let figure = file.articulated();
+            Ok(Loaded {
+                format,
+                motion: figure.forward(),
+                skeleton: figure.skeleton()?,
+                figure: Some(figure),
                 warnings: file.warnings,
             })
         }
@@ -193,6 +223,88 @@ fn from_markers(
         format,
         motion,
         skeleton,
+        figure: None,
         warnings,
     })
+}
+
+/// What a frame is made of for extraction and recovery (SPEC §3).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Mode {
+    /// The root position and each bone's swing and length, from positions.
+    Markers,
+    /// The root translation and each joint's local rotation (BVH, HTR).
+    Skeletal,
+}
+
+impl Mode {
+    #[must_use]
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Markers => "markers",
+            Self::Skeletal => "skeletal",
+        }
+    }
+
+    #[must_use]
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "markers" => Some(Self::Markers),
+            "skeletal" => Some(Self::Skeletal),
+            _ => None,
+        }
+    }
+}
+
+impl Loaded {
+    /// The mode used when none is asked for: skeletal for rotation data,
+    /// markers otherwise.
+    #[must_use]
+    pub fn default_mode(&self) -> Mode {
+        if self.figure.is_some() {
+            Mode::Skeletal
+        } else {
+            Mode::Markers
+        }
+    }
+
+    /// The pose sequence in `mode` (or the default), and any warning that
+    /// the mode has about this file.
+    ///
+    /// # Errors
+    /// The skeletal mode asked of marker data, which has no rotations.
+    pub fn poses(
+        &self,
+        mode: Option<Mode>,
+    ) -> Result<(crate::pose::Poses, Mode, Vec<Warning>), LoadError> {
+        let mode = mode.unwrap_or_else(|| self.default_mode());
+        match (mode, &self.figure) {
+            (Mode::Markers, _) => Ok((
+                crate::pose::Poses::from_markers(&self.motion, &self.skeleton),
+                mode,
+                Vec::new(),
+            )),
+            (Mode::Skeletal, Some(figure)) => {
+                let poses = crate::pose::Poses::from_articulated(figure)?;
+                let off = figure.off_axis_joints();
+                let warnings = if off.is_empty() {
+                    Vec::new()
+                } else {
+                    let names: Vec<&str> = off.iter().map(|&i| figure.names[i].as_str()).collect();
+                    vec![Warning::new(
+                        crate::report::WarningCode::Skeleton,
+                        format!(
+                            "{} joints translate off their rest direction ({}); the skeletal mode keeps their length, not their direction, so even all frames as key frames leave an error",
+                            off.len(),
+                            names.join(", ")
+                        ),
+                    )]
+                };
+                Ok((poses, mode, warnings))
+            }
+            (Mode::Skeletal, None) => Err(LoadError::NoRotations {
+                format: self.format.as_str(),
+            }),
+        }
+    }
 }

@@ -15,6 +15,7 @@
 
 use glam::{DQuat, DVec3};
 
+use crate::articulated::Articulated;
 use crate::motion::{Motion, is_present};
 use crate::quat;
 use crate::skeleton::Skeleton;
@@ -41,19 +42,18 @@ pub struct Rig {
     pub skeleton: Skeleton,
     /// Unit reference direction per node (zero for the root).
     pub reference: Vec<DVec3>,
+    /// The skeletal mode (SPEC §3, for BVH and HTR): rotations are each
+    /// joint's local rotation, the root's included, composed down the tree,
+    /// and a bone is its length along its rest direction in the parent's
+    /// frame. Otherwise (marker data) each rotation is the swing of the bone
+    /// from its reference direction, in the world.
+    pub local: bool,
 }
 
 impl Rig {
     /// Positions from a pose, in tree order (SPEC §3), into `out`.
     pub fn reconstruct_into(&self, pose: &Pose, out: &mut [DVec3]) {
-        reconstruct(
-            &self.skeleton,
-            &self.reference,
-            pose.root,
-            &pose.rotations,
-            &pose.lengths,
-            out,
-        );
+        reconstruct(self, pose.root, &pose.rotations, &pose.lengths, out);
     }
 
     #[must_use]
@@ -151,6 +151,7 @@ impl Poses {
             rig: Rig {
                 skeleton: skeleton.clone(),
                 reference,
+                local: false,
             },
             frames,
             root_positions,
@@ -163,6 +164,66 @@ impl Poses {
             rate_hz: motion.frame_rate_hz,
             metres_per_unit: metres,
         }
+    }
+
+    /// The skeletal mode (SPEC §3): a frame is the root's translation and
+    /// every joint's local rotation, twist included; each bone keeps its
+    /// length per frame along its rest direction. Errors are still measured
+    /// in mm on the joint positions of forward kinematics, so the two modes
+    /// compare. Exact where no joint translates off its rest direction
+    /// ([`Articulated::off_axis_joints`]), as in every BVH with position
+    /// channels on the root only.
+    ///
+    /// # Errors
+    /// The figure's parents are not one tree.
+    pub fn from_articulated(figure: &Articulated) -> Result<Self, crate::skeleton::SkeletonError> {
+        let skeleton = figure.skeleton()?;
+        let n = figure.joint_count();
+        let frames = figure.frames;
+        let root = skeleton.root();
+        let reference: Vec<DVec3> = (0..n)
+            .map(|i| {
+                if i == root {
+                    return DVec3::ZERO;
+                }
+                figure.rest[i]
+                    .try_normalize()
+                    .or_else(|| {
+                        (0..frames).find_map(|f| figure.translations[f * n + i].try_normalize())
+                    })
+                    .unwrap_or(DVec3::X)
+            })
+            .collect();
+        let mut rotations = Vec::with_capacity(frames * n);
+        let mut lengths = Vec::with_capacity(frames * n);
+        let mut root_positions = Vec::with_capacity(frames);
+        for f in 0..frames {
+            let t = figure.frame_translations(f);
+            root_positions.push(t[root]);
+            for (i, q) in figure.frame_rotations(f).iter().enumerate() {
+                rotations.push(canonical(*q));
+                lengths.push(if i == root { 0.0 } else { t[i].length() });
+            }
+        }
+        let motion = figure.forward();
+        let metres = figure.units.metres_per_unit().unwrap_or(1e-3);
+        Ok(Self {
+            rig: Rig {
+                skeleton,
+                reference,
+                local: true,
+            },
+            frames,
+            root_positions,
+            rotations,
+            lengths,
+            valid: vec![true; frames * n],
+            filled: motion.positions().to_vec(),
+            original: motion.positions().to_vec(),
+            mm_per_unit: metres * 1e3,
+            rate_hz: figure.rate_hz,
+            metres_per_unit: metres,
+        })
     }
 
     #[must_use]
@@ -265,15 +326,33 @@ fn frame_row<T>(data: &[T], frame: usize, nodes: usize) -> &[T] {
     &data[frame * nodes..(frame + 1) * nodes]
 }
 
-/// `x_root = p`, `x_i = x_π(i) + l_i · q_i b̂_i`, parents first.
+/// `x_root = p`, `x_i = x_π(i) + l_i · q_i b̂_i`, parents first; in the
+/// skeletal mode `x_i = x_π(i) + l_i · W_π(i) b̂_i` with `W_i = W_π(i) q_i`.
 pub(crate) fn reconstruct(
-    skeleton: &Skeleton,
-    reference: &[DVec3],
+    rig: &Rig,
     root: DVec3,
     rotations: &[DQuat],
     lengths: &[f64],
     out: &mut [DVec3],
 ) {
+    let skeleton = &rig.skeleton;
+    let reference = &rig.reference;
+    if rig.local {
+        let mut world = vec![DQuat::IDENTITY; skeleton.len()];
+        for &node in skeleton.order() {
+            match skeleton.parent(node) {
+                None => {
+                    out[node] = root;
+                    world[node] = rotations[node];
+                }
+                Some(p) => {
+                    out[node] = out[p] + lengths[node] * (world[p] * reference[node]);
+                    world[node] = world[p] * rotations[node];
+                }
+            }
+        }
+        return;
+    }
     for &node in skeleton.order() {
         out[node] = match skeleton.parent(node) {
             None => root,

@@ -161,14 +161,7 @@ impl<'a> Segment<'a> {
                         + u * (self.b.pose.lengths[i] - self.a.pose.lengths[i]);
                 }
                 let root = self.a.pose.root.lerp(self.b.pose.root, u);
-                reconstruct(
-                    &self.rig.skeleton,
-                    &self.rig.reference,
-                    root,
-                    &self.rotations,
-                    &self.lengths,
-                    out,
-                );
+                reconstruct(self.rig, root, &self.rotations, &self.lengths, out);
             }
         }
     }

@@ -300,7 +300,7 @@ fn a_broken_key_frame_file_is_an_error_not_a_panic() {
     let o = pipeline::run(&p, &loaded.motion, &Request::default()).unwrap();
     let bytes = o.keyfile.to_bytes();
     assert!(
-        KeyFile::from_bytes(b"MOKEYKF2....")
+        KeyFile::from_bytes(b"MOKEYKF9....")
             .unwrap_err()
             .message
             .contains("version")
@@ -309,6 +309,30 @@ fn a_broken_key_frame_file_is_an_error_not_a_panic() {
     for cut in [9, bytes.len() / 2, bytes.len() - 1] {
         assert!(KeyFile::from_bytes(&bytes[..cut]).is_err(), "cut at {cut}");
     }
+}
+
+/// A version-1 file (before the skeletal mode: no rig byte) still reads,
+/// as the marker rig it was.
+#[test]
+fn version_1_key_frame_files_still_read() {
+    let (loaded, p) = poses("opensim-core/walk_free_01.trc");
+    let o = pipeline::run(&p, &loaded.motion, &Request::default()).unwrap();
+    let body = miniz_oxide::inflate::decompress_to_vec(&o.keyfile_bytes[8..]).unwrap();
+    // Walk to the node count: u32 frames, f64 rate, i64 first frame, f64
+    // first time, four strings, u32 nodes; the rig byte follows.
+    let mut at = 4 + 8 + 8 + 8;
+    for _ in 0..4 {
+        let len = u32::from_le_bytes(body[at..at + 4].try_into().unwrap()) as usize;
+        at += 4 + len;
+    }
+    at += 4;
+    assert_eq!(body[at], 0, "a marker rig");
+    let mut old = body.clone();
+    old.remove(at);
+    let mut bytes = b"MOKEYKF1".to_vec();
+    bytes.extend_from_slice(&miniz_oxide::deflate::compress_to_vec(&old, 1));
+    let back = KeyFile::from_bytes(&bytes).unwrap();
+    assert_eq!(back, o.keyfile);
 }
 
 mod keyfile_properties {
@@ -333,7 +357,7 @@ mod keyfile_properties {
 
         #[test]
         fn arbitrary_bytes_never_panic_the_key_frame_reader(bytes in proptest::collection::vec(any::<u8>(), 0..512)) {
-            let mut with_magic = b"MOKEYKF1".to_vec();
+            let mut with_magic = b"MOKEYKF2".to_vec();
             with_magic.extend_from_slice(&bytes);
             let _ = KeyFile::from_bytes(&bytes);
             let _ = KeyFile::from_bytes(&with_magic);
@@ -349,7 +373,7 @@ mod keyfile_properties {
                 let i = at.index(body.len());
                 body[i] = byte;
             }
-            let mut bytes = b"MOKEYKF1".to_vec();
+            let mut bytes = b"MOKEYKF2".to_vec();
             bytes.extend_from_slice(&miniz_oxide::deflate::compress_to_vec(&body, 1));
             if let Ok(k) = KeyFile::from_bytes(&bytes) {
                 let _ = k.recover();

@@ -85,3 +85,24 @@ fn the_c3d_fuzz_corpus_reads_or_errs() {
     assert!(count >= 100, "only {count} corpus files");
     assert!(read_ok >= 10, "only {read_ok} corpus files read as C3D");
 }
+
+#[test]
+fn the_htr_fuzz_corpus_reads_or_errs() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../fuzz/corpus/htr");
+    let (mut count, mut read_ok) = (0, 0);
+    for entry in std::fs::read_dir(&dir)
+        .expect("fuzz/corpus/htr exists")
+        .flatten()
+    {
+        let bytes = std::fs::read(entry.path()).expect("corpus file reads");
+        count += 1;
+        if let Ok(file) = mokey_core::htr::read(&bytes) {
+            read_ok += 1;
+            let figure = file.articulated();
+            let _ = figure.forward();
+            let _ = mokey_core::pose::Poses::from_articulated(&figure);
+        }
+    }
+    assert!(count >= 2, "only {count} corpus files");
+    assert!(read_ok >= 2, "only {read_ok} corpus files read as HTR");
+}
