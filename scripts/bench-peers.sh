@@ -82,6 +82,9 @@ def mokey_run():
     return info
 info = mokey_run()
 mokey_s = best(mokey_run)
+def mokey_one_thread():
+    subprocess.run([mokey, "info", path, "--json", "--threads", "1"], check=True, capture_output=True)
+mokey1_s = best(mokey_one_thread)
 timed = subprocess.run(["/usr/bin/time", "-f", "%M", mokey, "info", path, "--json"],
                        check=True, capture_output=True, text=True)
 peak_kib = int(timed.stderr.strip().splitlines()[-1])
@@ -89,7 +92,9 @@ peak_kib = int(timed.stderr.strip().splitlines()[-1])
 mb = size / 1e6
 print(f"file: {path}: {mb:.1f} MB, {info['frames']} frames, {info['markers']} markers")
 print(f"pandas.read_csv (C engine, in-process): {pandas_s*1e3:8.1f} ms  {mb/pandas_s:7.1f} MB/s  (pandas {pd.__version__})")
+print(f"mokey info --json --threads 1:          {mokey1_s*1e3:8.1f} ms  {mb/mokey1_s:7.1f} MB/s")
 print(f"mokey info --json (whole process):      {mokey_s*1e3:8.1f} ms  {mb/mokey_s:7.1f} MB/s")
-print(f"ratio: mokey is {pandas_s/mokey_s:.2f}x faster than pandas (goal >= 4x)")
+print(f"ratio, one thread: mokey is {pandas_s/mokey1_s:.2f}x faster than pandas (goal >= 4x)")
+print(f"ratio, every core ({os.cpu_count()}): mokey is {pandas_s/mokey_s:.2f}x faster than pandas")
 print(f"mokey peak memory: {peak_kib/1024:.1f} MiB = {peak_kib*1024/size:.2f}x the file (goal < 2x)")
 PY

@@ -248,6 +248,9 @@ struct ReadArgs {
     /// Treat samples written as exactly (0, 0, 0) as missing markers.
     #[arg(long)]
     zeros_missing: bool,
+    /// Threads that read a long TRC (default: one per core, at most 8).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=64))]
+    threads: Option<u64>,
 }
 
 impl ReadArgs {
@@ -384,9 +387,11 @@ fn load(path: &Path, read: ReadArgs) -> Result<Loaded> {
             fed = end;
         }
         let trc = if first == chunk.len() {
-            read_trc_rest(path, &mut file, fed, size, parser, chunk).map_err(|e| match e {
-                RestError::Io(e) => cannot(e).into(),
-                RestError::Parse(e) => fail(e.into()),
+            read_trc_rest(path, &mut file, fed, size, parser, chunk, read.threads).map_err(|e| {
+                match e {
+                    RestError::Io(e) => cannot(e).into(),
+                    RestError::Parse(e) => fail(e.into()),
+                }
             })?
         } else {
             parser
@@ -422,14 +427,17 @@ fn read_trc_rest(
     size: Option<usize>,
     mut parser: mokey_core::trc::Parser,
     mut chunk: Vec<u8>,
+    threads: Option<u64>,
 ) -> std::result::Result<mokey_core::trc::TrcFile, RestError> {
     let len = file.metadata().map_err(RestError::Io)?.len();
     // The file's next byte to read, and the first not yet fed.
     let next = chunk.len() as u64;
     let at = fed as u64;
-    let threads = std::thread::available_parallelism()
-        .map_or(1, std::num::NonZero::get)
-        .min(8) as u64;
+    let threads = threads.unwrap_or_else(|| {
+        std::thread::available_parallelism()
+            .map_or(1, std::num::NonZero::get)
+            .min(8) as u64
+    });
     if !parser.in_data() || threads < 2 || len.saturating_sub(at) < PARALLEL_FROM || size.is_none()
     {
         parser.feed(&chunk[fed..]).map_err(RestError::Parse)?;

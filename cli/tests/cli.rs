@@ -373,6 +373,11 @@ fn a_long_take_read_on_threads_gives_what_one_pass_gives() {
     let path = scratch("long_take.trc");
     std::fs::write(&path, &text).unwrap();
     let v = info_json(&path.display().to_string(), &[]);
+    // However many threads read it, the answer is the same.
+    for threads in ["1", "3"] {
+        let w = info_json(&path.display().to_string(), &["--threads", threads]);
+        assert_eq!(v, w, "--threads {threads}");
+    }
     let one =
         mokey_core::trc::read(text.as_bytes(), &mokey_core::trc::ReadOptions::default()).unwrap();
     assert_eq!(v["frames"], one.motion.frame_count());
