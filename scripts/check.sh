@@ -22,6 +22,13 @@ cargo clippy --workspace --all-targets --locked -- -D warnings
 step "clippy (wasm32: the core has no file system, threads or GPU)"
 cargo clippy -p mokey-core --target wasm32-unknown-unknown --locked -- -D warnings
 
+step "clippy (wasm32: the web app)"
+cargo clippy -p mokey-app --lib --target wasm32-unknown-unknown --locked -- -D warnings
+
+step "the core builds without the app"
+cargo tree -p mokey-core -e normal --prefix none | grep -Eq '^(eframe|egui|wgpu) ' \
+  && { echo "mokey-core depends on the app's crates"; exit 1; } || true
+
 step "tests"
 cargo test --workspace --locked
 
@@ -30,3 +37,11 @@ RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --locked --quiet
 
 step "benchmarks compile"
 cargo bench --workspace --no-run --locked --quiet
+
+# The real browser test: the served release build of the web app in
+# Debian's chromium (installed if missing). MOKEY_SKIP_BROWSER=1 skips it on
+# a machine without apt; CI always runs it.
+if [ "${MOKEY_SKIP_BROWSER:-0}" != 1 ]; then
+  step "browser test (web build, chromium, playwright-core)"
+  bash scripts/browser-test.sh
+fi

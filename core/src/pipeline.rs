@@ -92,6 +92,31 @@ pub struct Outcome {
 /// # Errors
 /// A threshold for a baseline, or no frames.
 pub fn run(poses: &Poses, motion: &Motion, request: &Request) -> Result<Outcome, RequestError> {
+    run_cached(poses, motion, request, &mut None)
+}
+
+/// The optimum's segment-cost table, kept between runs on one pose
+/// sequence: it does not depend on the count, so a slider over the rate
+/// re-runs only the dynamic programme.
+#[derive(Clone, Debug)]
+pub struct OptimalCache {
+    recovery: Recovery,
+    table: extract::SegmentCosts,
+}
+
+/// [`run`], reusing (and filling) `cache` for the optimum. The table is
+/// reused when it was built for the same recovery with a segment bound at
+/// least the one this count needs (a longer bound only widens the search,
+/// so the result is still the optimum); otherwise it is rebuilt.
+///
+/// # Errors
+/// As [`run`].
+pub fn run_cached(
+    poses: &Poses,
+    motion: &Motion,
+    request: &Request,
+    cache: &mut Option<OptimalCache>,
+) -> Result<Outcome, RequestError> {
     let frames = poses.frame_count();
     if frames == 0 {
         return Err(RequestError::NoFrames);
@@ -120,7 +145,26 @@ pub fn run(poses: &Poses, motion: &Motion, request: &Request) -> Result<Outcome,
                 Algorithm::Simplify => {
                     extract::simplify(poses, request.recovery, Some(count), None)
                 }
-                _ => extract::optimal(poses, request.recovery, count),
+                _ => {
+                    let bound = extract::default_bound(frames, count);
+                    let fits = cache.as_ref().is_some_and(|c| {
+                        c.recovery == request.recovery && c.table.bound() >= bound
+                    });
+                    if !fits {
+                        *cache = Some(OptimalCache {
+                            recovery: request.recovery,
+                            table: extract::SegmentCosts::new(poses, request.recovery, bound),
+                        });
+                    }
+                    let table = &cache.as_ref().map(|c| &c.table);
+                    match table {
+                        Some(t) => {
+                            let (keys, _) = t.optimal(count);
+                            Selection::from_keyframes(frames, &keys)
+                        }
+                        None => extract::optimal(poses, request.recovery, count),
+                    }
+                }
             };
             (s, None)
         }

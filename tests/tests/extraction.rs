@@ -381,3 +381,43 @@ mod keyfile_properties {
         }
     }
 }
+
+/// The app's slider path: one segment-cost table reused over rates (and
+/// rebuilt when a smaller rate needs longer segments) gives the optimum
+/// every time — never worse than a fresh run.
+#[test]
+fn a_cached_optimum_is_the_optimum() {
+    for (name, recovery) in [
+        ("opensim-core/walk_free_01.trc", Recovery::Slerp),
+        ("opensim-core/walk_free_01.trc", Recovery::Linear),
+        ("opensim-core/hist_walk1.trc", Recovery::Linear),
+    ] {
+        let (loaded, p) = poses(name);
+        let mut cache = None;
+        for rate in [0.1, 0.05, 0.2, 0.03, 0.1] {
+            {
+                let request = Request {
+                    algorithm: Algorithm::Optimal,
+                    target: Target::Rate(rate),
+                    params: Params::default(),
+                    recovery,
+                };
+                let fresh = pipeline::run(&p, &loaded.motion, &request).unwrap();
+                let cached =
+                    pipeline::run_cached(&p, &loaded.motion, &request, &mut cache).unwrap();
+                assert_eq!(
+                    fresh.measures.keyframes, cached.measures.keyframes,
+                    "{name} {rate} {recovery:?}"
+                );
+                let (f, c) = (
+                    fresh.measures.total_error_mm,
+                    cached.measures.total_error_mm,
+                );
+                assert!(
+                    c <= f * (1.0 + 1e-9) + 1e-9,
+                    "{name} {rate} {recovery:?}: {c} > {f}"
+                );
+            }
+        }
+    }
+}

@@ -1,0 +1,1403 @@
+//! The app: one eframe program for the desktop and the browser. Load a
+//! capture (drop, Open, or a bundled example), watch the original and the
+//! recovered skeletons, turn the knobs; every change recomputes (off the UI
+//! thread on the desktop) and redraws.
+
+use std::sync::{Arc, Mutex};
+
+use eframe::egui::{self, Color32, RichText};
+use glam::{DVec3, Vec3};
+use mokey_core::extract::{self, Algorithm, CentreUpdate, FrameKind, Params};
+use mokey_core::pipeline::{self, Outcome, Request, Target};
+use mokey_core::pose::Poses;
+use mokey_core::recover::Recovery;
+use mokey_core::{LoadOptions, Loaded, Mode, Motion};
+
+use crate::examples::EXAMPLES;
+use crate::platform;
+use crate::render::{Renderer, Scene, SceneCallback};
+use crate::view::{self, Camera, UpAxis};
+
+/// The knobs, and how the view is shown: kept between visits.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
+pub struct Settings {
+    /// An algorithm name (`cluster1` ... `optimal`).
+    pub algorithm: String,
+    /// Clusterings: aim at θ instead of a rate.
+    pub by_threshold: bool,
+    pub threshold_deg: f64,
+    pub rate: f64,
+    pub fixed_eta: bool,
+    pub eta: f64,
+    pub curvature_weight: f64,
+    pub torsion_weight: f64,
+    pub level_weights: Vec<f64>,
+    pub smoothing: bool,
+    pub smoothing_hz: f64,
+    pub slerp: bool,
+    /// Rotation formats: the skeletal mode (else markers).
+    pub skeletal: bool,
+    pub side_by_side: bool,
+    /// `None`: detected from the motion.
+    pub up: Option<UpAxis>,
+    pub speed: f64,
+    pub looping: bool,
+    pub follow_root: bool,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        let p = Params::default();
+        Self {
+            algorithm: pipeline::DEFAULT_ALGORITHM.as_str().to_owned(),
+            by_threshold: false,
+            threshold_deg: p.threshold_deg,
+            rate: 0.05,
+            fixed_eta: false,
+            eta: 0.1,
+            curvature_weight: p.curvature_weight,
+            torsion_weight: p.torsion_weight,
+            level_weights: Vec::new(),
+            smoothing: p.smoothing_hz.is_some(),
+            smoothing_hz: p.smoothing_hz.unwrap_or(2.0),
+            slerp: false,
+            skeletal: true,
+            side_by_side: false,
+            up: None,
+            speed: 1.0,
+            looping: true,
+            follow_root: false,
+        }
+    }
+}
+
+impl Settings {
+    #[must_use]
+    pub fn algorithm(&self) -> Algorithm {
+        Algorithm::from_name(&self.algorithm).unwrap_or(pipeline::DEFAULT_ALGORITHM)
+    }
+
+    #[must_use]
+    pub fn recovery(&self) -> Recovery {
+        if self.slerp {
+            Recovery::Slerp
+        } else {
+            Recovery::Linear
+        }
+    }
+
+    /// The request these settings make.
+    #[must_use]
+    pub fn request(&self) -> Request {
+        let algorithm = self.algorithm();
+        let target = if self.by_threshold && algorithm.is_clustering() {
+            Target::Threshold(self.threshold_deg)
+        } else {
+            Target::Rate(self.rate)
+        };
+        let params = Params {
+            threshold_deg: self.threshold_deg,
+            curvature_weight: self.curvature_weight,
+            torsion_weight: self.torsion_weight,
+            centre: if self.fixed_eta {
+                CentreUpdate::LearningRate(self.eta)
+            } else {
+                CentreUpdate::Mean
+            },
+            level_weights: self.level_weights.clone(),
+            smoothing_hz: self.smoothing.then_some(self.smoothing_hz),
+            ..Params::default()
+        };
+        Request {
+            algorithm,
+            target,
+            params,
+            recovery: self.recovery(),
+        }
+    }
+}
+
+/// A loaded file and what is derived from it once.
+pub struct Doc {
+    pub name: String,
+    pub loaded: Loaded,
+    pub motion: Arc<Motion>,
+    pub poses: Arc<Poses>,
+    pub mode: Mode,
+    pub kappa: Vec<f64>,
+    pub tau: Vec<f64>,
+    pub detected_up: UpAxis,
+    pub lo: Vec3,
+    pub hi: Vec3,
+    pub depth: usize,
+    pub mode_warnings: Vec<String>,
+    /// The optimum's segment-cost table, kept while the knobs move.
+    optimal_cache: Arc<Mutex<Option<pipeline::OptimalCache>>>,
+}
+
+impl std::fmt::Debug for Doc {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Doc")
+            .field("name", &self.name)
+            .finish_non_exhaustive()
+    }
+}
+
+impl Doc {
+    /// Reads a file; the reader's error, naming the file and the place, if
+    /// it is not one Mokey can read.
+    ///
+    /// # Errors
+    /// The file does not load.
+    pub fn load(name: &str, bytes: &[u8], settings: &Settings) -> Result<Self, String> {
+        let loaded = mokey_core::load(name, bytes, None, &LoadOptions::default())
+            .map_err(|e| format!("{name}: {e}"))?;
+        if loaded.motion.frame_count() == 0 {
+            return Err(format!("{name}: the file has no frames"));
+        }
+        Self::from_loaded(name.to_owned(), loaded, settings)
+    }
+
+    fn from_loaded(name: String, loaded: Loaded, settings: &Settings) -> Result<Self, String> {
+        let mode = if loaded.figure.is_some() && settings.skeletal {
+            Mode::Skeletal
+        } else {
+            Mode::Markers
+        };
+        let (poses, mode, warnings) = loaded
+            .poses(Some(mode))
+            .map_err(|e| format!("{name}: {e}"))?;
+        let motion = &loaded.motion;
+        let nodes = motion.marker_count();
+        let frames = motion.frame_count();
+        let detected_up = UpAxis::detect(motion.positions(), nodes, frames);
+        let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+        for p in motion.positions().iter().filter(|p| p.is_finite()) {
+            lo = lo.min(*p);
+            hi = hi.max(*p);
+        }
+        let (kappa, tau) = extract::root_geometry(&poses, &settings.request().params);
+        let s = poses.skeleton();
+        let depth = (0..s.len()).map(|i| s.depth(i)).max().unwrap_or(0);
+        Ok(Self {
+            name,
+            motion: Arc::new(loaded.motion.clone()),
+            poses: Arc::new(poses),
+            mode,
+            kappa,
+            tau,
+            detected_up,
+            lo: lo.as_vec3(),
+            hi: hi.as_vec3(),
+            depth,
+            mode_warnings: warnings.iter().map(ToString::to_string).collect(),
+            optimal_cache: Arc::new(Mutex::new(None)),
+            loaded,
+        })
+    }
+
+    /// The scene's up axis: the user's, else the detected one.
+    #[must_use]
+    pub fn up(&self, settings: &Settings) -> UpAxis {
+        settings.up.unwrap_or(self.detected_up)
+    }
+
+    /// File units per metre (1000 for mm).
+    fn units_per_metre(&self) -> f64 {
+        1.0 / self.poses.metres_per_unit()
+    }
+}
+
+/// A result of the pipeline, with what it was asked and what it cost.
+#[derive(Debug)]
+pub struct Computed {
+    pub request: Request,
+    pub mode: Mode,
+    pub outcome: Outcome,
+    pub elapsed_ms: f64,
+    /// The largest single-marker error (mm): red on the tint scale.
+    pub red_mm: f64,
+}
+
+/// One point of the rate-distortion plot.
+#[derive(Clone, Debug)]
+pub struct SweepPoint {
+    pub algorithm: Algorithm,
+    pub rate: f64,
+    pub anchors_rate: f64,
+    pub mean_error_mm: f64,
+    pub max_error_mm: f64,
+}
+
+type Slot<T> = Arc<Mutex<Option<T>>>;
+
+/// Work that runs off the UI thread on the desktop (and in place on the
+/// web, where there are no threads).
+struct Job<T> {
+    slot: Slot<T>,
+    started_s: f64,
+}
+
+impl<T: Send + 'static> Job<T> {
+    fn spawn(ctx: &egui::Context, work: impl FnOnce() -> T + Send + 'static) -> Self {
+        let slot: Slot<T> = Arc::new(Mutex::new(None));
+        let started_s = ctx.input(|i| i.time);
+        let out = Arc::clone(&slot);
+        let ctx = ctx.clone();
+        platform::spawn(move || {
+            let value = work();
+            if let Ok(mut s) = out.lock() {
+                *s = Some(value);
+            }
+            ctx.request_repaint();
+        });
+        Self { slot, started_s }
+    }
+
+    fn take(&self) -> Option<T> {
+        self.slot.lock().ok().and_then(|mut s| s.take())
+    }
+}
+
+/// A finished computation: what was asked, in which mode, what came of it
+/// and how long it took (ms).
+type Finished = (Request, Mode, Result<Outcome, String>, f64);
+
+/// Files on their way in (read asynchronously on the web, or picked).
+type Inbox = Arc<Mutex<Vec<(String, Result<Vec<u8>, String>)>>>;
+
+/// The app.
+pub struct MokeyApp {
+    pub settings: Settings,
+    pub doc: Option<Doc>,
+    pub computed: Option<Computed>,
+    job: Option<Job<Finished>>,
+    sweep_job: Option<Job<Vec<SweepPoint>>>,
+    pub sweep: Vec<SweepPoint>,
+    /// The last load error, shown until the next load.
+    pub error: Option<String>,
+    pub frame: f64,
+    pub playing: bool,
+    camera: Camera,
+    has_gpu: bool,
+    inbox: Inbox,
+    title: String,
+    /// Compute jobs finish before the next frame (tests, and the web).
+    pub synchronous: bool,
+}
+
+impl std::fmt::Debug for MokeyApp {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("MokeyApp")
+            .field("doc", &self.doc)
+            .field("settings", &self.settings)
+            .finish_non_exhaustive()
+    }
+}
+
+impl MokeyApp {
+    /// The app for eframe: settings from the last visit, the GPU renderer if
+    /// there is a wgpu render state, and the first example loaded.
+    #[must_use]
+    pub fn new(cc: &eframe::CreationContext<'_>) -> Self {
+        let settings: Settings = cc
+            .storage
+            .and_then(|s| eframe::get_value(s, eframe::APP_KEY))
+            .unwrap_or_default();
+        let has_gpu = if let Some(state) = cc.wgpu_render_state.as_ref() {
+            let renderer = Renderer::new(state);
+            state.renderer.write().callback_resources.insert(renderer);
+            true
+        } else {
+            false
+        };
+        let mut app = Self::with_settings(settings, has_gpu);
+        app.synchronous = cfg!(target_arch = "wasm32");
+        app.open_example(0, &cc.egui_ctx);
+        app.playing = true;
+        app
+    }
+
+    /// An app with no file yet (for tests and `new`).
+    #[must_use]
+    pub fn with_settings(settings: Settings, has_gpu: bool) -> Self {
+        Self {
+            settings,
+            doc: None,
+            computed: None,
+            job: None,
+            sweep_job: None,
+            sweep: Vec::new(),
+            error: None,
+            frame: 0.0,
+            playing: false,
+            camera: Camera::default(),
+            has_gpu,
+            inbox: Arc::new(Mutex::new(Vec::new())),
+            title: String::new(),
+            synchronous: true,
+        }
+    }
+
+    /// Opens bundled example `k` (embedded on the desktop, fetched beside
+    /// the page on the web).
+    pub fn open_example(&mut self, k: usize, ctx: &egui::Context) {
+        let Some(ex) = EXAMPLES.get(k) else { return };
+        #[cfg(not(target_arch = "wasm32"))]
+        {
+            let _ = ctx;
+            self.open_bytes(ex.file_name, ex.bytes());
+        }
+        #[cfg(target_arch = "wasm32")]
+        platform::fetch(
+            &format!("examples/{}", ex.file_name),
+            ex.file_name.to_owned(),
+            Arc::clone(&self.inbox),
+            ctx.clone(),
+        );
+    }
+
+    /// Loads a file's bytes; on an error the message is shown and the
+    /// motion already loaded stays.
+    pub fn open_bytes(&mut self, name: &str, bytes: &[u8]) {
+        match Doc::load(name, bytes, &self.settings) {
+            Ok(doc) => {
+                self.camera = Camera::default();
+                let up = doc.up(&self.settings);
+                self.camera.frame(doc.lo, doc.hi);
+                self.camera.pitch = 0.2;
+                let _ = up;
+                self.playing = true;
+                self.doc = Some(doc);
+                self.computed = None;
+                self.job = None;
+                self.sweep.clear();
+                self.sweep_job = None;
+                self.error = None;
+                self.frame = 0.0;
+                platform::log(&format!("mokey: loaded {name}"));
+            }
+            Err(e) => {
+                platform::log(&format!("mokey: error: {e}"));
+                self.error = Some(e);
+            }
+        }
+    }
+
+    /// The status line the page title and the console carry (what the
+    /// browser test reads).
+    #[must_use]
+    pub fn status(&self) -> String {
+        match (&self.doc, &self.computed) {
+            (Some(d), Some(c)) => format!(
+                "Mokey - {}: {} frames, {} key frames, mean error {:.2} mm",
+                d.name,
+                d.poses.frame_count(),
+                c.outcome.measures.keyframes,
+                c.outcome.measures.mean_error_mm
+            ),
+            (Some(d), None) => format!(
+                "Mokey - {}: {} frames, computing",
+                d.name,
+                d.poses.frame_count()
+            ),
+            _ => "Mokey".to_owned(),
+        }
+    }
+
+    /// Starts (or, when synchronous, runs) a computation if the settings
+    /// ask for something other than what is shown or running.
+    fn schedule(&mut self, ctx: &egui::Context) {
+        let Some(doc) = &self.doc else { return };
+        // The mode is part of the document: rebuild it when switched.
+        let want_mode = if doc.loaded.figure.is_some() && self.settings.skeletal {
+            Mode::Skeletal
+        } else {
+            Mode::Markers
+        };
+        if want_mode != doc.mode
+            && let Some(doc) = self.doc.take()
+        {
+            let name = doc.name.clone();
+            match Doc::from_loaded(name, doc.loaded, &self.settings) {
+                Ok(d) => self.doc = Some(d),
+                Err(e) => self.error = Some(e),
+            }
+            self.computed = None;
+            self.sweep.clear();
+        }
+        let Some(doc) = &self.doc else { return };
+        let request = self.settings.request();
+        if let Some(job) = &self.job {
+            if let Some((req, mode, result, ms)) = job.take() {
+                self.job = None;
+                match result {
+                    Ok(outcome) => {
+                        let red_mm = outcome.measures.worst.map_or(1.0, |w| w.error_mm.max(1.0));
+                        self.computed = Some(Computed {
+                            request: req,
+                            mode,
+                            outcome,
+                            elapsed_ms: ms,
+                            red_mm,
+                        });
+                    }
+                    Err(e) => self.error = Some(e),
+                }
+            } else {
+                return; // Still running; the newest settings go next.
+            }
+        }
+        let current = self
+            .computed
+            .as_ref()
+            .is_some_and(|c| c.request == request && c.mode == doc.mode);
+        if current {
+            return;
+        }
+        let poses = Arc::clone(&doc.poses);
+        let motion = Arc::clone(&doc.motion);
+        let cache = Arc::clone(&doc.optimal_cache);
+        let mode = doc.mode;
+        let work = move || {
+            let t0 = platform::now_ms();
+            let result = match cache.lock() {
+                Ok(mut cache) => pipeline::run_cached(&poses, &motion, &request, &mut cache),
+                Err(_) => pipeline::run(&poses, &motion, &request),
+            }
+            .map_err(|e| e.to_string());
+            (request, mode, result, platform::now_ms() - t0)
+        };
+        if self.synchronous {
+            let (req, mode, result, ms) = work();
+            match result {
+                Ok(outcome) => {
+                    let red_mm = outcome.measures.worst.map_or(1.0, |w| w.error_mm.max(1.0));
+                    self.computed = Some(Computed {
+                        request: req,
+                        mode,
+                        outcome,
+                        elapsed_ms: ms,
+                        red_mm,
+                    });
+                }
+                Err(e) => self.error = Some(e),
+            }
+        } else {
+            self.job = Some(Job::spawn(ctx, work));
+        }
+    }
+
+    /// The rate-distortion sweep for the current recovery and mode.
+    fn start_sweep(&mut self, ctx: &egui::Context) {
+        let Some(doc) = &self.doc else { return };
+        let poses = Arc::clone(&doc.poses);
+        let motion = Arc::clone(&doc.motion);
+        let base = self.settings.request();
+        let work = move || sweep(&poses, &motion, &base);
+        if self.synchronous {
+            self.sweep = work();
+        } else {
+            self.sweep_job = Some(Job::spawn(ctx, work));
+        }
+    }
+
+    fn take_inbox(&mut self) {
+        let incoming: Vec<_> = self
+            .inbox
+            .lock()
+            .map(|mut v| std::mem::take(&mut *v))
+            .unwrap_or_default();
+        for (name, bytes) in incoming {
+            match bytes {
+                Ok(b) => self.open_bytes(&name, &b),
+                Err(e) => self.error = Some(format!("{name}: cannot read: {e}")),
+            }
+        }
+    }
+
+    fn take_dropped(&mut self, ctx: &egui::Context) {
+        let dropped = ctx.input(|i| i.raw.dropped_files.clone());
+        for file in dropped {
+            let name = file.path().file_name().map_or_else(
+                || "dropped file".to_owned(),
+                |n| n.to_string_lossy().into_owned(),
+            );
+            platform::read_dropped(file, name, Arc::clone(&self.inbox), ctx.clone());
+        }
+    }
+
+    fn frame_count(&self) -> usize {
+        self.doc.as_ref().map_or(0, |d| d.poses.frame_count())
+    }
+
+    fn current_frame(&self) -> usize {
+        let n = self.frame_count();
+        if n == 0 {
+            0
+        } else {
+            (self.frame.max(0.0) as usize).min(n - 1)
+        }
+    }
+
+    fn playback(&mut self, ctx: &egui::Context) {
+        let n = self.frame_count();
+        if n == 0 {
+            return;
+        }
+        let (dt, keys) = ctx.input(|i| {
+            (
+                f64::from(i.stable_dt).min(0.1),
+                (
+                    i.key_pressed(egui::Key::Space),
+                    i.key_pressed(egui::Key::ArrowRight),
+                    i.key_pressed(egui::Key::ArrowLeft),
+                    i.key_pressed(egui::Key::Home),
+                    i.key_pressed(egui::Key::End),
+                ),
+            )
+        });
+        let typing = ctx.egui_wants_keyboard_input();
+        if !typing {
+            if keys.0 {
+                self.playing = !self.playing;
+            }
+            if keys.1 {
+                self.playing = false;
+                self.frame = (self.current_frame() + 1).min(n - 1) as f64;
+            }
+            if keys.2 {
+                self.playing = false;
+                self.frame = self.current_frame().saturating_sub(1) as f64;
+            }
+            if keys.3 {
+                self.frame = 0.0;
+            }
+            if keys.4 {
+                self.frame = (n - 1) as f64;
+            }
+        }
+        if self.playing {
+            let rate = self.doc.as_ref().map_or(60.0, |d| d.poses.rate_hz());
+            self.frame += dt * rate * self.settings.speed;
+            if self.frame > (n - 1) as f64 {
+                if self.settings.looping {
+                    self.frame = 0.0;
+                } else {
+                    self.frame = (n - 1) as f64;
+                    self.playing = false;
+                }
+            }
+            ctx.request_repaint();
+        }
+    }
+
+    fn update_title(&mut self, ctx: &egui::Context) {
+        let status = self.status();
+        if status != self.title {
+            self.title.clone_from(&status);
+            platform::set_title(ctx, &status);
+        }
+    }
+}
+
+/// Mean and max error against key-frame rate for every algorithm.
+fn sweep(poses: &Poses, motion: &Motion, base: &Request) -> Vec<SweepPoint> {
+    let mut out = Vec::new();
+    let algorithms = [
+        Algorithm::Cluster3,
+        Algorithm::Cluster4,
+        Algorithm::Uniform,
+        Algorithm::Simplify,
+        Algorithm::Optimal,
+    ];
+    for algorithm in algorithms {
+        for rate in [0.02, 0.05, 0.1, 0.2] {
+            let request = Request {
+                algorithm,
+                target: Target::Rate(rate),
+                ..base.clone()
+            };
+            if let Ok(o) = pipeline::run(poses, motion, &request) {
+                let m = &o.measures;
+                out.push(SweepPoint {
+                    algorithm,
+                    rate: m.keyframe_rate,
+                    anchors_rate: (m.keyframes + m.reference_frames) as f64
+                        / m.frames.max(1) as f64,
+                    mean_error_mm: m.mean_error_mm,
+                    max_error_mm: m.max_error_mm,
+                });
+            }
+        }
+    }
+    out
+}
+
+const ALGORITHMS: [Algorithm; 7] = [
+    Algorithm::Cluster1,
+    Algorithm::Cluster2,
+    Algorithm::Cluster3,
+    Algorithm::Cluster4,
+    Algorithm::Uniform,
+    Algorithm::Simplify,
+    Algorithm::Optimal,
+];
+
+fn algorithm_label(a: Algorithm) -> &'static str {
+    match a {
+        Algorithm::Cluster1 => "Cluster 1 (thesis, plain)",
+        Algorithm::Cluster2 => "Cluster 2 (thesis, merge)",
+        Algorithm::Cluster3 => "Cluster 3 (thesis' traditional)",
+        Algorithm::Cluster4 => "Cluster 4 (thesis, κ and τ)",
+        Algorithm::Uniform => "Uniform",
+        Algorithm::Simplify => "Simplify (largest error first)",
+        Algorithm::Optimal => "Optimal (least total error)",
+    }
+}
+
+fn sweep_colour(a: Algorithm) -> Color32 {
+    match a {
+        Algorithm::Cluster3 => Color32::from_rgb(200, 120, 60),
+        Algorithm::Cluster4 => Color32::from_rgb(220, 70, 70),
+        Algorithm::Uniform => Color32::from_rgb(130, 130, 130),
+        Algorithm::Simplify => Color32::from_rgb(90, 160, 220),
+        _ => Color32::from_rgb(80, 190, 110),
+    }
+}
+
+impl eframe::App for MokeyApp {
+    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        let ctx = ui.ctx().clone();
+        self.take_dropped(&ctx);
+        self.take_inbox();
+        self.schedule(&ctx);
+        if let Some(job) = &self.sweep_job
+            && let Some(points) = job.take()
+        {
+            self.sweep = points;
+            self.sweep_job = None;
+        }
+        self.playback(&ctx);
+        self.update_title(&ctx);
+        if self.job.is_some() || self.sweep_job.is_some() {
+            ctx.request_repaint_after(std::time::Duration::from_millis(50));
+        }
+
+        egui::Panel::top("menu").show(ui, |ui| self.menu_bar(ui));
+        if let Some(e) = self.error.clone() {
+            egui::Panel::top("error").show(ui, |ui| {
+                ui.horizontal(|ui| {
+                    ui.label(
+                        RichText::new(format!("Error: {e}")).color(Color32::from_rgb(230, 90, 80)),
+                    );
+                    if ui.small_button("dismiss").clicked() {
+                        self.error = None;
+                    }
+                });
+            });
+        }
+        egui::Panel::left("controls")
+            .resizable(true)
+            .default_size(290.0)
+            .show(ui, |ui| {
+                egui::ScrollArea::vertical().show(ui, |ui| self.controls(ui));
+            });
+        egui::Panel::bottom("timeline")
+            .resizable(true)
+            .default_size(230.0)
+            .show(ui, |ui| {
+                self.timeline(ui);
+                self.plots(ui);
+            });
+        egui::CentralPanel::default().show(ui, |ui| self.view_3d(ui));
+    }
+
+    fn save(&mut self, storage: &mut dyn eframe::Storage) {
+        eframe::set_value(storage, eframe::APP_KEY, &self.settings);
+    }
+}
+
+impl MokeyApp {
+    fn menu_bar(&mut self, ui: &mut egui::Ui) {
+        ui.horizontal_wrapped(|ui| {
+            ui.strong("Mokey");
+            if ui.button("Open...").clicked() {
+                platform::pick_file(Arc::clone(&self.inbox), ui.ctx().clone());
+            }
+            ui.menu_button("Examples", |ui| {
+                for (k, ex) in EXAMPLES.iter().enumerate() {
+                    if ui.button(ex.label).clicked() {
+                        self.open_example(k, ui.ctx());
+                        self.playing = true;
+                        ui.close();
+                    }
+                }
+            });
+            ui.menu_button("Export", |ui| self.export_menu(ui));
+            ui.separator();
+            ui.label("View:");
+            ui.selectable_value(&mut self.settings.side_by_side, false, "Overlay");
+            ui.selectable_value(&mut self.settings.side_by_side, true, "Side by side");
+            ui.separator();
+            ui.label("Up:");
+            ui.selectable_value(&mut self.settings.up, None, "auto");
+            ui.selectable_value(&mut self.settings.up, Some(UpAxis::Y), "Y");
+            ui.selectable_value(&mut self.settings.up, Some(UpAxis::Z), "Z");
+            ui.separator();
+            if ui.button("Frame motion").clicked()
+                && let Some(d) = &self.doc
+            {
+                self.camera.frame(d.lo, d.hi);
+            }
+            ui.checkbox(&mut self.settings.follow_root, "Follow root");
+            ui.separator();
+            ui.label(RichText::new("drop a TRC, C3D, BVH or HTR file anywhere").weak());
+        });
+    }
+
+    fn export_menu(&mut self, ui: &mut egui::Ui) {
+        let Some(doc) = &self.doc else {
+            ui.label("Nothing loaded");
+            return;
+        };
+        let stem = doc
+            .name
+            .rsplit_once('.')
+            .map_or(doc.name.as_str(), |(s, _)| s)
+            .to_owned();
+        if let Some(c) = &self.computed {
+            if ui.button("Key-frame file (.keys)").clicked() {
+                platform::save(&format!("{stem}.keys"), c.outcome.keyfile_bytes.clone());
+                ui.close();
+            }
+            if ui.button("Recovered motion (.trc)").clicked() {
+                let m = &doc.motion;
+                let recovered = Motion::new(
+                    m.marker_names.clone(),
+                    m.frame_rate_hz,
+                    m.units.clone(),
+                    m.frame_numbers.clone(),
+                    m.times_secs.clone(),
+                    c.outcome.recovered.clone(),
+                );
+                let text =
+                    mokey_core::trc::write(&recovered, &mokey_core::trc::WriteOptions::default());
+                platform::save(&format!("{stem}_recovered.trc"), text.into_bytes());
+                ui.close();
+            }
+        }
+        if !self.sweep.is_empty() && ui.button("Rate-distortion sweep (.csv)").clicked() {
+            let mut csv =
+                String::from("algorithm,keyframe_rate,anchor_rate,mean_error_mm,max_error_mm\n");
+            for p in &self.sweep {
+                csv.push_str(&format!(
+                    "{},{},{},{},{}\n",
+                    p.algorithm.as_str(),
+                    p.rate,
+                    p.anchors_rate,
+                    p.mean_error_mm,
+                    p.max_error_mm
+                ));
+            }
+            platform::save(&format!("{stem}_sweep.csv"), csv.into_bytes());
+            ui.close();
+        }
+    }
+
+    fn controls(&mut self, ui: &mut egui::Ui) {
+        let s = &mut self.settings;
+        ui.heading("Key frames");
+        let mut algorithm = s.algorithm();
+        egui::ComboBox::from_label("Algorithm")
+            .selected_text(algorithm_label(algorithm))
+            .show_ui(ui, |ui| {
+                for a in ALGORITHMS {
+                    ui.selectable_value(&mut algorithm, a, algorithm_label(a));
+                }
+            });
+        s.algorithm = algorithm.as_str().to_owned();
+        if algorithm.is_clustering() {
+            ui.horizontal(|ui| {
+                ui.radio_value(&mut s.by_threshold, true, "threshold θ");
+                ui.radio_value(&mut s.by_threshold, false, "target rate");
+            });
+        }
+        if s.by_threshold && algorithm.is_clustering() {
+            ui.add(
+                egui::Slider::new(&mut s.threshold_deg, 0.1..=60.0)
+                    .logarithmic(true)
+                    .text("θ (°)"),
+            );
+        } else {
+            let mut percent = s.rate * 100.0;
+            ui.add(
+                egui::Slider::new(&mut percent, 0.5..=50.0)
+                    .logarithmic(true)
+                    .text("key frames (%)"),
+            );
+            s.rate = percent / 100.0;
+        }
+        if algorithm.is_clustering() {
+            ui.checkbox(&mut s.fixed_eta, "fixed learning rate η");
+            if s.fixed_eta {
+                ui.add(
+                    egui::Slider::new(&mut s.eta, 0.001..=1.0)
+                        .logarithmic(true)
+                        .text("η"),
+                );
+            }
+        }
+        if algorithm == Algorithm::Cluster4 {
+            ui.add(egui::Slider::new(&mut s.curvature_weight, 0.0..=50.0).text("A (curvature)"));
+            ui.add(egui::Slider::new(&mut s.torsion_weight, 0.0..=50.0).text("B (torsion)"));
+            ui.checkbox(&mut s.smoothing, "low-pass the root path");
+            if s.smoothing {
+                ui.add(
+                    egui::Slider::new(&mut s.smoothing_hz, 0.2..=20.0)
+                        .logarithmic(true)
+                        .text("cutoff (Hz)"),
+                );
+            }
+        }
+        if algorithm.is_clustering()
+            && let Some(doc) = &self.doc
+        {
+            let levels = doc.depth.clamp(1, 8);
+            egui::CollapsingHeader::new("Joint weights per tree level").show(ui, |ui| {
+                if s.level_weights.len() < levels {
+                    s.level_weights.resize(levels, 1.0);
+                }
+                for (k, w) in s.level_weights.iter_mut().enumerate().take(levels) {
+                    ui.add(egui::Slider::new(w, 0.0..=5.0).text(format!("level {}", k + 1)));
+                }
+                if ui.small_button("all 1").clicked() {
+                    s.level_weights.clear();
+                }
+            });
+        }
+        ui.separator();
+        ui.heading("Recovery");
+        ui.horizontal(|ui| {
+            ui.radio_value(&mut s.slerp, false, "linear");
+            ui.radio_value(&mut s.slerp, true, "slerp");
+        });
+        if self.doc.as_ref().is_some_and(|d| d.loaded.figure.is_some()) {
+            ui.horizontal(|ui| {
+                ui.label("Frame:");
+                ui.radio_value(&mut s.skeletal, true, "skeletal");
+                ui.radio_value(&mut s.skeletal, false, "markers");
+            });
+        }
+        ui.separator();
+        self.numbers(ui);
+    }
+
+    fn numbers(&self, ui: &mut egui::Ui) {
+        ui.heading("Result");
+        let Some(doc) = &self.doc else {
+            ui.label("Drop a file to begin.");
+            return;
+        };
+        ui.label(format!(
+            "{}: {} {} frames at {} Hz, {} {} in {}",
+            doc.name,
+            doc.loaded.format.as_str().to_uppercase(),
+            doc.poses.frame_count(),
+            doc.poses.rate_hz(),
+            doc.poses.node_count(),
+            if doc.loaded.figure.is_some() {
+                "joints"
+            } else {
+                "markers"
+            },
+            doc.motion.units.name
+        ));
+        if let Some(job) = &self.job {
+            let elapsed = ui.ctx().input(|i| i.time) - job.started_s;
+            ui.horizontal(|ui| {
+                ui.spinner();
+                ui.label(format!("computing... {elapsed:.1} s"));
+            });
+        }
+        if let Some(c) = &self.computed {
+            let m = &c.outcome.measures;
+            egui::Grid::new("numbers").num_columns(2).show(ui, |ui| {
+                ui.label("Key frames");
+                ui.label(format!("{}", m.keyframes));
+                ui.end_row();
+                ui.label("Reference frames");
+                ui.label(format!("{}", m.reference_frames));
+                ui.end_row();
+                ui.label("Key-frame rate");
+                ui.label(format!("{:.2} %", 100.0 * m.keyframe_rate));
+                ui.end_row();
+                if let Some(t) = c.outcome.threshold_deg {
+                    ui.label("θ");
+                    ui.label(format!("{t:.3}°"));
+                    ui.end_row();
+                }
+                ui.label("Mean error");
+                ui.label(format!("{:.2} mm", m.mean_error_mm));
+                ui.end_row();
+                ui.label("Max error");
+                ui.label(format!(
+                    "{:.2} mm (frame {})",
+                    m.max_error_mm, m.max_error_frame
+                ));
+                ui.end_row();
+                ui.label("Payload");
+                ui.label(format!(
+                    "{} B of {} B raw ({:.1}x)",
+                    c.outcome.payload_bytes,
+                    c.outcome.raw_bytes,
+                    c.outcome.raw_bytes as f64 / c.outcome.payload_bytes.max(1) as f64
+                ));
+                ui.end_row();
+                ui.label("Compute");
+                ui.label(format!("{:.1} ms", c.elapsed_ms));
+                ui.end_row();
+                ui.label("Mode");
+                ui.label(c.mode.as_str());
+                ui.end_row();
+            });
+            ui.label(
+                RichText::new(format!(
+                    "recovered tint: green 0 mm to red {:.1} mm",
+                    c.red_mm
+                ))
+                .weak(),
+            );
+        }
+        let warnings: Vec<String> = doc
+            .loaded
+            .warnings
+            .iter()
+            .map(ToString::to_string)
+            .chain(doc.mode_warnings.iter().cloned())
+            .collect();
+        if !warnings.is_empty() {
+            egui::CollapsingHeader::new(format!("{} warnings", warnings.len())).show(ui, |ui| {
+                for w in &warnings {
+                    ui.label(RichText::new(w).small());
+                }
+            });
+        }
+    }
+
+    fn timeline(&mut self, ui: &mut egui::Ui) {
+        let n = self.frame_count();
+        ui.horizontal(|ui| {
+            let label = if self.playing { "Pause" } else { "Play" };
+            if ui
+                .button(label)
+                .on_hover_text("play / pause (space)")
+                .clicked()
+            {
+                self.playing = !self.playing;
+            }
+            if ui
+                .button("|<")
+                .on_hover_text("first frame (Home)")
+                .clicked()
+            {
+                self.frame = 0.0;
+            }
+            if ui
+                .button("<")
+                .on_hover_text("step back (left arrow)")
+                .clicked()
+            {
+                self.playing = false;
+                self.frame = self.current_frame().saturating_sub(1) as f64;
+            }
+            if ui.button(">").on_hover_text("step (right arrow)").clicked() {
+                self.playing = false;
+                self.frame = (self.current_frame() + 1).min(n.saturating_sub(1)) as f64;
+            }
+            ui.add(
+                egui::Slider::new(&mut self.settings.speed, 0.1..=4.0)
+                    .logarithmic(true)
+                    .text("speed"),
+            );
+            ui.checkbox(&mut self.settings.looping, "loop");
+            if let Some(doc) = &self.doc {
+                let f = self.current_frame();
+                let number = doc.motion.frame_numbers.get(f).copied().unwrap_or(0);
+                let t = f as f64 / doc.poses.rate_hz();
+                ui.label(format!("frame {} / {n} (#{number}), {t:.3} s", f + 1));
+            }
+        });
+        // The scrubbable bar with key frames and reference frames on it.
+        let (rect, response) = ui.allocate_exact_size(
+            egui::vec2(ui.available_width(), 26.0),
+            egui::Sense::click_and_drag(),
+        );
+        let painter = ui.painter_at(rect);
+        painter.rect_filled(rect, 3.0, ui.visuals().extreme_bg_color);
+        if n > 1 {
+            let x = |f: usize| rect.left() + rect.width() * f as f32 / (n - 1) as f32;
+            if let Some(c) = &self.computed {
+                for (f, kind) in c.outcome.selection.kinds.iter().enumerate() {
+                    match kind {
+                        FrameKind::Key { .. } => {
+                            painter.line_segment(
+                                [
+                                    egui::pos2(x(f), rect.top()),
+                                    egui::pos2(x(f), rect.bottom()),
+                                ],
+                                egui::Stroke::new(2.0, Color32::from_rgb(240, 170, 60)),
+                            );
+                        }
+                        FrameKind::Reference { .. } => {
+                            painter.line_segment(
+                                [
+                                    egui::pos2(x(f), rect.center().y),
+                                    egui::pos2(x(f), rect.bottom()),
+                                ],
+                                egui::Stroke::new(1.0, Color32::from_rgb(170, 120, 220)),
+                            );
+                        }
+                        FrameKind::Interpolated => {}
+                    }
+                }
+            }
+            let cx = x(self.current_frame());
+            painter.line_segment(
+                [egui::pos2(cx, rect.top()), egui::pos2(cx, rect.bottom())],
+                egui::Stroke::new(2.0, Color32::WHITE),
+            );
+            if (response.dragged() || response.clicked())
+                && let Some(p) = response.interact_pointer_pos()
+            {
+                let u = ((p.x - rect.left()) / rect.width()).clamp(0.0, 1.0);
+                self.frame = (u * (n - 1) as f32).round() as f64;
+            }
+        }
+        response.on_hover_text("key frames (orange), reference frames (purple); drag to scrub");
+    }
+
+    fn plots(&mut self, ui: &mut egui::Ui) {
+        use egui_plot::{Legend, Line, Plot, PlotPoints, Points, VLine};
+        let Some(doc) = &self.doc else { return };
+        let frame = self.current_frame() as f64;
+        let width = (ui.available_width() / 3.0 - 8.0).max(120.0);
+        let height = ui.available_height().max(80.0);
+        let (errors, keys): (Vec<[f64; 2]>, Vec<[f64; 2]>) = self.computed.as_ref().map_or_else(
+            || (Vec::new(), Vec::new()),
+            |c| {
+                let e = c
+                    .outcome
+                    .measures
+                    .per_frame_mm
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, e)| e.is_finite())
+                    .map(|(f, e)| [f as f64, *e])
+                    .collect();
+                let k = c
+                    .outcome
+                    .selection
+                    .keyframes()
+                    .iter()
+                    .map(|&f| [f as f64, 0.0])
+                    .collect();
+                (e, k)
+            },
+        );
+        let kappa: Vec<[f64; 2]> = doc
+            .kappa
+            .iter()
+            .enumerate()
+            .map(|(f, v)| [f as f64, *v])
+            .collect();
+        let tau: Vec<[f64; 2]> = doc
+            .tau
+            .iter()
+            .enumerate()
+            .map(|(f, v)| [f as f64, *v])
+            .collect();
+        let shown = [
+            Algorithm::Cluster3,
+            Algorithm::Cluster4,
+            Algorithm::Uniform,
+            Algorithm::Simplify,
+            Algorithm::Optimal,
+        ];
+        let sweep_lines: Vec<(Algorithm, Vec<[f64; 2]>)> = shown
+            .iter()
+            .map(|&a| {
+                let pts = self
+                    .sweep
+                    .iter()
+                    .filter(|p| p.algorithm == a)
+                    .map(|p| [100.0 * p.rate, p.mean_error_mm])
+                    .collect();
+                (a, pts)
+            })
+            .collect();
+        let now = self.computed.as_ref().map(|c| {
+            [
+                100.0 * c.outcome.measures.keyframe_rate,
+                c.outcome.measures.mean_error_mm,
+            ]
+        });
+        let sweeping = self.sweep_job.is_some();
+        let mut clicked_frame = None;
+        let mut want_sweep = false;
+        ui.horizontal(|ui| {
+            ui.vertical(|ui| {
+                ui.set_width(width);
+                ui.label("error per frame (mm)");
+                Plot::new("error")
+                    .height(height - 20.0)
+                    .allow_scroll(false)
+                    .show(ui, |plot| {
+                        plot.line(
+                            Line::new("error", PlotPoints::from(errors))
+                                .color(Color32::from_rgb(230, 110, 90)),
+                        );
+                        plot.points(
+                            Points::new("key frames", PlotPoints::from(keys))
+                                .radius(2.5)
+                                .color(Color32::from_rgb(240, 170, 60)),
+                        );
+                        plot.vline(VLine::new("now", frame).color(Color32::WHITE));
+                        if plot.response().clicked() {
+                            clicked_frame = plot.pointer_coordinate().map(|p| p.x);
+                        }
+                    });
+            });
+            ui.vertical(|ui| {
+                ui.set_width(width);
+                ui.label("root curvature κ and torsion τ (1/m)");
+                Plot::new("kappa_tau")
+                    .height(height - 20.0)
+                    .legend(Legend::default())
+                    .allow_scroll(false)
+                    .show(ui, |plot| {
+                        plot.line(Line::new("κ", PlotPoints::from(kappa)));
+                        plot.line(Line::new("τ", PlotPoints::from(tau)));
+                        plot.vline(VLine::new("now", frame).color(Color32::WHITE));
+                        if plot.response().clicked() {
+                            clicked_frame = plot.pointer_coordinate().map(|p| p.x);
+                        }
+                    });
+            });
+            ui.vertical(|ui| {
+                ui.set_width(width);
+                ui.horizontal(|ui| {
+                    ui.label("mean error (mm) against key-frame rate (%)");
+                    if sweeping {
+                        ui.spinner();
+                    } else if ui.small_button("compute").clicked() {
+                        want_sweep = true;
+                    }
+                });
+                Plot::new("rate_distortion")
+                    .height(height - 24.0)
+                    .legend(Legend::default())
+                    .allow_scroll(false)
+                    .show(ui, |plot| {
+                        for (a, pts) in sweep_lines {
+                            plot.line(
+                                Line::new(a.as_str(), PlotPoints::from(pts)).color(sweep_colour(a)),
+                            );
+                        }
+                        if let Some(p) = now {
+                            plot.points(
+                                Points::new("now", vec![p])
+                                    .radius(5.0)
+                                    .color(Color32::WHITE),
+                            );
+                        }
+                    });
+            });
+        });
+        if want_sweep {
+            self.start_sweep(ui.ctx());
+        }
+        if let Some(x) = clicked_frame {
+            let n = self.frame_count();
+            self.frame = x.round().clamp(0.0, n.saturating_sub(1) as f64);
+            self.playing = false;
+        }
+    }
+
+    fn view_3d(&mut self, ui: &mut egui::Ui) {
+        let rect = ui.available_rect_before_wrap();
+        let response = ui.allocate_rect(rect, egui::Sense::click_and_drag());
+        let Some(doc) = &self.doc else {
+            ui.painter().text(
+                rect.center(),
+                egui::Align2::CENTER_CENTER,
+                "Drop a TRC, C3D, BVH or HTR file here",
+                egui::FontId::proportional(20.0),
+                ui.visuals().weak_text_color(),
+            );
+            return;
+        };
+        let up = doc.up(&self.settings);
+        // Camera input: drag orbits, shift/right drag pans, scroll zooms.
+        let (shift, scroll, zoom, keys) = ui.ctx().input(|i| {
+            (
+                i.modifiers.shift,
+                i.smooth_scroll_delta.y,
+                i.zoom_delta(),
+                (
+                    i.key_down(egui::Key::Plus) || i.key_down(egui::Key::Equals),
+                    i.key_down(egui::Key::Minus),
+                    i.key_pressed(egui::Key::F),
+                ),
+            )
+        });
+        let delta = response.drag_delta();
+        if response.dragged_by(egui::PointerButton::Secondary)
+            || response.dragged_by(egui::PointerButton::Middle)
+            || (shift && response.dragged())
+        {
+            self.camera.pan(up, delta.x, delta.y, rect.height());
+        } else if response.dragged() {
+            self.camera.orbit(delta.x, delta.y);
+        }
+        if response.hovered() {
+            if scroll != 0.0 {
+                self.camera.zoom((scroll * 0.002).exp());
+            }
+            if zoom != 1.0 {
+                self.camera.zoom(zoom);
+            }
+        }
+        if !ui.ctx().egui_wants_keyboard_input() {
+            if keys.0 {
+                self.camera.zoom(1.02);
+            }
+            if keys.1 {
+                self.camera.zoom(1.0 / 1.02);
+            }
+            if keys.2 {
+                self.camera.frame(doc.lo, doc.hi);
+            }
+        }
+        let f = self.current_frame();
+        let n = doc.poses.node_count();
+        let original = doc.poses.original(f);
+        let recovered = self
+            .computed
+            .as_ref()
+            .map(|c| &c.outcome.recovered[f * n..(f + 1) * n]);
+        if self.settings.follow_root {
+            let root = doc.poses.root_path()[f].as_vec3();
+            if root.is_finite() {
+                self.camera.target = root;
+            }
+        }
+        let mm = doc.poses.mm_per_unit();
+        let height_units = (doc.hi - doc.lo)[up.index()].max(1e-6);
+        let radius = (height_units * 0.012).max(1e-4);
+        let (s_axis, _) = up.horizontal();
+        let width = (doc.hi - doc.lo).dot(s_axis).abs();
+        let offset = if self.settings.side_by_side {
+            (s_axis * (width * 0.6 + height_units * 0.7)).as_dvec3()
+        } else {
+            DVec3::ZERO
+        };
+        let parents = doc.poses.skeleton().parents();
+        let mut scene = Scene::default();
+        view::add_figure(
+            &mut scene,
+            &view::Figure {
+                positions: original,
+                parents,
+                offset: DVec3::ZERO,
+                colours: vec![view::ORIGINAL; n],
+            },
+            radius,
+        );
+        if let (Some(rec), Some(c)) = (recovered, &self.computed) {
+            let colours = (0..n)
+                .map(|i| {
+                    let e = (rec[i] - original[i]).length() * mm;
+                    let mut colour =
+                        view::error_colour(if e.is_finite() { e } else { 0.0 }, c.red_mm);
+                    if !self.settings.side_by_side {
+                        colour[3] = 0.9;
+                    }
+                    colour
+                })
+                .collect();
+            view::add_figure(
+                &mut scene,
+                &view::Figure {
+                    positions: rec,
+                    parents,
+                    offset,
+                    colours,
+                },
+                radius * 0.8,
+            );
+        }
+        let aspect = rect.width() / rect.height().max(1.0);
+        let ground = doc.lo[up.index()];
+        let centre = (doc.lo + doc.hi) * 0.5;
+        let metre = doc.units_per_metre() as f32;
+        let extent = ((doc.hi - doc.lo).length() * 1.5).max(metre * 2.0);
+        scene.uniforms = view::uniforms(
+            &self.camera,
+            up,
+            aspect,
+            ground,
+            centre,
+            metre * 0.5,
+            extent,
+        );
+        let view_proj = self.camera.view_proj(up, aspect);
+        if self.has_gpu {
+            ui.painter()
+                .add(eframe::egui_wgpu::Callback::new_paint_callback(
+                    rect,
+                    SceneCallback(scene),
+                ));
+        } else {
+            ui.painter().rect_filled(rect, 0.0, Color32::from_gray(30));
+        }
+        // Marker name on hover.
+        if let Some(pointer) = response.hover_pos() {
+            let mut best: Option<(f32, usize)> = None;
+            for (i, p) in original.iter().enumerate() {
+                if !p.is_finite() {
+                    continue;
+                }
+                if let Some(s) = view::project(view_proj, p.as_vec3(), rect) {
+                    let d = s.distance(pointer);
+                    if d < 12.0 && best.is_none_or(|(bd, _)| d < bd) {
+                        best = Some((d, i));
+                    }
+                }
+            }
+            if let Some((_, i)) = best {
+                let name = &doc.poses.skeleton().names()[i];
+                let err = recovered.map(|r| (r[i] - original[i]).length() * mm);
+                let text = match err {
+                    Some(e) if e.is_finite() => format!("{name}\nerror {e:.2} mm"),
+                    _ => name.clone(),
+                };
+                ui.painter().text(
+                    pointer + egui::vec2(14.0, 0.0),
+                    egui::Align2::LEFT_CENTER,
+                    text,
+                    egui::FontId::proportional(14.0),
+                    Color32::WHITE,
+                );
+            }
+        }
+        ui.painter().text(
+            rect.left_bottom() + egui::vec2(8.0, -8.0),
+            egui::Align2::LEFT_BOTTOM,
+            "drag: orbit | shift/right drag: pan | scroll/pinch: zoom | F: frame | space: play",
+            egui::FontId::proportional(11.0),
+            ui.visuals().weak_text_color(),
+        );
+    }
+}

@@ -1,0 +1,44 @@
+//! The Mokey app: one egui/wgpu program for the desktop and the browser.
+//! Drop a capture, watch the original and the recovered skeletons, turn the
+//! knobs. Everything but the pixels is `mokey-core`.
+
+pub mod app;
+pub mod examples;
+mod platform;
+pub mod render;
+pub mod view;
+
+pub use app::{MokeyApp, Settings};
+
+/// The browser entry point: starts the app on the page's canvas
+/// `#mokey_canvas`.
+#[cfg(target_arch = "wasm32")]
+#[wasm_bindgen::prelude::wasm_bindgen(start)]
+pub fn start() {
+    use wasm_bindgen::JsCast as _;
+    eframe::WebLogger::init(log::LevelFilter::Info).ok();
+    let options = eframe::WebOptions {
+        depth_buffer: 24,
+        ..eframe::WebOptions::default()
+    };
+    wasm_bindgen_futures::spawn_local(async move {
+        let Some(canvas) = web_sys::window()
+            .and_then(|w| w.document())
+            .and_then(|d| d.get_element_by_id("mokey_canvas"))
+            .and_then(|e| e.dyn_into::<web_sys::HtmlCanvasElement>().ok())
+        else {
+            web_sys::console::error_1(&"mokey: no canvas #mokey_canvas on the page".into());
+            return;
+        };
+        let result = eframe::WebRunner::new()
+            .start(
+                canvas,
+                options,
+                Box::new(|cc| Ok(Box::new(MokeyApp::new(cc)))),
+            )
+            .await;
+        if let Err(e) = result {
+            web_sys::console::error_1(&format!("mokey: the app failed to start: {e:?}").into());
+        }
+    });
+}

@@ -1,0 +1,143 @@
+//! The real app under egui_kittest, with no GPU: load a fixture, move the
+//! knobs, see the numbers answer; a bad file shows the reader's error and
+//! keeps the motion already loaded.
+#![expect(clippy::unwrap_used, reason = "tests")]
+
+use egui_kittest::Harness;
+use egui_kittest::kittest::Queryable as _;
+use mokey_app::{MokeyApp, Settings};
+use mokey_tests::fixture;
+
+fn harness(settings: Settings) -> Harness<'static, MokeyApp> {
+    let mut h = Harness::builder()
+        .with_size(eframe::egui::vec2(1280.0, 800.0))
+        .build_eframe(move |_cc| MokeyApp::with_settings(settings, false));
+    h.run_steps(2);
+    h
+}
+
+fn open(h: &mut Harness<'static, MokeyApp>, name: &str) {
+    let bytes = fixture(name);
+    let file = name.rsplit('/').next().unwrap().to_owned();
+    h.state_mut().open_bytes(&file, &bytes);
+    h.run_steps(3);
+}
+
+fn keyframes(h: &Harness<'static, MokeyApp>) -> usize {
+    h.state()
+        .computed
+        .as_ref()
+        .unwrap()
+        .outcome
+        .measures
+        .keyframes
+}
+
+#[test]
+fn the_threshold_changes_the_key_frame_count() {
+    let settings = Settings {
+        algorithm: "cluster3".to_owned(),
+        by_threshold: true,
+        threshold_deg: 5.0,
+        ..Settings::default()
+    };
+    let mut h = harness(settings);
+    open(&mut h, "opensim-core/hist_walk1.trc");
+    let before = keyframes(&h);
+    // The count is on screen.
+    h.get_by_label(&before.to_string());
+    // Move the θ slider through accessibility, as a user's keyboard would.
+    h.get_by_role_and_label(eframe::egui::accesskit::Role::Slider, "θ (°)")
+        .set_value_accesskit(20.0);
+    h.run_steps(3);
+    assert_eq!(h.state().settings.threshold_deg, 20.0);
+    let after = keyframes(&h);
+    assert!(
+        after < before,
+        "θ 5° gave {before} key frames, θ 20° {after}"
+    );
+    h.get_by_label(&after.to_string());
+    assert!(h.state().status().contains(&format!("{after} key frames")));
+}
+
+#[test]
+fn slerp_and_linear_give_different_errors() {
+    let settings = Settings {
+        algorithm: "uniform".to_owned(),
+        rate: 0.05,
+        ..Settings::default()
+    };
+    let mut h = harness(settings);
+    open(&mut h, "mass-snu/backflip.bvh");
+    let linear = h
+        .state()
+        .computed
+        .as_ref()
+        .unwrap()
+        .outcome
+        .measures
+        .mean_error_mm;
+    h.get_by_label("slerp").click();
+    h.run_steps(3);
+    assert!(h.state().settings.slerp);
+    let slerp = h
+        .state()
+        .computed
+        .as_ref()
+        .unwrap()
+        .outcome
+        .measures
+        .mean_error_mm;
+    assert!(
+        (slerp - linear).abs() > 1e-3,
+        "linear {linear} mm, slerp {slerp} mm"
+    );
+    // The error shown is the new one.
+    h.get_by_label(&format!("{slerp:.2} mm"));
+}
+
+#[test]
+fn a_bad_file_shows_the_error_and_keeps_the_motion() {
+    let mut h = harness(Settings::default());
+    open(&mut h, "opensim-core/walk_free_01.trc");
+    let frames = h.state().doc.as_ref().unwrap().poses.frame_count();
+    let good = String::from_utf8(fixture("opensim-core/walk_free_01.trc")).unwrap();
+    // A frame number that is not one, on the first data row.
+    let lines: Vec<&str> = good.lines().collect();
+    let names = lines.iter().position(|l| l.starts_with("Frame#")).unwrap();
+    let first_data = names
+        + lines[names..]
+            .iter()
+            .position(|l| l.starts_with(|c: char| c.is_ascii_digit()))
+            .unwrap();
+    let mut broken: Vec<String> = lines.iter().map(|l| (*l).to_owned()).collect();
+    broken[first_data] = format!("x{}", broken[first_data]);
+    h.state_mut()
+        .open_bytes("broken.trc", broken.join("\n").as_bytes());
+    h.run_steps(2);
+    let error = h.state().error.clone().unwrap();
+    assert!(error.starts_with("broken.trc: line"), "{error}");
+    h.get_by_label_contains("broken.trc: line");
+    let doc = h.state().doc.as_ref().unwrap();
+    assert_eq!(doc.name, "walk_free_01.trc");
+    assert_eq!(doc.poses.frame_count(), frames);
+}
+
+#[test]
+fn every_bundled_example_opens() {
+    let mut h = harness(Settings {
+        algorithm: "uniform".to_owned(),
+        ..Settings::default()
+    });
+    for ex in mokey_app::examples::EXAMPLES {
+        h.state_mut().open_bytes(ex.file_name, ex.bytes());
+        h.run_steps(2);
+        assert!(
+            h.state().error.is_none(),
+            "{}: {:?}",
+            ex.file_name,
+            h.state().error
+        );
+        assert!(h.state().computed.is_some(), "{}", ex.file_name);
+    }
+}
