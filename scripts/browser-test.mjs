@@ -69,6 +69,13 @@ if (!/\d+ frames, \d+ key frames/.test(title)) fail(`the title does not give fra
 await page.waitForTimeout(1500);
 await page.screenshot({ path: shot });
 console.log(`screenshot: ${shot}`);
+// The side-by-side view (its toggle sits at the same place in the menu bar
+// at this window size), for the record.
+await page.mouse.click(425, 12);
+await page.waitForTimeout(1000);
+const side = shot.replace(/\.png$/, "-side-by-side.png");
+await page.screenshot({ path: side });
+console.log(`screenshot: ${side}`);
 const status = logs.filter((l) => l.includes("mokey status"));
 console.log(`status lines on the console: ${status.length}; last: ${status.at(-1)}`);
 await browser.close();

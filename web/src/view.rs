@@ -151,7 +151,7 @@ impl Camera {
             return;
         }
         self.target = (lo + hi) * 0.5;
-        self.distance = ((hi - lo).length() * 1.6).max(1e-3);
+        self.distance = ((hi - lo).length() * 1.25).max(1e-3);
     }
 }
 
