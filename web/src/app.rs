@@ -1296,10 +1296,16 @@ impl MokeyApp {
         let mm = doc.poses.mm_per_unit();
         let height_units = (doc.hi - doc.lo)[up.index()].max(1e-6);
         let radius = (height_units * 0.012).max(1e-4);
-        let (s_axis, _) = up.horizontal();
-        let width = (doc.hi - doc.lo).dot(s_axis).abs();
+        // Side by side: the recovered figure one body height to the right
+        // on screen, and the camera aimed between the two.
+        let mut camera = self.camera;
         let offset = if self.settings.side_by_side {
-            (s_axis * (width * 0.6 + height_units * 0.7)).as_dvec3()
+            let eye = camera.eye(up);
+            let right = (camera.target - eye).cross(up.vector()).normalize_or_zero();
+            let shift = right * height_units * 0.9;
+            camera.target += shift * 0.5;
+            camera.distance *= 1.25;
+            shift.as_dvec3()
         } else {
             DVec3::ZERO
         };
@@ -1343,16 +1349,8 @@ impl MokeyApp {
         let centre = (doc.lo + doc.hi) * 0.5;
         let metre = doc.units_per_metre() as f32;
         let extent = ((doc.hi - doc.lo).length() * 1.5).max(metre * 2.0);
-        scene.uniforms = view::uniforms(
-            &self.camera,
-            up,
-            aspect,
-            ground,
-            centre,
-            metre * 0.5,
-            extent,
-        );
-        let view_proj = self.camera.view_proj(up, aspect);
+        scene.uniforms = view::uniforms(&camera, up, aspect, ground, centre, metre * 0.5, extent);
+        let view_proj = camera.view_proj(up, aspect);
         if self.has_gpu {
             ui.painter()
                 .add(eframe::egui_wgpu::Callback::new_paint_callback(
