@@ -136,41 +136,15 @@ impl BvhFile {
         }
     }
 
-    /// Forward kinematics: every node's position in every frame, as a motion.
+    /// Forward kinematics: every node's position in every frame, as a
+    /// motion (the figure's, timed by the file's own Frame Time).
     #[must_use]
     pub fn to_motion(&self) -> Motion {
-        let n = self.nodes.len();
-        let mut positions = Vec::with_capacity(self.frames * n);
-        let mut rot = vec![DQuat::IDENTITY; n];
-        let mut pos = vec![DVec3::ZERO; n];
-        for f in 0..self.frames {
-            // Nodes are stored parents first (the file is nested).
-            for (i, node) in self.nodes.iter().enumerate() {
-                let (t, q) = self.local(f, node);
-                match node.parent {
-                    None => {
-                        pos[i] = t;
-                        rot[i] = q;
-                    }
-                    Some(p) => {
-                        pos[i] = pos[p] + rot[p] * t;
-                        rot[i] = rot[p] * q;
-                    }
-                }
-            }
-            positions.extend_from_slice(&pos);
-        }
-        let rate = self.rate_hz();
-        Motion::new(
-            self.nodes.iter().map(|n| n.name.clone()).collect(),
-            rate,
-            Units::new("cm"),
-            (1..=self.frames as i64).collect(),
-            (0..self.frames)
-                .map(|k| k as f64 * self.frame_time_secs)
-                .collect(),
-            positions,
-        )
+        let mut motion = self.articulated().forward();
+        motion.times_secs = (0..self.frames)
+            .map(|k| k as f64 * self.frame_time_secs)
+            .collect();
+        motion
     }
 }
 

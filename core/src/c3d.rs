@@ -705,37 +705,8 @@ pub fn read(bytes: &[u8], options: &ReadOptions) -> Result<C3dFile, ParseError> 
         reason = "frame indices are far below 2^53"
     )]
     let times: Vec<f64> = (0..frames).map(|k| k as f64 / rate).collect();
-    let total_missing: usize = missing.iter().sum();
     let motion = Motion::counted(names, rate, units, frame_numbers, times, positions, missing);
-    if total_missing > 0 {
-        let empty: Vec<&str> = motion
-            .missing_per_marker()
-            .iter()
-            .enumerate()
-            .filter(|(_, c)| **c == frames && frames > 0)
-            .map(|(m, _)| motion.marker_names[m].as_str())
-            .collect();
-        warnings.push(warning(
-            WarningCode::MissingSamples,
-            None,
-            format!(
-                "{total_missing} of {} samples ({:.1}%) have no position (residual < 0 or a gap)",
-                frames * points,
-                100.0 * total_missing as f64 / (frames * points).max(1) as f64
-            ),
-        ));
-        if !empty.is_empty() {
-            warnings.push(warning(
-                WarningCode::EmptyMarker,
-                None,
-                format!(
-                    "{} markers have no position in any frame: {}",
-                    empty.len(),
-                    empty.join(", ")
-                ),
-            ));
-        }
-    }
+    warnings.extend(crate::motion::missing_warnings(&motion));
     Ok(C3dFile {
         motion,
         processor,

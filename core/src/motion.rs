@@ -5,6 +5,8 @@
 
 use glam::DVec3;
 
+use crate::report::{Warning, WarningCode};
+
 /// Length units of the positions, as the file wrote them.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Units {
@@ -205,4 +207,65 @@ impl Motion {
 #[inline]
 pub fn is_present(p: DVec3) -> bool {
     p.x.is_finite()
+}
+
+/// The warnings about gaps every marker reader gives: how many samples have
+/// no position and in which markers most, and the markers never seen.
+pub(crate) fn missing_warnings(motion: &Motion) -> Vec<Warning> {
+    let mut out = Vec::new();
+    let markers = motion.marker_count();
+    let frames = motion.frame_count();
+    if markers == 0 || frames == 0 {
+        return out;
+    }
+    let per_marker = motion.missing_per_marker();
+    let total: usize = per_marker.iter().sum();
+    if total == 0 {
+        return out;
+    }
+    let empty: Vec<&str> = per_marker
+        .iter()
+        .enumerate()
+        .filter(|(_, c)| **c == frames)
+        .map(|(m, _)| motion.marker_names[m].as_str())
+        .collect();
+    let mut worst: Vec<(usize, usize)> = per_marker
+        .iter()
+        .copied()
+        .enumerate()
+        .filter(|(_, c)| *c > 0)
+        .collect();
+    worst.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(&b.0)));
+    let listed: Vec<String> = worst
+        .iter()
+        .take(5)
+        .map(|(m, c)| {
+            format!(
+                "{} {:.1}%",
+                motion.marker_names[*m],
+                100.0 * *c as f64 / frames as f64
+            )
+        })
+        .collect();
+    out.push(Warning::new(
+        WarningCode::MissingSamples,
+        format!(
+            "{total} of {} samples ({:.1}%) have no position, in {} of {markers} markers; most gaps: {}",
+            frames * markers,
+            100.0 * total as f64 / (frames * markers) as f64,
+            worst.len(),
+            listed.join(", ")
+        ),
+    ));
+    if !empty.is_empty() {
+        out.push(Warning::new(
+            WarningCode::EmptyMarker,
+            format!(
+                "{} markers have no position in any frame: {}",
+                empty.len(),
+                empty.join(", ")
+            ),
+        ));
+    }
+    out
 }

@@ -869,7 +869,8 @@ impl Parser {
         );
         motion.trc_header = header;
         self.check_timing(&motion, &rows.lines);
-        self.summarise_missing(&motion);
+        self.warnings
+            .extend(crate::motion::missing_warnings(&motion));
         if self.latin1_seen {
             self.warn(
                 WarningCode::Encoding,
@@ -1065,65 +1066,6 @@ impl Parser {
                     "{} time steps deviate by more than 5% from 1/DataRate = {dt:.6} s (those steps range {lo:.6} to {hi:.6} s; {}); the rate is used for timing",
                     off.count,
                     off.describe()
-                ),
-            );
-        }
-    }
-
-    fn summarise_missing(&mut self, motion: &Motion) {
-        let markers = motion.marker_count();
-        let frames = motion.frame_count();
-        if markers == 0 || frames == 0 {
-            return;
-        }
-        let per_marker = motion.missing_per_marker();
-        let total: usize = per_marker.iter().sum();
-        if total == 0 {
-            return;
-        }
-        let empty: Vec<&str> = per_marker
-            .iter()
-            .enumerate()
-            .filter(|(_, c)| **c == frames)
-            .map(|(m, _)| motion.marker_names[m].as_str())
-            .collect();
-        let mut worst: Vec<(usize, usize)> = per_marker
-            .iter()
-            .copied()
-            .enumerate()
-            .filter(|(_, c)| *c > 0)
-            .collect();
-        worst.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(&b.0)));
-        let listed: Vec<String> = worst
-            .iter()
-            .take(5)
-            .map(|(m, c)| {
-                format!(
-                    "{} {:.1}%",
-                    motion.marker_names[*m],
-                    100.0 * *c as f64 / frames as f64
-                )
-            })
-            .collect();
-        self.warn(
-            WarningCode::MissingSamples,
-            None,
-            format!(
-                "{total} of {} samples ({:.1}%) have no position, in {} of {markers} markers; most gaps: {}",
-                frames * markers,
-                100.0 * total as f64 / (frames * markers) as f64,
-                worst.len(),
-                listed.join(", ")
-            ),
-        );
-        if !empty.is_empty() {
-            self.warn(
-                WarningCode::EmptyMarker,
-                None,
-                format!(
-                    "{} markers have no position in any frame: {}",
-                    empty.len(),
-                    empty.join(", ")
                 ),
             );
         }
