@@ -87,6 +87,17 @@ impl Settings {
         }
     }
 
+    /// The mode these settings give a file: skeletal when asked and the
+    /// file has rotations.
+    #[must_use]
+    pub fn mode_for(&self, loaded: &Loaded) -> Mode {
+        if loaded.figure.is_some() && self.skeletal {
+            Mode::Skeletal
+        } else {
+            Mode::Markers
+        }
+    }
+
     /// The request these settings make.
     #[must_use]
     pub fn request(&self) -> Request {
@@ -364,10 +375,8 @@ impl MokeyApp {
         match Doc::load(name, bytes, &self.settings) {
             Ok(doc) => {
                 self.camera = Camera::default();
-                let up = doc.up(&self.settings);
                 self.camera.frame(doc.lo, doc.hi);
                 self.camera.pitch = 0.2;
-                let _ = up;
                 self.playing = true;
                 self.doc = Some(doc);
                 self.computed = None;
@@ -411,11 +420,7 @@ impl MokeyApp {
     fn schedule(&mut self, ctx: &egui::Context) {
         let Some(doc) = &self.doc else { return };
         // The mode is part of the document: rebuild it when switched.
-        let want_mode = if doc.loaded.figure.is_some() && self.settings.skeletal {
-            Mode::Skeletal
-        } else {
-            Mode::Markers
-        };
+        let want_mode = self.settings.mode_for(&doc.loaded);
         if want_mode != doc.mode
             && let Some(doc) = self.doc.take()
         {
@@ -427,28 +432,16 @@ impl MokeyApp {
             self.computed = None;
             self.sweep.clear();
         }
-        let Some(doc) = &self.doc else { return };
         let request = self.settings.request();
         if let Some(job) = &self.job {
-            if let Some((req, mode, result, ms)) = job.take() {
+            if let Some(finished) = job.take() {
                 self.job = None;
-                match result {
-                    Ok(outcome) => {
-                        let red_mm = outcome.measures.worst.map_or(1.0, |w| w.error_mm.max(1.0));
-                        self.computed = Some(Computed {
-                            request: req,
-                            mode,
-                            outcome,
-                            elapsed_ms: ms,
-                            red_mm,
-                        });
-                    }
-                    Err(e) => self.error = Some(e),
-                }
+                self.accept(finished);
             } else {
                 return; // Still running; the newest settings go next.
             }
         }
+        let Some(doc) = &self.doc else { return };
         let current = self
             .computed
             .as_ref()
@@ -470,22 +463,26 @@ impl MokeyApp {
             (request, mode, result, platform::now_ms() - t0)
         };
         if self.synchronous {
-            let (req, mode, result, ms) = work();
-            match result {
-                Ok(outcome) => {
-                    let red_mm = outcome.measures.worst.map_or(1.0, |w| w.error_mm.max(1.0));
-                    self.computed = Some(Computed {
-                        request: req,
-                        mode,
-                        outcome,
-                        elapsed_ms: ms,
-                        red_mm,
-                    });
-                }
-                Err(e) => self.error = Some(e),
-            }
+            self.accept(work());
         } else {
             self.job = Some(Job::spawn(ctx, work));
+        }
+    }
+
+    /// Shows a finished computation (or its error).
+    fn accept(&mut self, (request, mode, result, elapsed_ms): Finished) {
+        match result {
+            Ok(outcome) => {
+                let red_mm = outcome.measures.worst.map_or(1.0, |w| w.error_mm.max(1.0));
+                self.computed = Some(Computed {
+                    request,
+                    mode,
+                    outcome,
+                    elapsed_ms,
+                    red_mm,
+                });
+            }
+            Err(e) => self.error = Some(e),
         }
     }
 

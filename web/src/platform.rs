@@ -140,7 +140,7 @@ mod imp {
     pub fn fetch(url: &str, name: String, inbox: Inbox, ctx: egui::Context) {
         let url = url.to_owned();
         wasm_bindgen_futures::spawn_local(async move {
-            let result = async {
+            let result: Result<Vec<u8>, String> = async {
                 let window = web_sys::window().ok_or("no window")?;
                 let response = wasm_bindgen_futures::JsFuture::from(window.fetch_with_str(&url))
                     .await
@@ -158,7 +158,7 @@ mod imp {
                 Ok(js_sys::Uint8Array::new(&buffer).to_vec())
             }
             .await;
-            deliver(&inbox, name, result.map_err(|e: String| e), &ctx);
+            deliver(&inbox, name, result, &ctx);
         });
     }
 
