@@ -522,47 +522,45 @@ fn read_stretch(
         .map_err(RestError::Io)?;
     let mut chunk = vec![0u8; 1 << 20];
     let mut left = if last { u64::MAX } else { end - start };
-    let mut batch = 0;
     while left > 0 {
-        let want = usize::try_from(left).map_or(chunk.len(), |l| l.min(chunk.len()));
-        let filled = read_full(&mut file, &mut chunk[..want]).map_err(RestError::Io)?;
-        if filled == 0 {
-            break;
+        let want = left.min(BATCH as u64);
+        let read = feed_until(&mut file, &mut chunk, want, &mut part)?;
+        left -= read;
+        if read < want {
+            break; // The file ended.
         }
-        part.feed(&chunk[..filled]).map_err(RestError::Parse)?;
-        left -= filled as u64;
-        batch += filled;
-        if batch >= BATCH {
-            batch = 0;
-            if let Some(done) = part.take_part(Some(BATCH)) {
-                // The main thread stopped listening: it met an error.
-                if send.send(Ok(done)).is_err() {
-                    return Ok(());
-                }
-            }
+        if left > 0
+            && let Some(done) = part.take_part(Some(BATCH))
+            // The main thread stopped listening: it met an error.
+            && send.send(Ok(done)).is_err()
+        {
+            return Ok(());
         }
     }
     let _ = send.send(Ok(part));
     Ok(())
 }
 
-/// Feeds `parser` from `file` until `limit` bytes are read or the file ends.
+/// Feeds `parser` from `file` until `limit` bytes are read or the file
+/// ends; returns how many were read.
 fn feed_until(
     file: &mut std::fs::File,
     chunk: &mut [u8],
-    mut limit: u64,
+    limit: u64,
     parser: &mut mokey_core::trc::Parser,
-) -> std::result::Result<(), RestError> {
-    while limit > 0 {
+) -> std::result::Result<u64, RestError> {
+    let mut read = 0;
+    while read < limit {
+        let limit = limit - read;
         let want = usize::try_from(limit).map_or(chunk.len(), |l| l.min(chunk.len()));
         let filled = read_full(file, &mut chunk[..want]).map_err(RestError::Io)?;
         if filled == 0 {
             break;
         }
         parser.feed(&chunk[..filled]).map_err(RestError::Parse)?;
-        limit -= filled as u64;
+        read += filled as u64;
     }
-    Ok(())
+    Ok(read)
 }
 
 /// The offset of the first line start at or after `from`.
