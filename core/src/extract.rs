@@ -262,15 +262,20 @@ struct ClusterState {
 #[must_use]
 pub fn cluster(poses: &Poses, algorithm: Algorithm, params: &Params) -> Selection {
     let geometry = (algorithm == Algorithm::Cluster4).then(|| root_geometry(poses, params));
-    cluster_with(poses, algorithm, params, geometry.as_ref())
+    cluster_with(poses, algorithm, params, geometry.as_ref(), usize::MAX)
+        .unwrap_or_else(|_| unreachable!("no cap"))
 }
 
+/// The clustering, or, as soon as more than `cap` key frames open, an
+/// estimate of the count it was heading for (the θ search needs only to
+/// know that the count passed the cap, and roughly by how much).
 fn cluster_with(
     poses: &Poses,
     algorithm: Algorithm,
     params: &Params,
     geometry: Option<&(Vec<f64>, Vec<f64>)>,
-) -> Selection {
+    cap: usize,
+) -> Result<Selection, usize> {
     assert!(
         algorithm.is_clustering(),
         "{algorithm:?} is not a clustering"
@@ -312,6 +317,9 @@ fn cluster_with(
             to_pivot.extend(clusters.iter().map(|c| full(pivot, &c.rotations)));
             since_pivot = 0;
         } else {
+            if k >= 2 {
+                to_pivot[k - 2] = full(pivot, &clusters[k - 2].rotations);
+            }
             to_pivot.push(full(pivot, &clusters[k - 1].rotations));
             since_pivot += 1;
         }
@@ -331,10 +339,15 @@ fn cluster_with(
             frame_distance(rotations, &c.rotations, &alpha, Some(valid), total, bound)
         };
         let latest = clusters.len() - 1;
-        let d_latest = distance(&clusters[latest], f64::INFINITY);
-        // The nearest centre; ties go to the latest. Partial sums stop as
-        // soon as they pass the best so far.
+        // Beyond θ its exact value does not matter (+∞ then).
+        let d_latest = distance(&clusters[latest], theta + 2.0 * TIE_DEG);
+        // The nearest centre; ties go to the latest. Only a centre nearer
+        // than θ can change what the frame becomes (with none, every
+        // clustering opens a cluster), so the search looks below
+        // min(d_latest, θ): partial sums stop, and the triangle inequality
+        // skips a centre, as soon as that bar is passed.
         let (mut j, mut dj) = (latest, d_latest);
+        let mut bar = d_latest.min(theta + TIE_DEG);
         let all_valid = (total - full_total).abs() <= 1e-12 * full_total.max(1.0);
         let to_p = if all_valid {
             full(rotations, &pivot)
@@ -351,15 +364,16 @@ fn cluster_with(
             .enumerate()
             .take(if skip_search { 0 } else { latest })
         {
-            if all_valid && (to_p - to_pivot[k]).abs() >= dj - TIE_DEG {
+            if all_valid && (to_p - to_pivot[k]).abs() >= bar - TIE_DEG {
                 continue;
             }
-            let d = distance(c, dj - TIE_DEG);
+            let d = distance(c, bar - TIE_DEG);
             // Nearer by more than rounding: identical poses averaged into a
             // centre differ in the last bits, and must still tie.
-            if d < dj - TIE_DEG {
+            if d < bar - TIE_DEG {
                 j = k;
                 dj = d;
+                bar = d;
                 if first_nearer_only {
                     break;
                 }
@@ -396,10 +410,20 @@ fn cluster_with(
         match join {
             Some((c, kind)) => {
                 update(&mut clusters[c], rotations, poses.lengths(f), params.centre);
-                to_pivot[c] = full(&pivot, &clusters[c].rotations);
+                // The latest centre's distance to the pivot is refreshed
+                // when it stops being the latest (the search never prunes
+                // the latest).
+                if c != latest {
+                    to_pivot[c] = full(&pivot, &clusters[c].rotations);
+                }
                 kinds.push(kind);
             }
             None => {
+                // With the last frame still to come.
+                if clusters.len() + 2 > cap {
+                    let pace = (clusters.len() + 2) as f64 / (f + 1) as f64;
+                    return Err(((pace * frames as f64) as usize).max(cap + 1));
+                }
                 let c = open(&mut clusters, &mut pivot, &mut to_pivot, f);
                 kinds.push(FrameKind::Key { cluster: Some(c) });
             }
@@ -412,7 +436,7 @@ fn cluster_with(
             rotations: c.rotations,
         })
         .collect();
-    Selection { kinds, centres }
+    Ok(Selection { kinds, centres })
 }
 
 /// d(F1, F2) = Σ α_i · dist(q_i¹, q_i²) / Σ α_i over the bones that count
@@ -467,9 +491,18 @@ fn update(c: &mut ClusterState, rotations: &[DQuat], lengths: &[f64], mode: Cent
     }
 }
 
-/// θ for a target number of key frames: bisection on θ (the count falls as
-/// θ grows), keeping the θ whose count is nearest the target (thesis
-/// future work 1; its adaptive schemes failed). Returns θ and the selection.
+/// θ for a target number of key frames (thesis future work 1; its
+/// adaptive schemes failed). Returns θ and the selection whose count is
+/// nearest the target.
+///
+/// The count falls as θ grows for Cluster 1, 3 and 4 (Cluster 2 can open
+/// more clusters at a larger θ), and ln(count) is close to linear in ln θ,
+/// so the search brackets the target in ln θ and steps by safeguarded
+/// interpolation (Illinois), a handful of clusterings in all. A run whose
+/// count passes the best so far is cut short: it is no candidate, and all
+/// the search needs from it is that θ was too small. Where the count is
+/// not monotone and no θ hit the target within one frame, a geometric grid
+/// over 0.01°–180° looks for other crossings.
 #[must_use]
 pub fn cluster_to_count(
     poses: &Poses,
@@ -477,65 +510,189 @@ pub fn cluster_to_count(
     params: &Params,
     target: usize,
 ) -> (f64, Selection) {
+    cluster_to_count_from(poses, algorithm, params, target, None)
+}
+
+/// [`cluster_to_count`] starting from a θ near the answer (the last one
+/// found, when a slider moves): the bracket grows from `hint` by factors
+/// of 1.5, which saves the first steps from 180°.
+#[must_use]
+pub fn cluster_to_count_from(
+    poses: &Poses,
+    algorithm: Algorithm,
+    params: &Params,
+    target: usize,
+    hint: Option<f64>,
+) -> (f64, Selection) {
     let geometry = (algorithm == Algorithm::Cluster4).then(|| root_geometry(poses, params));
-    let run = |theta: f64| {
-        let p = Params {
-            threshold_deg: theta,
-            ..params.clone()
-        };
-        cluster_with(poses, algorithm, &p, geometry.as_ref())
+    let frames = poses.frame_count();
+    let mut search = Search {
+        target,
+        best: None,
+        run: |theta: f64, cap: usize| {
+            let p = Params {
+                threshold_deg: theta,
+                ..params.clone()
+            };
+            cluster_with(poses, algorithm, &p, geometry.as_ref(), cap)
+        },
     };
-    let mut best: Option<(usize, f64, Selection)> = None;
-    let consider = |theta: f64, s: Selection, best: &mut Option<(usize, f64, Selection)>| {
-        let gap = s.keyframe_count().abs_diff(target);
-        if best.as_ref().is_none_or(|(g, _, _)| gap < *g) {
-            *best = Some((gap, theta, s));
-        }
+    /// A bracket end: θ and its count.
+    type End = Option<(f64, f64)>;
+    const MAX_DEG: f64 = 180.0;
+    const MIN_DEG: f64 = 1e-3;
+    // Bracket: lo has more key frames than the target, hi fewer.
+    let (mut lo, mut hi): (End, End) = (None, None);
+    let place = |theta: f64, count: Count, lo: &mut End, hi: &mut End| match count {
+        Count::Exact(c) if c < target => *hi = Some((theta, c.max(1) as f64)),
+        Count::Exact(c) if c == target => {}
+        Count::Exact(c) | Count::Above(c) => *lo = Some((theta, c as f64)),
     };
-    // Bisection between θ values whose counts bracket the target.
-    let bisect = |mut lo: f64, mut hi: f64, best: &mut Option<(usize, f64, Selection)>| {
-        for _ in 0..48 {
-            if hi - lo < 1e-9 || best.as_ref().is_some_and(|(g, _, _)| *g == 0) {
-                break;
+    match hint.filter(|h| h.is_finite() && *h > MIN_DEG && *h < MAX_DEG) {
+        Some(h) => {
+            let c = search.try_theta(h);
+            place(h, c, &mut lo, &mut hi);
+            let mut theta = h;
+            while search.gap() != Some(0) {
+                if lo.is_none() {
+                    theta /= 1.5;
+                    if theta < MIN_DEG {
+                        lo = Some((MIN_DEG, frames as f64));
+                        break;
+                    }
+                } else if hi.is_none() {
+                    theta *= 1.5;
+                    if theta > MAX_DEG {
+                        let c = search.try_theta(MAX_DEG);
+                        place(MAX_DEG, c, &mut lo, &mut hi);
+                        break;
+                    }
+                } else {
+                    break;
+                }
+                let c = search.try_theta(theta);
+                place(theta, c, &mut lo, &mut hi);
             }
-            let mid = 0.5 * (lo + hi);
-            let s = run(mid);
-            let count = s.keyframe_count();
-            consider(mid, s, best);
-            if count > target {
-                lo = mid;
-            } else {
-                hi = mid;
-            }
         }
-    };
-    bisect(0.0, 180.0, &mut best);
-    if best.as_ref().is_some_and(|(g, _, _)| *g <= 1) {
-        let (_, theta, s) = best.unwrap_or_else(|| unreachable!("checked"));
-        return (theta, s);
+        None => {
+            let c = search.try_theta(MAX_DEG);
+            place(MAX_DEG, c, &mut lo, &mut hi);
+            // θ → 0 makes every frame a key frame.
+            lo = Some((MIN_DEG, frames as f64));
+        }
     }
-    // The count is not monotone in θ for every clustering (Cluster 2 can
-    // open more clusters at a larger θ): scan a geometric grid and bisect
-    // every bracket where the count crosses the target.
+    if let (Some(l), Some(h)) = (lo, hi) {
+        search.illinois(l, h);
+    }
+    if search.gap().is_some_and(|g| g <= 1) {
+        return search.finish();
+    }
     let grid: Vec<f64> = (0..=96)
         .map(|k| 0.01 * 18_000f64.powf(f64::from(k) / 96.0))
         .collect();
-    let counts: Vec<usize> = grid
-        .iter()
-        .map(|&theta| {
-            let s = run(theta);
-            let c = s.keyframe_count();
-            consider(theta, s, &mut best);
-            c
-        })
-        .collect();
+    let counts: Vec<Count> = grid.iter().map(|&theta| search.try_theta(theta)).collect();
     for k in 0..grid.len() - 1 {
-        if counts[k] > target && counts[k + 1] < target {
-            bisect(grid[k], grid[k + 1], &mut best);
+        if let (Count::Exact(h), c) = (counts[k + 1], counts[k])
+            && h < target
+            && c.value() > target
+        {
+            search.illinois((grid[k], c.value() as f64), (grid[k + 1], h.max(1) as f64));
         }
     }
-    let (_, theta, s) = best.unwrap_or_else(|| (0, 180.0, run(180.0)));
-    (theta, s)
+    search.finish()
+}
+
+/// A clustering's key-frame count, or an estimate when it was cut short.
+#[derive(Clone, Copy, Debug)]
+enum Count {
+    Exact(usize),
+    /// Passed the cap; the estimate is above the target.
+    Above(usize),
+}
+
+impl Count {
+    fn value(self) -> usize {
+        match self {
+            Self::Exact(c) | Self::Above(c) => c,
+        }
+    }
+}
+
+/// The state of one θ search.
+struct Search<F> {
+    target: usize,
+    /// (gap to the target, θ, selection) of the nearest count so far.
+    best: Option<(usize, f64, Selection)>,
+    run: F,
+}
+
+impl<F: FnMut(f64, usize) -> Result<Selection, usize>> Search<F> {
+    fn gap(&self) -> Option<usize> {
+        self.best.as_ref().map(|b| b.0)
+    }
+
+    /// Runs θ, cut short once its count passes the best so far.
+    fn try_theta(&mut self, theta: f64) -> Count {
+        let cap = match self.gap() {
+            Some(g) => self.target + g,
+            None => usize::MAX,
+        };
+        match (self.run)(theta, cap) {
+            Ok(s) => {
+                let count = s.keyframe_count();
+                let gap = count.abs_diff(self.target);
+                if self.gap().is_none_or(|g| gap < g) {
+                    self.best = Some((gap, theta, s));
+                }
+                Count::Exact(count)
+            }
+            Err(estimate) => Count::Above(estimate),
+        }
+    }
+
+    /// Narrows a bracket (θ, count) with count(lo) > target > count(hi)
+    /// by Illinois steps on ln count against ln θ.
+    fn illinois(&mut self, lo: (f64, f64), hi: (f64, f64)) {
+        let y = (self.target as f64).ln();
+        let (mut xl, mut yl) = (lo.0.ln(), lo.1.ln() - y);
+        let (mut xh, mut yh) = (hi.0.ln(), hi.1.ln() - y);
+        let mut side = 0i8;
+        for _ in 0..64 {
+            if self.gap() == Some(0) || xh - xl < 1e-9 {
+                break;
+            }
+            // yl > 0 > yh; keep the step inside the middle of the bracket.
+            let t = (yl / (yl - yh)).clamp(0.02, 0.98);
+            let x = xl + t * (xh - xl);
+            let theta = x.exp();
+            let c = match self.try_theta(theta) {
+                Count::Exact(c) if c == self.target => break,
+                Count::Exact(c) => c.max(1),
+                Count::Above(c) => c.max(self.target + 1),
+            };
+            let yc = (c as f64).ln() - y;
+            if yc > 0.0 {
+                (xl, yl) = (x, yc);
+                if side == -1 {
+                    yh *= 0.5;
+                }
+                side = -1;
+            } else {
+                (xh, yh) = (x, yc);
+                if side == 1 {
+                    yl *= 0.5;
+                }
+                side = 1;
+            }
+        }
+    }
+
+    fn finish(self) -> (f64, Selection) {
+        match self.best {
+            Some((_, theta, s)) => (theta, s),
+            None => unreachable!("θ = 180° always completes: it is run first with no cap"),
+        }
+    }
 }
 
 /// `count` key frames evenly spaced, first and last included.

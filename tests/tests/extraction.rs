@@ -182,6 +182,37 @@ fn the_threshold_search_lands_within_one_frame_where_reachable() {
 }
 
 #[test]
+fn the_threshold_search_from_a_hint_lands_as_near() {
+    // The app starts the search from the last θ found; from any start it
+    // must land as near the target as the search from scratch.
+    for name in SMALL {
+        let (_, p) = poses(name);
+        let n = p.frame_count();
+        for a in [Algorithm::Cluster3, Algorithm::Cluster4] {
+            for rate in [0.05, 0.2] {
+                let target = Target::Rate(rate).count(n).unwrap();
+                let (theta, s) = extract::cluster_to_count(&p, a, &Params::default(), target);
+                let gap = s.keyframe_count().abs_diff(target);
+                for hint in [theta, theta * 0.3, theta * 4.0, 0.01, 170.0] {
+                    let (_, h) = extract::cluster_to_count_from(
+                        &p,
+                        a,
+                        &Params::default(),
+                        target,
+                        Some(hint),
+                    );
+                    let got = h.keyframe_count().abs_diff(target);
+                    assert!(
+                        got <= gap.max(1),
+                        "{name} {a:?} {rate} from {hint}: {got} away, {gap} from scratch"
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
 fn a_repeated_cycle_collapses_keeps_or_references() {
     let m = motions::repeated_cycle(5, 3);
     let s = motions::chain();

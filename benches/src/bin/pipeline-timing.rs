@@ -82,4 +82,22 @@ fn main() {
             pipeline::run(&poses, &motion, &request).map_or(f64::NAN, |o| o.measures.mean_error_mm)
         });
     }
+    // The clusterings at a target rate: the θ search included.
+    for algorithm in [
+        Algorithm::Cluster1,
+        Algorithm::Cluster3,
+        Algorithm::Cluster4,
+    ] {
+        let request = Request {
+            algorithm,
+            target: Target::Rate(0.05),
+            params: Params::default(),
+            recovery: Recovery::Linear,
+        };
+        time(&format!("{}@5%", algorithm.as_str()), &|| {
+            let poses = Poses::from_markers(&motion, &skeleton);
+            pipeline::run(&poses, &motion, &request)
+                .map_or(f64::NAN, |o| o.selection.keyframe_count() as f64)
+        });
+    }
 }
