@@ -70,14 +70,17 @@ impl Arc {
         }
     }
 
+    /// The rotation at step k of `steps` (t = k / steps), given
+    /// `sines[j] = sin(j·θ/steps)` for j = 0..=steps: sin((1 − t)θ) is
+    /// `sines[steps − k]`, so one table serves both weights.
     #[inline]
-    fn at(&self, t: f64) -> DQuat {
+    fn at_step(&self, k: usize, steps: usize, sines: &[f64]) -> DQuat {
         if self.inv_sin == 0.0 {
             // Nearly equal: lerp, the limit of slerp (thesis §7.2).
-            return crate::quat::nlerp(self.q1, self.q2, t);
+            return crate::quat::nlerp(self.q1, self.q2, k as f64 / steps as f64);
         }
-        let a = ((1.0 - t) * self.theta).sin() * self.inv_sin;
-        let b = (t * self.theta).sin() * self.inv_sin;
+        let a = sines[steps - k] * self.inv_sin;
+        let b = sines[k] * self.inv_sin;
         DQuat::from_xyzw(
             a * self.q1.x + b * self.q2.x,
             a * self.q1.y + b * self.q2.y,
@@ -95,6 +98,8 @@ pub struct Segment<'a> {
     b: &'a Anchor,
     mode: Recovery,
     arcs: Vec<Arc>,
+    /// Per arc, sin(j·θ/steps) for j = 0..=steps, `steps + 1` apart.
+    sines: Vec<f64>,
     xa: Vec<DVec3>,
     xb: Vec<DVec3>,
     rotations: Vec<DQuat>,
@@ -118,6 +123,7 @@ impl<'a> Segment<'a> {
         let mut xa = Vec::new();
         let mut xb = Vec::new();
         let mut arcs = Vec::new();
+        let mut sines = Vec::new();
         match mode {
             Recovery::Linear => {
                 xa = vec![DVec3::ZERO; n];
@@ -129,6 +135,19 @@ impl<'a> Segment<'a> {
                 arcs = (0..n)
                     .map(|i| Arc::new(a.pose.rotations[i], b.pose.rotations[i]))
                     .collect();
+                // The angles of a segment are j·θ/steps, evenly spaced: a
+                // rotation by θ/steps, applied step after step (error
+                // growing like j·ε), replaces two sines per bone and frame.
+                let steps = (b.frame - a.frame).max(1);
+                sines = vec![0.0; n * (steps + 1)];
+                for (arc, table) in arcs.iter().zip(sines.chunks_exact_mut(steps + 1)) {
+                    let (sin_d, cos_d) = (arc.theta / steps as f64).sin_cos();
+                    let (mut s, mut c) = (0.0f64, 1.0f64);
+                    for entry in table.iter_mut() {
+                        *entry = s;
+                        (s, c) = (s * cos_d + c * sin_d, c * cos_d - s * sin_d);
+                    }
+                }
             }
         }
         Self {
@@ -137,6 +156,7 @@ impl<'a> Segment<'a> {
             b,
             mode,
             arcs,
+            sines,
             xa,
             xb,
             rotations: vec![DQuat::IDENTITY; n],
@@ -146,8 +166,9 @@ impl<'a> Segment<'a> {
 
     /// Positions of frame `t` (between the anchors, or at one of them).
     pub fn frame_into(&mut self, t: usize, out: &mut [DVec3]) {
-        let span = (self.b.frame - self.a.frame).max(1) as f64;
-        let u = (t - self.a.frame) as f64 / span;
+        let steps = (self.b.frame - self.a.frame).max(1);
+        let k = t - self.a.frame;
+        let u = k as f64 / steps as f64;
         match self.mode {
             Recovery::Linear => {
                 for ((o, p), q) in out.iter_mut().zip(&self.xa).zip(&self.xb) {
@@ -155,8 +176,9 @@ impl<'a> Segment<'a> {
                 }
             }
             Recovery::Slerp => {
-                for (i, arc) in self.arcs.iter().enumerate() {
-                    self.rotations[i] = arc.at(u);
+                let tables = self.sines.chunks_exact(steps + 1);
+                for (i, (arc, sines)) in self.arcs.iter().zip(tables).enumerate() {
+                    self.rotations[i] = arc.at_step(k, steps, sines);
                     self.lengths[i] = self.a.pose.lengths[i]
                         + u * (self.b.pose.lengths[i] - self.a.pose.lengths[i]);
                 }
