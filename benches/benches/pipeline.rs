@@ -86,6 +86,7 @@ fn bench(c: &mut Criterion) {
                 target,
                 params: Params::default(),
                 recovery,
+                refine: false,
             };
             g.bench_function(
                 BenchmarkId::new(
@@ -115,6 +116,7 @@ fn bench(c: &mut Criterion) {
         target: Target::Rate(0.05),
         params: Params::default(),
         recovery: Recovery::Linear,
+        refine: false,
     };
     g.bench_function(BenchmarkId::new("optimal_linear_5pct", frames), |b| {
         b.iter(|| {

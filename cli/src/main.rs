@@ -108,6 +108,19 @@ enum Command {
         #[command(flatten)]
         read: ReadArgs,
     },
+    /// The thesis' experiments on the four fixture motions, as a Markdown
+    /// page with SVG figures and a CSV (docs/experiments/).
+    Report {
+        /// Where the page goes.
+        #[arg(long, default_value = "docs/experiments")]
+        out: PathBuf,
+        /// The folder of fixtures.
+        #[arg(long, default_value = "tests/fixtures")]
+        fixtures: PathBuf,
+        /// A reduced grid (2, 5, 10 % and fewer weights), as CI runs it.
+        #[arg(long)]
+        quick: bool,
+    },
     /// Read any input format and write it as TRC (OpenSim reads it); BVH and
     /// HTR also convert to each other (`OUT.bvh`, `OUT.htr`).
     Convert {
@@ -124,9 +137,12 @@ enum Command {
 /// The knobs of `extract` (SPEC §11).
 #[derive(Args, Debug, Clone)]
 struct Knobs {
-    /// cluster1 | cluster2 | cluster3 | cluster4 | uniform | simplify | optimal.
+    /// cluster1 | cluster2 | cluster3 | cluster4 | window | uniform | simplify | optimal.
     #[arg(long)]
     algorithm: Option<String>,
+    /// Move the chosen key frames while the recovery error falls.
+    #[arg(long)]
+    refine: bool,
     /// θ in degrees (clusterings).
     #[arg(long, conflicts_with_all = ["rate", "count"])]
     threshold: Option<f64>,
@@ -162,7 +178,7 @@ impl Knobs {
             None => pipeline::DEFAULT_ALGORITHM,
             Some(a) => Algorithm::from_name(a).ok_or_else(|| {
                 InputError(format!(
-                    "--algorithm: expected one of cluster1, cluster2, cluster3, cluster4, uniform, simplify, optimal, found {a:?}"
+                    "--algorithm: expected one of cluster1, cluster2, cluster3, cluster4, window, uniform, simplify, optimal, found {a:?}"
                 ))
             })?,
         };
@@ -192,6 +208,7 @@ impl Knobs {
             target,
             params,
             recovery,
+            refine: self.refine,
         })
     }
 }
@@ -315,6 +332,20 @@ fn run(cli: Cli) -> Result<()> {
             read,
         ),
         Command::Recover { keys, output } => recover_command(&keys, &output),
+        Command::Report {
+            out,
+            fixtures,
+            quick,
+        } => {
+            let grid = if quick {
+                report::Grid::Quick
+            } else {
+                report::Grid::Full
+            };
+            let page = report::run(&fixtures, &out, grid)?;
+            outln!("{}", page.display());
+            Ok(())
+        }
         Command::Sweep {
             file,
             algorithms,
@@ -759,6 +790,8 @@ fn convert(input: &Path, output: &Path, decimals: Option<usize>, read: ReadArgs)
     Ok(())
 }
 
+mod plot;
+mod report;
 mod sweep;
 
 #[expect(clippy::too_many_arguments, reason = "the command's flags, one each")]

@@ -62,6 +62,7 @@ pub fn run(
                 target: Target::Rate(rate),
                 params: Params::default(),
                 recovery,
+                refine: false,
             };
             let o = pipeline::run(&poses, &loaded.motion, &request)
                 .map_err(|e| InputError(format!("{}: {e}", path.display())))?;

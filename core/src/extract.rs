@@ -32,10 +32,13 @@ pub enum Algorithm {
     Simplify,
     /// The selection of a given count with the least total error.
     Optimal,
+    /// Single pass on the recovery error: a segment grows while every
+    /// frame in it recovers within a tolerance ([`crate::refine::window`]).
+    Window,
 }
 
 impl Algorithm {
-    pub const ALL: [Self; 7] = [
+    pub const ALL: [Self; 8] = [
         Self::Cluster1,
         Self::Cluster2,
         Self::Cluster3,
@@ -43,6 +46,7 @@ impl Algorithm {
         Self::Uniform,
         Self::Simplify,
         Self::Optimal,
+        Self::Window,
     ];
 
     #[must_use]
@@ -55,6 +59,7 @@ impl Algorithm {
             Self::Uniform => "uniform",
             Self::Simplify => "simplify",
             Self::Optimal => "optimal",
+            Self::Window => "window",
         }
     }
 
@@ -525,8 +530,7 @@ pub fn cluster_to_count_from(
     hint: Option<f64>,
 ) -> (f64, Selection) {
     let geometry = (algorithm == Algorithm::Cluster4).then(|| root_geometry(poses, params));
-    let frames = poses.frame_count();
-    let mut search = Search {
+    let search = Search {
         target,
         best: None,
         run: |theta: f64, cap: usize| {
@@ -537,70 +541,29 @@ pub fn cluster_to_count_from(
             cluster_with(poses, algorithm, &p, geometry.as_ref(), cap)
         },
     };
-    /// A bracket end: θ and its count.
-    type End = Option<(f64, f64)>;
-    const MAX_DEG: f64 = 180.0;
-    const MIN_DEG: f64 = 1e-3;
-    // Bracket: lo has more key frames than the target, hi fewer.
-    let (mut lo, mut hi): (End, End) = (None, None);
-    let place = |theta: f64, count: Count, lo: &mut End, hi: &mut End| match count {
-        Count::Exact(c) if c < target => *hi = Some((theta, c.max(1) as f64)),
-        Count::Exact(c) if c == target => {}
-        Count::Exact(c) | Count::Above(c) => *lo = Some((theta, c as f64)),
-    };
-    match hint.filter(|h| h.is_finite() && *h > MIN_DEG && *h < MAX_DEG) {
-        Some(h) => {
-            let c = search.try_theta(h);
-            place(h, c, &mut lo, &mut hi);
-            let mut theta = h;
-            while search.gap() != Some(0) {
-                if lo.is_none() {
-                    theta /= 1.5;
-                    if theta < MIN_DEG {
-                        lo = Some((MIN_DEG, frames as f64));
-                        break;
-                    }
-                } else if hi.is_none() {
-                    theta *= 1.5;
-                    if theta > MAX_DEG {
-                        let c = search.try_theta(MAX_DEG);
-                        place(MAX_DEG, c, &mut lo, &mut hi);
-                        break;
-                    }
-                } else {
-                    break;
-                }
-                let c = search.try_theta(theta);
-                place(theta, c, &mut lo, &mut hi);
-            }
-        }
-        None => {
-            let c = search.try_theta(MAX_DEG);
-            place(MAX_DEG, c, &mut lo, &mut hi);
-            // θ → 0 makes every frame a key frame.
-            lo = Some((MIN_DEG, frames as f64));
-        }
-    }
-    if let (Some(l), Some(h)) = (lo, hi) {
-        search.illinois(l, h);
-    }
-    if search.gap().is_some_and(|g| g <= 1) {
-        return search.finish();
-    }
-    let grid: Vec<f64> = (0..=96)
-        .map(|k| 0.01 * 18_000f64.powf(f64::from(k) / 96.0))
-        .collect();
-    let counts: Vec<Count> = grid.iter().map(|&theta| search.try_theta(theta)).collect();
-    for k in 0..grid.len() - 1 {
-        if let (Count::Exact(h), c) = (counts[k + 1], counts[k])
-            && h < target
-            && c.value() > target
-        {
-            search.illinois((grid[k], c.value() as f64), (grid[k + 1], h.max(1) as f64));
-        }
-    }
-    search.finish()
+    search.run_to_count(poses.frame_count(), (1e-3, 0.01, 180.0), hint)
 }
+
+/// The opening window ([`crate::refine::window`]) at the tolerance whose
+/// count is nearest `target`, found as θ is for the clusterings. Returns
+/// the tolerance (mm) and the selection.
+#[must_use]
+pub fn window_to_count(poses: &Poses, mode: Recovery, target: usize) -> (f64, Selection) {
+    let ceiling = crate::refine::window_ceiling_mm(poses, mode);
+    let search = Search {
+        target,
+        best: None,
+        run: |tolerance: f64, cap: usize| crate::refine::window_capped(poses, mode, tolerance, cap),
+    };
+    search.run_to_count(
+        poses.frame_count(),
+        (ceiling * 1e-9, ceiling * 1e-5, ceiling),
+        None,
+    )
+}
+
+/// A bracket end: the knob and its count.
+type End = Option<(f64, f64)>;
 
 /// A clustering's key-frame count, or an estimate when it was cut short.
 #[derive(Clone, Copy, Debug)]
@@ -687,10 +650,81 @@ impl<F: FnMut(f64, usize) -> Result<Selection, usize>> Search<F> {
         }
     }
 
+    /// Searches the knob x (θ, a tolerance), under which the count falls
+    /// as x grows, between `min` (taken to keep every frame) and `max`;
+    /// the grid for non-monotone counts starts at `grid_min`.
+    fn run_to_count(
+        mut self,
+        frames: usize,
+        (min, grid_min, max): (f64, f64, f64),
+        hint: Option<f64>,
+    ) -> (f64, Selection) {
+        let target = self.target;
+        // Bracket: lo has more key frames than the target, hi fewer.
+        let (mut lo, mut hi): (End, End) = (None, None);
+        let place = |x: f64, count: Count, lo: &mut End, hi: &mut End| match count {
+            Count::Exact(c) if c < target => *hi = Some((x, c.max(1) as f64)),
+            Count::Exact(c) if c == target => {}
+            Count::Exact(c) | Count::Above(c) => *lo = Some((x, c as f64)),
+        };
+        match hint.filter(|h| h.is_finite() && *h > min && *h < max) {
+            Some(h) => {
+                let c = self.try_theta(h);
+                place(h, c, &mut lo, &mut hi);
+                let mut x = h;
+                while self.gap() != Some(0) {
+                    if lo.is_none() {
+                        x /= 1.5;
+                        if x < min {
+                            lo = Some((min, frames as f64));
+                            break;
+                        }
+                    } else if hi.is_none() {
+                        x *= 1.5;
+                        if x > max {
+                            let c = self.try_theta(max);
+                            place(max, c, &mut lo, &mut hi);
+                            break;
+                        }
+                    } else {
+                        break;
+                    }
+                    let c = self.try_theta(x);
+                    place(x, c, &mut lo, &mut hi);
+                }
+            }
+            None => {
+                let c = self.try_theta(max);
+                place(max, c, &mut lo, &mut hi);
+                // x → min keeps every frame.
+                lo = Some((min, frames as f64));
+            }
+        }
+        if let (Some(l), Some(h)) = (lo, hi) {
+            self.illinois(l, h);
+        }
+        if self.gap().is_some_and(|g| g <= 1) {
+            return self.finish();
+        }
+        let grid: Vec<f64> = (0..=96)
+            .map(|k| grid_min * (max / grid_min).powf(f64::from(k) / 96.0))
+            .collect();
+        let counts: Vec<Count> = grid.iter().map(|&x| self.try_theta(x)).collect();
+        for k in 0..grid.len() - 1 {
+            if let (Count::Exact(h), c) = (counts[k + 1], counts[k])
+                && h < target
+                && c.value() > target
+            {
+                self.illinois((grid[k], c.value() as f64), (grid[k + 1], h.max(1) as f64));
+            }
+        }
+        self.finish()
+    }
+
     fn finish(self) -> (f64, Selection) {
         match self.best {
             Some((_, theta, s)) => (theta, s),
-            None => unreachable!("θ = 180° always completes: it is run first with no cap"),
+            None => unreachable!("the first run has no cap, so it always completes"),
         }
     }
 }
@@ -850,31 +884,11 @@ impl SegmentCosts {
     /// Computes the table; `bound` is clamped to `frames − 1`.
     #[must_use]
     pub fn new(poses: &Poses, mode: Recovery, bound: usize) -> Self {
-        let frames = poses.frame_count();
-        let bound = bound.clamp(1, frames.saturating_sub(1).max(1));
-        let mut costs = vec![f64::INFINITY; frames * bound];
-        match mode {
-            Recovery::Linear => linear_costs(poses, bound, &mut costs),
-            Recovery::Slerp => {
-                let mut scratch = Vec::new();
-                for a in 0..frames {
-                    for k in 1..=bound {
-                        let b = a + k;
-                        if b >= frames {
-                            break;
-                        }
-                        let mut total = 0.0;
-                        segment_errors(poses, a, b, mode, &mut scratch, |_, e| total += e);
-                        costs[a * bound + k - 1] = total;
-                    }
-                }
-            }
-        }
-        Self {
-            frames,
-            bound,
-            costs,
-        }
+        let mut builder = CostsBuilder::new(poses, mode, bound);
+        builder.advance(poses, usize::MAX);
+        builder
+            .finish()
+            .unwrap_or_else(|| unreachable!("every row was computed"))
     }
 
     #[must_use]
@@ -944,45 +958,138 @@ impl SegmentCosts {
     }
 }
 
-/// The linear-recovery cost table: every frame's anchor positions are
-/// reconstructed once, and the error of frame t between key frames a and b
-/// is summed straight from them, with no per-segment set-up.
-fn linear_costs(poses: &Poses, bound: usize, costs: &mut [f64]) {
-    let frames = poses.frame_count();
-    let n = poses.node_count();
-    let mut anchor = vec![DVec3::ZERO; frames * n];
-    for f in 0..frames {
-        poses.reconstruct_into(&poses.pose(f), &mut anchor[f * n..(f + 1) * n]);
-    }
-    // The file's samples, packed per frame with their marker index.
-    let mut present: Vec<(u32, DVec3)> = Vec::new();
-    let mut starts = Vec::with_capacity(frames + 1);
-    for f in 0..frames {
-        starts.push(present.len());
-        for (m, o) in poses.original(f).iter().enumerate() {
-            if crate::motion::is_present(*o) {
-                present.push((m as u32, *o));
+/// The segment-cost table computed a few rows at a time, so that a UI
+/// can show progress and stay responsive (the browser has no threads):
+/// row a holds the costs of every segment starting at frame a.
+#[derive(Clone, Debug)]
+pub struct CostsBuilder {
+    mode: Recovery,
+    frames: usize,
+    bound: usize,
+    next: usize,
+    costs: Vec<f64>,
+    /// Linear: every frame's anchor positions, reconstructed once.
+    anchor: Vec<DVec3>,
+    /// Linear: the file's samples, packed per frame with their marker.
+    present: Vec<(u32, DVec3)>,
+    starts: Vec<usize>,
+}
+
+impl CostsBuilder {
+    /// Ready to compute the table for `poses` (the same poses must be
+    /// passed to [`Self::advance`]); `bound` is clamped to `frames − 1`.
+    #[must_use]
+    pub fn new(poses: &Poses, mode: Recovery, bound: usize) -> Self {
+        let frames = poses.frame_count();
+        let n = poses.node_count();
+        let bound = bound.clamp(1, frames.saturating_sub(1).max(1));
+        let (mut anchor, mut present, mut starts) = (Vec::new(), Vec::new(), Vec::new());
+        if mode == Recovery::Linear {
+            // The error of frame t between key frames a and b is summed
+            // straight from these, with no per-segment set-up.
+            anchor = vec![DVec3::ZERO; frames * n];
+            for f in 0..frames {
+                poses.reconstruct_into(&poses.pose(f), &mut anchor[f * n..(f + 1) * n]);
             }
+            starts.reserve(frames + 1);
+            for f in 0..frames {
+                starts.push(present.len());
+                for (m, o) in poses.original(f).iter().enumerate() {
+                    if crate::motion::is_present(*o) {
+                        present.push((m as u32, *o));
+                    }
+                }
+            }
+            starts.push(present.len());
+        }
+        Self {
+            mode,
+            frames,
+            bound,
+            next: 0,
+            costs: vec![f64::INFINITY; frames * bound],
+            anchor,
+            present,
+            starts,
         }
     }
-    starts.push(present.len());
-    let mm = poses.mm_per_unit();
-    let mut delta = vec![DVec3::ZERO; n];
-    for a in 0..frames {
-        let xa = &anchor[a * n..(a + 1) * n];
-        for k in 1..=bound {
+
+    /// The share of the work done, 0–1 (by segment-frames, not rows: the
+    /// last rows are short).
+    #[must_use]
+    pub fn progress(&self) -> f64 {
+        // Row a evaluates about m²/2 frames, m = min(bound, frames − 1 − a):
+        // `full` rows of bound²/2, then a tail of m³/6.
+        let b = self.bound as f64;
+        let full = self.frames.saturating_sub(1 + self.bound) as f64;
+        let work_before = |row: usize| -> f64 {
+            let row = row as f64;
+            if row <= full {
+                row * b * b / 2.0
+            } else {
+                let m = (self.frames as f64 - 1.0 - row).max(0.0);
+                full * b * b / 2.0 + (b.powi(3) - m.powi(3)) / 6.0
+            }
+        };
+        let total = work_before(self.frames).max(1.0);
+        (work_before(self.next) / total).clamp(0.0, 1.0)
+    }
+
+    #[must_use]
+    pub fn is_done(&self) -> bool {
+        self.next >= self.frames
+    }
+
+    /// The longest segment the table will hold.
+    #[must_use]
+    pub fn bound(&self) -> usize {
+        self.bound
+    }
+
+    /// Computes up to `rows` more rows; returns whether the table is done.
+    pub fn advance(&mut self, poses: &Poses, rows: usize) -> bool {
+        let end = self.next.saturating_add(rows).min(self.frames);
+        let mut scratch = Vec::new();
+        let mut delta = vec![DVec3::ZERO; poses.node_count()];
+        for a in self.next..end {
+            match self.mode {
+                Recovery::Linear => self.linear_row(poses, a, &mut delta),
+                Recovery::Slerp => {
+                    for k in 1..=self.bound {
+                        let b = a + k;
+                        if b >= self.frames {
+                            break;
+                        }
+                        let mut total = 0.0;
+                        segment_errors(poses, a, b, self.mode, &mut scratch, |_, e| {
+                            total += e;
+                        });
+                        self.costs[a * self.bound + k - 1] = total;
+                    }
+                }
+            }
+        }
+        self.next = end;
+        self.is_done()
+    }
+
+    fn linear_row(&mut self, poses: &Poses, a: usize, delta: &mut [DVec3]) {
+        let n = poses.node_count();
+        let mm = poses.mm_per_unit();
+        let xa = &self.anchor[a * n..(a + 1) * n];
+        for k in 1..=self.bound {
             let b = a + k;
-            if b >= frames {
+            if b >= self.frames {
                 break;
             }
-            let xb = &anchor[b * n..(b + 1) * n];
+            let xb = &self.anchor[b * n..(b + 1) * n];
             for m in 0..n {
                 delta[m] = xb[m] - xa[m];
             }
             let mut total = 0.0;
             let inv = 1.0 / k as f64;
             for t in a + 1..b {
-                let samples = &present[starts[t]..starts[t + 1]];
+                let samples = &self.present[self.starts[t]..self.starts[t + 1]];
                 if samples.is_empty() {
                     continue;
                 }
@@ -994,8 +1101,22 @@ fn linear_costs(poses: &Poses, bound: usize, costs: &mut [f64]) {
                 }
                 total += sum / samples.len() as f64 * mm;
             }
-            costs[a * bound + k - 1] = total;
+            self.costs[a * self.bound + k - 1] = total;
         }
+    }
+
+    /// The table, once every row is computed (`None` before: check
+    /// [`Self::is_done`]).
+    #[must_use]
+    pub fn finish(self) -> Option<SegmentCosts> {
+        if !self.is_done() {
+            return None;
+        }
+        Some(SegmentCosts {
+            frames: self.frames,
+            bound: self.bound,
+            costs: self.costs,
+        })
     }
 }
 

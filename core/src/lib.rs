@@ -18,6 +18,7 @@ pub mod pipeline;
 pub mod pose;
 pub mod quat;
 pub mod recover;
+pub mod refine;
 pub mod report;
 pub mod skeleton;
 pub mod trc;

@@ -47,6 +47,9 @@ pub struct Request {
     pub target: Target,
     pub params: Params,
     pub recovery: Recovery,
+    /// Move the chosen key frames while the error falls
+    /// ([`crate::refine::refine`]).
+    pub refine: bool,
 }
 
 impl Default for Request {
@@ -56,6 +59,7 @@ impl Default for Request {
             target: DEFAULT_TARGET,
             params: Params::default(),
             recovery: Recovery::default(),
+            refine: false,
         }
     }
 }
@@ -104,6 +108,33 @@ pub struct OptimalCache {
     table: extract::SegmentCosts,
 }
 
+impl OptimalCache {
+    /// A table computed elsewhere (by a [`extract::CostsBuilder`], a few
+    /// rows per UI frame) for `recovery`.
+    #[must_use]
+    pub fn new(recovery: Recovery, table: extract::SegmentCosts) -> Self {
+        Self { recovery, table }
+    }
+
+    /// Whether it serves the optimum under `recovery` with segments up to
+    /// `bound` long.
+    #[must_use]
+    pub fn fits(&self, recovery: Recovery, bound: usize) -> bool {
+        self.recovery == recovery && self.table.bound() >= bound
+    }
+}
+
+/// The segment-cost table a request needs, as (recovery, bound), when it
+/// asks for the optimum by count or rate; `None` otherwise.
+#[must_use]
+pub fn optimal_needs(request: &Request, frames: usize) -> Option<(Recovery, usize)> {
+    if request.algorithm != Algorithm::Optimal {
+        return None;
+    }
+    let count = request.target.count(frames)?;
+    Some((request.recovery, extract::default_bound(frames, count)))
+}
+
 /// [`run`], reusing (and filling) `cache` for the optimum. The table is
 /// reused when it was built for the same recovery with a segment bound at
 /// least the one this count needs (a longer bound only widens the search,
@@ -145,11 +176,12 @@ pub fn run_cached(
                 Algorithm::Simplify => {
                     extract::simplify(poses, request.recovery, Some(count), None)
                 }
+                Algorithm::Window => extract::window_to_count(poses, request.recovery, count).1,
                 _ => {
                     let bound = extract::default_bound(frames, count);
-                    let fits = cache.as_ref().is_some_and(|c| {
-                        c.recovery == request.recovery && c.table.bound() >= bound
-                    });
+                    let fits = cache
+                        .as_ref()
+                        .is_some_and(|c| c.fits(request.recovery, bound));
                     if !fits {
                         *cache = Some(OptimalCache {
                             recovery: request.recovery,
@@ -168,6 +200,11 @@ pub fn run_cached(
             };
             (s, None)
         }
+    };
+    let selection = if request.refine && algorithm != Algorithm::Optimal {
+        crate::refine::refine(poses, request.recovery, &selection)
+    } else {
+        selection
     };
     let params = describe(request, threshold);
     let keyfile = KeyFile::new(
@@ -205,6 +242,9 @@ pub fn run_cached(
 fn describe(request: &Request, threshold: Option<f64>) -> String {
     let p = &request.params;
     let mut parts = vec![format!("recovery={}", request.recovery.as_str())];
+    if request.refine {
+        parts.push("refine=true".to_owned());
+    }
     if let Some(t) = threshold {
         parts.push(format!("threshold_deg={t}"));
     }

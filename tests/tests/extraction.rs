@@ -7,6 +7,7 @@ use mokey_core::measure::measure;
 use mokey_core::pipeline::{self, Request, Target};
 use mokey_core::pose::Poses;
 use mokey_core::recover::Recovery;
+use mokey_core::refine;
 use mokey_tests::{motions, poses, trc_fixtures};
 
 const MODES: [Recovery; 2] = [Recovery::Linear, Recovery::Slerp];
@@ -61,6 +62,7 @@ fn the_optimum_is_never_beaten_at_its_count() {
                 let mut rivals = vec![
                     ("uniform", extract::uniform(n, count)),
                     ("simplify", extract::simplify(&p, mode, Some(count), None)),
+                    ("window", extract::window_to_count(&p, mode, count).1),
                 ];
                 for a in [Algorithm::Cluster1, Algorithm::Cluster2] {
                     rivals.push((
@@ -178,6 +180,121 @@ fn the_threshold_search_lands_within_one_frame_where_reachable() {
                 );
             }
         }
+    }
+}
+
+#[test]
+fn the_window_keeps_every_frame_within_its_tolerance() {
+    for name in SMALL {
+        let (_, p) = poses(name);
+        for mode in MODES {
+            for tolerance in [0.5, 2.0, 10.0] {
+                let s = refine::window(&p, mode, tolerance);
+                let m = recover_selection(&p, &s, mode);
+                assert!(
+                    m.max_error_mm <= tolerance * (1.0 + 1e-9),
+                    "{name} {mode:?} {tolerance} mm: frame {} at {} mm",
+                    m.max_error_frame,
+                    m.max_error_mm
+                );
+                let keys = s.keyframes();
+                assert!(keys.windows(2).all(|w| w[0] < w[1]));
+                assert_eq!(keys.first(), Some(&0));
+                assert_eq!(keys.last(), Some(&(p.frame_count() - 1)));
+            }
+        }
+    }
+}
+
+#[test]
+fn the_window_search_lands_within_one_frame() {
+    for name in SMALL {
+        let (_, p) = poses(name);
+        let n = p.frame_count();
+        for mode in MODES {
+            for rate in [0.05, 0.1, 0.2] {
+                let target = Target::Rate(rate).count(n).unwrap();
+                let (tolerance, s) = extract::window_to_count(&p, mode, target);
+                assert!(
+                    s.keyframe_count().abs_diff(target) <= 1,
+                    "{name} {mode:?} {rate}: {} key frames for {target} at {tolerance} mm",
+                    s.keyframe_count()
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn refinement_keeps_the_count_and_never_raises_the_error() {
+    for name in SMALL {
+        let (_, p) = poses(name);
+        let n = p.frame_count();
+        for mode in MODES {
+            for rate in [0.05, 0.1] {
+                let count = Target::Rate(rate).count(n).unwrap();
+                let starts = [
+                    ("uniform", extract::uniform(n, count)),
+                    ("window", extract::window_to_count(&p, mode, count).1),
+                    (
+                        "cluster3",
+                        extract::cluster_to_count(
+                            &p,
+                            Algorithm::Cluster3,
+                            &Params::default(),
+                            count,
+                        )
+                        .1,
+                    ),
+                ];
+                for (start, s) in starts {
+                    let r = refine::refine(&p, mode, &s);
+                    assert_eq!(r.keyframe_count(), s.keyframe_count(), "{name} {start}");
+                    assert_eq!(r.reference_count(), s.reference_count(), "{name} {start}");
+                    assert_eq!(r.kinds[0], s.kinds[0]);
+                    assert_eq!(r.kinds[n - 1], s.kinds[n - 1]);
+                    let (before, after) = (total(&p, &s, mode), total(&p, &r, mode));
+                    assert!(
+                        after <= before * (1.0 + 1e-9) + 1e-9,
+                        "{name} {mode:?} {rate} {start}: {before} → {after}"
+                    );
+                    // Refined key frames are still no better than the optimum.
+                    if start != "cluster3" {
+                        let opt = total(&p, &extract::optimal(&p, mode, count), mode);
+                        assert!(opt <= after * (1.0 + 1e-9) + 1e-9, "{name} {start}");
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn refinement_reaches_the_optimum_from_a_perturbed_optimum_on_a_small_take() {
+    // Near the optimum the descent must find it again: shift every interior
+    // key frame of the optimum by one and refine.
+    let (_, p) = poses("opensim-core/init100.trc");
+    let n = p.frame_count();
+    for mode in MODES {
+        let opt = extract::optimal(&p, mode, 8);
+        let keys = opt.keyframes();
+        let shifted: Vec<usize> = keys
+            .iter()
+            .enumerate()
+            .map(|(i, &k)| {
+                if i == 0 || i + 1 == keys.len() || keys[i + 1] - k < 3 {
+                    k
+                } else {
+                    k + 1
+                }
+            })
+            .collect();
+        let r = refine::refine(&p, mode, &Selection::from_keyframes(n, &shifted));
+        let (o, got) = (total(&p, &opt, mode), total(&p, &r, mode));
+        assert!(
+            got <= o * 1.01,
+            "{mode:?}: refined {got} against the optimum's {o}"
+        );
     }
 }
 
@@ -304,6 +421,7 @@ fn the_key_frame_file_recovers_bit_for_bit() {
                     target: Target::Rate(0.1),
                     params: Params::default(),
                     recovery,
+                    refine: false,
                 };
                 let o = pipeline::run(&p, &loaded.motion, &request).unwrap();
                 let bytes = &o.keyfile_bytes;
@@ -432,6 +550,7 @@ fn a_cached_optimum_is_the_optimum() {
                     target: Target::Rate(rate),
                     params: Params::default(),
                     recovery,
+                    refine: false,
                 };
                 let fresh = pipeline::run(&p, &loaded.motion, &request).unwrap();
                 let cached =

@@ -43,6 +43,7 @@ fn compute() -> Vec<Value> {
                         target: Target::Rate(rate),
                         params: Params::default(),
                         recovery,
+                        refine: false,
                     };
                     let o = pipeline::run(&p, &loaded.motion, &request).expect("the pipeline runs");
                     rows.push(json!({

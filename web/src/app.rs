@@ -36,6 +36,8 @@ pub struct Settings {
     pub smoothing: bool,
     pub smoothing_hz: f64,
     pub slerp: bool,
+    /// Move the key frames while the error falls (not for the optimum).
+    pub refine: bool,
     /// Rotation formats: the skeletal mode (else markers).
     pub skeletal: bool,
     pub side_by_side: bool,
@@ -62,6 +64,7 @@ impl Default for Settings {
             smoothing: p.smoothing_hz.is_some(),
             smoothing_hz: p.smoothing_hz.unwrap_or(2.0),
             slerp: false,
+            refine: false,
             skeletal: true,
             side_by_side: false,
             up: None,
@@ -125,6 +128,7 @@ impl Settings {
             target,
             params,
             recovery: self.recovery(),
+            refine: self.refine && algorithm != Algorithm::Optimal,
         }
     }
 }
@@ -284,6 +288,9 @@ pub struct MokeyApp {
     pub doc: Option<Doc>,
     pub computed: Option<Computed>,
     job: Option<Job<Finished>>,
+    /// The optimum's segment-cost table, being computed a few rows per
+    /// frame (with a progress bar), and for which recovery.
+    precompute: Option<(Recovery, extract::CostsBuilder)>,
     sweep_job: Option<Job<Vec<SweepPoint>>>,
     pub sweep: Vec<SweepPoint>,
     /// The last load error, shown until the next load.
@@ -296,6 +303,9 @@ pub struct MokeyApp {
     title: String,
     /// Compute jobs finish before the next frame (tests, and the web).
     pub synchronous: bool,
+    /// The optimum's table is computed in slices across frames (the app);
+    /// else at once (tests).
+    pub sliced: bool,
 }
 
 impl std::fmt::Debug for MokeyApp {
@@ -325,6 +335,7 @@ impl MokeyApp {
         };
         let mut app = Self::with_settings(settings, has_gpu);
         app.synchronous = cfg!(target_arch = "wasm32");
+        app.sliced = true;
         app.open_example(0, &cc.egui_ctx);
         app.playing = true;
         app
@@ -338,6 +349,7 @@ impl MokeyApp {
             doc: None,
             computed: None,
             job: None,
+            precompute: None,
             sweep_job: None,
             sweep: Vec::new(),
             error: None,
@@ -348,6 +360,7 @@ impl MokeyApp {
             inbox: Arc::new(Mutex::new(Vec::new())),
             title: String::new(),
             synchronous: true,
+            sliced: false,
         }
     }
 
@@ -381,6 +394,7 @@ impl MokeyApp {
                 self.doc = Some(doc);
                 self.computed = None;
                 self.job = None;
+                self.precompute = None;
                 self.sweep.clear();
                 self.sweep_job = None;
                 self.error = None;
@@ -449,6 +463,10 @@ impl MokeyApp {
         if current {
             return;
         }
+        if !self.precompute_optimal(ctx, &request) {
+            return; // The table is on its way; the pipeline runs after it.
+        }
+        let Some(doc) = &self.doc else { return };
         let poses = Arc::clone(&doc.poses);
         let motion = Arc::clone(&doc.motion);
         let cache = Arc::clone(&doc.optimal_cache);
@@ -467,6 +485,56 @@ impl MokeyApp {
         } else {
             self.job = Some(Job::spawn(ctx, work));
         }
+    }
+
+    /// For the optimum: makes sure the document's segment-cost table serves
+    /// `request`, computing it in slices of about 20 ms per frame, so the
+    /// page never freezes and a progress bar can show. Returns whether the
+    /// table is ready (or not needed).
+    fn precompute_optimal(&mut self, ctx: &egui::Context, request: &Request) -> bool {
+        let Some(doc) = &self.doc else { return true };
+        let Some((recovery, bound)) = pipeline::optimal_needs(request, doc.poses.frame_count())
+        else {
+            self.precompute = None;
+            return true;
+        };
+        let fits = doc
+            .optimal_cache
+            .lock()
+            .map(|c| c.as_ref().is_some_and(|c| c.fits(recovery, bound)))
+            .unwrap_or(false);
+        if fits {
+            self.precompute = None;
+            return true;
+        }
+        let poses = Arc::clone(&doc.poses);
+        let stale = self
+            .precompute
+            .as_ref()
+            .is_none_or(|(r, b)| *r != recovery || b.bound() < bound);
+        if stale {
+            self.precompute = Some((
+                recovery,
+                extract::CostsBuilder::new(&poses, recovery, bound),
+            ));
+        }
+        let Some((_, builder)) = self.precompute.as_mut() else {
+            return true;
+        };
+        let start = platform::now_ms();
+        let rows = if self.sliced { 4 } else { usize::MAX };
+        while !builder.advance(&poses, rows) && platform::now_ms() - start < 20.0 {}
+        if !builder.is_done() {
+            ctx.request_repaint();
+            return false;
+        }
+        if let Some((recovery, builder)) = self.precompute.take()
+            && let Some(table) = builder.finish()
+            && let Ok(mut cache) = doc.optimal_cache.lock()
+        {
+            *cache = Some(pipeline::OptimalCache::new(recovery, table));
+        }
+        true
     }
 
     /// Shows a finished computation (or its error).
@@ -632,11 +700,12 @@ fn sweep(poses: &Poses, motion: &Motion, base: &Request) -> Vec<SweepPoint> {
     out
 }
 
-const ALGORITHMS: [Algorithm; 7] = [
+const ALGORITHMS: [Algorithm; 8] = [
     Algorithm::Cluster1,
     Algorithm::Cluster2,
     Algorithm::Cluster3,
     Algorithm::Cluster4,
+    Algorithm::Window,
     Algorithm::Uniform,
     Algorithm::Simplify,
     Algorithm::Optimal,
@@ -651,6 +720,7 @@ fn algorithm_label(a: Algorithm) -> &'static str {
         Algorithm::Uniform => "Uniform",
         Algorithm::Simplify => "Simplify (largest error first)",
         Algorithm::Optimal => "Optimal (least total error)",
+        Algorithm::Window => "Window (single pass on the error)",
     }
 }
 
@@ -660,6 +730,7 @@ fn sweep_colour(a: Algorithm) -> Color32 {
         Algorithm::Cluster4 => Color32::from_rgb(220, 70, 70),
         Algorithm::Uniform => Color32::from_rgb(130, 130, 130),
         Algorithm::Simplify => Color32::from_rgb(90, 160, 220),
+        Algorithm::Window => Color32::from_rgb(170, 110, 210),
         _ => Color32::from_rgb(80, 190, 110),
     }
 }
@@ -880,6 +951,10 @@ impl MokeyApp {
             ui.radio_value(&mut s.slerp, false, "linear");
             ui.radio_value(&mut s.slerp, true, "slerp");
         });
+        if s.algorithm() != Algorithm::Optimal {
+            ui.checkbox(&mut s.refine, "refine key frames")
+                .on_hover_text("Move each key frame between its neighbours while the error falls (same count).");
+        }
         if self.doc.as_ref().is_some_and(|d| d.loaded.figure.is_some()) {
             ui.horizontal(|ui| {
                 ui.label("Frame:");
@@ -911,6 +986,16 @@ impl MokeyApp {
             },
             doc.motion.units.name
         ));
+        if let Some((_, builder)) = &self.precompute {
+            ui.add(
+                egui::ProgressBar::new(builder.progress() as f32)
+                    .show_percentage()
+                    .text(format!(
+                        "optimum: segment costs {:.0} %",
+                        builder.progress() * 100.0
+                    )),
+            );
+        }
         if let Some(job) = &self.job {
             let elapsed = ui.ctx().input(|i| i.time) - job.started_s;
             ui.horizontal(|ui| {

@@ -141,3 +141,30 @@ fn every_bundled_example_opens() {
         assert!(h.state().computed.is_some(), "{}", ex.file_name);
     }
 }
+
+#[test]
+fn the_optimum_precomputes_in_slices_with_a_progress_bar() {
+    // The default (the optimum) on a 1 500-frame take: the segment costs
+    // take several frames of about 20 ms each, with a progress bar, and the
+    // result follows; a second rate is then answered from the same table.
+    let mut h = harness(Settings::default());
+    h.state_mut().sliced = true;
+    let bytes = fixture("bmc/static_run.trc");
+    h.state_mut().open_bytes("static_run.trc", &bytes);
+    h.run_steps(1);
+    assert!(h.state().computed.is_none(), "not done in one frame");
+    h.run_steps(1);
+    h.get_by_label_contains("optimum: segment costs");
+    let mut frames = 2;
+    while h.state().computed.is_none() {
+        h.run_steps(1);
+        frames += 1;
+        assert!(frames < 5_000, "the precompute never finished");
+    }
+    assert!(frames > 3, "{frames} frames: no slicing seen");
+    let k5 = keyframes(&h);
+    assert_eq!(k5, 75); // 5 % of 1 500
+    h.state_mut().settings.rate = 0.1;
+    h.run_steps(2);
+    assert_eq!(keyframes(&h), 150, "a higher rate is answered at once");
+}

@@ -76,6 +76,7 @@ fn main() {
             target,
             params: Params::default(),
             recovery: Recovery::Linear,
+            refine: false,
         };
         time(algorithm.as_str(), &|| {
             let poses = Poses::from_markers(&motion, &skeleton);
@@ -93,6 +94,7 @@ fn main() {
             target: Target::Rate(0.05),
             params: Params::default(),
             recovery: Recovery::Linear,
+            refine: false,
         };
         time(&format!("{}@5%", algorithm.as_str()), &|| {
             let poses = Poses::from_markers(&motion, &skeleton);
