@@ -35,6 +35,9 @@ cargo test --workspace --locked
 step "doc tests and docs build"
 RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --locked --quiet
 
+step "experiments (reduced grid; the README's table must match it)"
+bash scripts/experiments.sh --quick
+
 step "benchmarks compile"
 cargo bench --workspace --no-run --locked --quiet
 

@@ -495,6 +495,8 @@ fn best_single_pass(results: &[MotionResults]) -> (String, f64) {
 fn fmt_mm(v: f64) -> String {
     if !v.is_finite() {
         "–".to_owned()
+    } else if v < 0.005 {
+        format!("{v:.1e}")
     } else if v >= 100.0 {
         format!("{v:.0}")
     } else if v >= 10.0 {
@@ -745,7 +747,7 @@ fn write_page(results: &[MotionResults], out: &Path, grid: Grid) -> Result<PathB
     );
     let _ = writeln!(
         md,
-        "The clusterings also store reference frames (a cluster id and a root position each), which recovery passes through; so below 1 above is possible. Here each is divided by the optimum with as many key frames as it has anchors (key + reference frames), linear recovery, at 5 %:\n"
+        "The clusterings also store reference frames (a cluster id and a root position each), which recovery passes through; so below 1 above is possible. Here each clustering's mean error (mm) at 5 %, linear, against the optimum's with as many key frames as the clustering has anchors (key + reference frames, in brackets):\n"
     );
     let mut header = "| method |".to_owned();
     let mut rule = "| --- |".to_owned();
@@ -760,18 +762,17 @@ fn write_page(results: &[MotionResults], out: &Path, grid: Grid) -> Result<PathB
         for r in results {
             let cell = find(r, &name, Recovery::Linear, 0.05).map_or_else(
                 || "–".to_owned(),
-                |p| match p.optimal_at_anchors_mm {
-                    Some(o) => format!(
-                        "{:.3} ({} + {})",
-                        p.mean_mm / o,
+                |p| {
+                    let o = p
+                        .optimal_at_anchors_mm
+                        .unwrap_or_else(|| mean_at(r, "optimal", Recovery::Linear, 0.05));
+                    format!(
+                        "{} against {} ({} + {})",
+                        fmt_mm(p.mean_mm),
+                        fmt_mm(o),
                         p.keyframes,
                         p.reference_frames
-                    ),
-                    None => format!(
-                        "{:.3} ({} + 0)",
-                        p.mean_mm / mean_at(r, "optimal", Recovery::Linear, 0.05),
-                        p.keyframes
-                    ),
+                    )
                 },
             );
             let _ = write!(line, " {cell} |");
@@ -784,7 +785,7 @@ fn write_page(results: &[MotionResults], out: &Path, grid: Grid) -> Result<PathB
     let _ = writeln!(md, "### Does Cluster 4 beat Cluster 3?\n");
     let _ = writeln!(
         md,
-        "Mean error (mm), linear recovery; the change is Cluster 4 against Cluster 3 (negative: Cluster 4 better).\n"
+        "Mean error (mm), linear recovery; the change is Cluster 4 against Cluster 3 (negative: Cluster 4 better). Why it mostly loses: at one θ, Cluster 4 opens exactly Cluster 3's key frames (both open a cluster only when no centre is within θ) and the same centres; the root-geometry term only turns frames that would be interpolated into reference frames of the latest cluster, and a reference frame is recovered as its cluster's centre pose, up to θ away from the real one, where interpolating between key frames was often closer. The anchors table above shows how many more reference frames it stores.\n"
     );
     let _ = writeln!(
         md,

@@ -529,19 +529,18 @@ pub fn cluster_to_count_from(
     target: usize,
     hint: Option<f64>,
 ) -> (f64, Selection) {
-    let geometry = (algorithm == Algorithm::Cluster4).then(|| root_geometry(poses, params));
-    let search = Search {
-        target,
-        best: None,
-        run: |theta: f64, cap: usize| {
-            let p = Params {
-                threshold_deg: theta,
-                ..params.clone()
-            };
-            cluster_with(poses, algorithm, &p, geometry.as_ref(), cap)
-        },
-    };
-    search.run_to_count(poses.frame_count(), (1e-3, 0.01, 180.0), hint)
+    crate::search::CountSearch::threshold(poses, algorithm, params, target, hint).finish(poses)
+}
+
+/// A clustering cut short past `cap` key frames (for the searches).
+pub(crate) fn cluster_capped(
+    poses: &Poses,
+    algorithm: Algorithm,
+    params: &Params,
+    geometry: Option<&(Vec<f64>, Vec<f64>)>,
+    cap: usize,
+) -> Result<Selection, usize> {
+    cluster_with(poses, algorithm, params, geometry, cap)
 }
 
 /// The opening window ([`crate::refine::window`]) at the tolerance whose
@@ -549,184 +548,7 @@ pub fn cluster_to_count_from(
 /// the tolerance (mm) and the selection.
 #[must_use]
 pub fn window_to_count(poses: &Poses, mode: Recovery, target: usize) -> (f64, Selection) {
-    let ceiling = crate::refine::window_ceiling_mm(poses, mode);
-    let search = Search {
-        target,
-        best: None,
-        run: |tolerance: f64, cap: usize| crate::refine::window_capped(poses, mode, tolerance, cap),
-    };
-    search.run_to_count(
-        poses.frame_count(),
-        (ceiling * 1e-9, ceiling * 1e-5, ceiling),
-        None,
-    )
-}
-
-/// A bracket end: the knob and its count.
-type End = Option<(f64, f64)>;
-
-/// A clustering's key-frame count, or an estimate when it was cut short.
-#[derive(Clone, Copy, Debug)]
-enum Count {
-    Exact(usize),
-    /// Passed the cap; the estimate is above the target.
-    Above(usize),
-}
-
-impl Count {
-    fn value(self) -> usize {
-        match self {
-            Self::Exact(c) | Self::Above(c) => c,
-        }
-    }
-}
-
-/// The state of one θ search.
-struct Search<F> {
-    target: usize,
-    /// (gap to the target, θ, selection) of the nearest count so far.
-    best: Option<(usize, f64, Selection)>,
-    run: F,
-}
-
-impl<F: FnMut(f64, usize) -> Result<Selection, usize>> Search<F> {
-    fn gap(&self) -> Option<usize> {
-        self.best.as_ref().map(|b| b.0)
-    }
-
-    /// Runs θ, cut short once its count passes the best so far.
-    fn try_theta(&mut self, theta: f64) -> Count {
-        let cap = match self.gap() {
-            Some(g) => self.target + g,
-            None => usize::MAX,
-        };
-        match (self.run)(theta, cap) {
-            Ok(s) => {
-                let count = s.keyframe_count();
-                let gap = count.abs_diff(self.target);
-                if self.gap().is_none_or(|g| gap < g) {
-                    self.best = Some((gap, theta, s));
-                }
-                Count::Exact(count)
-            }
-            Err(estimate) => Count::Above(estimate),
-        }
-    }
-
-    /// Narrows a bracket (θ, count) with count(lo) > target > count(hi)
-    /// by Illinois steps on ln count against ln θ.
-    fn illinois(&mut self, lo: (f64, f64), hi: (f64, f64)) {
-        let y = (self.target as f64).ln();
-        let (mut xl, mut yl) = (lo.0.ln(), lo.1.ln() - y);
-        let (mut xh, mut yh) = (hi.0.ln(), hi.1.ln() - y);
-        let mut side = 0i8;
-        for _ in 0..64 {
-            if self.gap() == Some(0) || xh - xl < 1e-9 {
-                break;
-            }
-            // yl > 0 > yh; keep the step inside the middle of the bracket.
-            let t = (yl / (yl - yh)).clamp(0.02, 0.98);
-            let x = xl + t * (xh - xl);
-            let theta = x.exp();
-            let c = match self.try_theta(theta) {
-                Count::Exact(c) if c == self.target => break,
-                Count::Exact(c) => c.max(1),
-                Count::Above(c) => c.max(self.target + 1),
-            };
-            let yc = (c as f64).ln() - y;
-            if yc > 0.0 {
-                (xl, yl) = (x, yc);
-                if side == -1 {
-                    yh *= 0.5;
-                }
-                side = -1;
-            } else {
-                (xh, yh) = (x, yc);
-                if side == 1 {
-                    yl *= 0.5;
-                }
-                side = 1;
-            }
-        }
-    }
-
-    /// Searches the knob x (θ, a tolerance), under which the count falls
-    /// as x grows, between `min` (taken to keep every frame) and `max`;
-    /// the grid for non-monotone counts starts at `grid_min`.
-    fn run_to_count(
-        mut self,
-        frames: usize,
-        (min, grid_min, max): (f64, f64, f64),
-        hint: Option<f64>,
-    ) -> (f64, Selection) {
-        let target = self.target;
-        // Bracket: lo has more key frames than the target, hi fewer.
-        let (mut lo, mut hi): (End, End) = (None, None);
-        let place = |x: f64, count: Count, lo: &mut End, hi: &mut End| match count {
-            Count::Exact(c) if c < target => *hi = Some((x, c.max(1) as f64)),
-            Count::Exact(c) if c == target => {}
-            Count::Exact(c) | Count::Above(c) => *lo = Some((x, c as f64)),
-        };
-        match hint.filter(|h| h.is_finite() && *h > min && *h < max) {
-            Some(h) => {
-                let c = self.try_theta(h);
-                place(h, c, &mut lo, &mut hi);
-                let mut x = h;
-                while self.gap() != Some(0) {
-                    if lo.is_none() {
-                        x /= 1.5;
-                        if x < min {
-                            lo = Some((min, frames as f64));
-                            break;
-                        }
-                    } else if hi.is_none() {
-                        x *= 1.5;
-                        if x > max {
-                            let c = self.try_theta(max);
-                            place(max, c, &mut lo, &mut hi);
-                            break;
-                        }
-                    } else {
-                        break;
-                    }
-                    let c = self.try_theta(x);
-                    place(x, c, &mut lo, &mut hi);
-                }
-            }
-            None => {
-                let c = self.try_theta(max);
-                place(max, c, &mut lo, &mut hi);
-                // x → min keeps every frame.
-                lo = Some((min, frames as f64));
-            }
-        }
-        if let (Some(l), Some(h)) = (lo, hi) {
-            self.illinois(l, h);
-        }
-        if self.gap().is_some_and(|g| g <= 1) {
-            return self.finish();
-        }
-        let grid: Vec<f64> = (0..=96)
-            .map(|k| grid_min * (max / grid_min).powf(f64::from(k) / 96.0))
-            .collect();
-        let counts: Vec<Count> = grid.iter().map(|&x| self.try_theta(x)).collect();
-        for k in 0..grid.len() - 1 {
-            if let (Count::Exact(h), c) = (counts[k + 1], counts[k])
-                && h < target
-                && c.value() > target
-            {
-                self.illinois((grid[k], c.value() as f64), (grid[k + 1], h.max(1) as f64));
-            }
-        }
-        self.finish()
-    }
-
-    fn finish(self) -> (f64, Selection) {
-        match self.best {
-            Some((_, theta, s)) => (theta, s),
-            None => unreachable!("the first run has no cap, so it always completes"),
-        }
-    }
+    crate::search::CountSearch::tolerance(poses, mode, target).finish(poses)
 }
 
 /// `count` key frames evenly spaced, first and last included.

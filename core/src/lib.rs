@@ -20,6 +20,7 @@ pub mod quat;
 pub mod recover;
 pub mod refine;
 pub mod report;
+pub mod search;
 pub mod skeleton;
 pub mod trc;
 

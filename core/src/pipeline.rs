@@ -201,6 +201,45 @@ pub fn run_cached(
             (s, None)
         }
     };
+    Ok(finish(poses, motion, request, selection, threshold))
+}
+
+/// The search a request needs before its selection, when it aims a
+/// clustering or the window at a count: a UI runs it one step per frame
+/// and hands the result to [`finish`]. `None` for everything else.
+#[must_use]
+pub fn search_for(poses: &Poses, request: &Request) -> Option<crate::search::CountSearch> {
+    let count = request.target.count(poses.frame_count())?;
+    match request.algorithm {
+        a if a.is_clustering() => Some(crate::search::CountSearch::threshold(
+            poses,
+            a,
+            &request.params,
+            count,
+            None,
+        )),
+        Algorithm::Window => Some(crate::search::CountSearch::tolerance(
+            poses,
+            request.recovery,
+            count,
+        )),
+        _ => None,
+    }
+}
+
+/// From a selection to the outcome: refinement when asked, the key-frame
+/// file, recovery from its values, and the measures. `threshold` is the θ
+/// the clusterings used.
+#[must_use]
+pub fn finish(
+    poses: &Poses,
+    motion: &Motion,
+    request: &Request,
+    selection: Selection,
+    threshold: Option<f64>,
+) -> Outcome {
+    let algorithm = request.algorithm;
+    let frames = poses.frame_count();
     let selection = if request.refine && algorithm != Algorithm::Optimal {
         crate::refine::refine(poses, request.recovery, &selection)
     } else {
@@ -226,7 +265,7 @@ pub fn run_cached(
     );
     let keyfile_bytes = keyfile.to_bytes();
     let payload_bytes = keyfile_bytes.len();
-    Ok(Outcome {
+    Outcome {
         selection,
         threshold_deg: threshold,
         keyfile,
@@ -235,7 +274,7 @@ pub fn run_cached(
         keyfile_bytes,
         payload_bytes,
         raw_bytes: frames * poses.node_count() * 12,
-    })
+    }
 }
 
 /// The parameters as `key=value;…` for the file's header.

@@ -571,3 +571,58 @@ fn a_cached_optimum_is_the_optimum() {
         }
     }
 }
+
+#[test]
+fn the_cost_table_in_slices_equals_the_table_at_once() {
+    let (_, p) = poses("opensim-core/init100.trc");
+    for mode in MODES {
+        let whole = extract::SegmentCosts::new(&p, mode, 40);
+        let mut builder = extract::CostsBuilder::new(&p, mode, 40);
+        let mut last = builder.progress();
+        assert_eq!(last, 0.0);
+        while !builder.advance(&p, 7) {
+            let now = builder.progress();
+            assert!(
+                now >= last && now <= 1.0,
+                "{mode:?}: progress {last} → {now}"
+            );
+            last = now;
+        }
+        assert_eq!(builder.progress(), 1.0);
+        let sliced = builder.finish().unwrap();
+        for count in [3, 6, 12] {
+            assert_eq!(
+                sliced.optimal(count),
+                whole.optimal(count),
+                "{mode:?} {count}"
+            );
+        }
+    }
+}
+
+#[test]
+fn the_stepwise_search_equals_the_search_in_one_call() {
+    let (loaded, p) = poses("opensim-core/walk_free_01.trc");
+    for algorithm in [Algorithm::Cluster3, Algorithm::Cluster4, Algorithm::Window] {
+        let request = Request {
+            algorithm,
+            target: Target::Rate(0.05),
+            params: Params::default(),
+            recovery: Recovery::Linear,
+            refine: false,
+        };
+        let mut search = pipeline::search_for(&p, &request).unwrap();
+        let mut steps = 0;
+        while !search.step(&p) {
+            steps += 1;
+        }
+        assert!(steps > 0);
+        let (knob, selection) = search.finish(&p);
+        let theta = algorithm.is_clustering().then_some(knob);
+        let stepped = pipeline::finish(&p, &loaded.motion, &request, selection, theta);
+        let direct = pipeline::run(&p, &loaded.motion, &request).unwrap();
+        assert_eq!(stepped.selection, direct.selection, "{algorithm:?}");
+        assert_eq!(stepped.keyfile_bytes, direct.keyfile_bytes, "{algorithm:?}");
+    }
+    assert!(pipeline::search_for(&p, &Request::default()).is_none());
+}

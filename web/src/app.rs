@@ -11,6 +11,7 @@ use mokey_core::extract::{self, Algorithm, CentreUpdate, FrameKind, Params};
 use mokey_core::pipeline::{self, Outcome, Request, Target};
 use mokey_core::pose::Poses;
 use mokey_core::recover::Recovery;
+use mokey_core::search::CountSearch;
 use mokey_core::{LoadOptions, Loaded, Mode, Motion};
 
 use crate::examples::EXAMPLES;
@@ -275,6 +276,13 @@ impl<T: Send + 'static> Job<T> {
     }
 }
 
+/// Where a clustering's search for its rate stands.
+enum SearchState {
+    NotNeeded,
+    Running,
+    Done(f64, extract::Selection),
+}
+
 /// A finished computation: what was asked, in which mode, what came of it
 /// and how long it took (ms).
 type Finished = (Request, Mode, Result<Outcome, String>, f64);
@@ -291,6 +299,9 @@ pub struct MokeyApp {
     /// The optimum's segment-cost table, being computed a few rows per
     /// frame (with a progress bar), and for which recovery.
     precompute: Option<(Recovery, extract::CostsBuilder)>,
+    /// A clustering's θ search (or the window's) for the rate asked, one
+    /// run at a time across frames, for this request.
+    search: Option<(Request, CountSearch)>,
     sweep_job: Option<Job<Vec<SweepPoint>>>,
     pub sweep: Vec<SweepPoint>,
     /// The last load error, shown until the next load.
@@ -350,6 +361,7 @@ impl MokeyApp {
             computed: None,
             job: None,
             precompute: None,
+            search: None,
             sweep_job: None,
             sweep: Vec::new(),
             error: None,
@@ -395,6 +407,7 @@ impl MokeyApp {
                 self.computed = None;
                 self.job = None;
                 self.precompute = None;
+                self.search = None;
                 self.sweep.clear();
                 self.sweep_job = None;
                 self.error = None;
@@ -466,12 +479,23 @@ impl MokeyApp {
         if !self.precompute_optimal(ctx, &request) {
             return; // The table is on its way; the pipeline runs after it.
         }
+        let selected = match self.step_search(ctx, &request) {
+            SearchState::Running => return,
+            SearchState::NotNeeded => None,
+            SearchState::Done(knob, selection) => Some((knob, selection)),
+        };
         let Some(doc) = &self.doc else { return };
         let poses = Arc::clone(&doc.poses);
         let motion = Arc::clone(&doc.motion);
         let cache = Arc::clone(&doc.optimal_cache);
         let mode = doc.mode;
         let work = move || {
+            if let Some((knob, selection)) = selected {
+                let t0 = platform::now_ms();
+                let theta = request.algorithm.is_clustering().then_some(knob);
+                let outcome = pipeline::finish(&poses, &motion, &request, selection, theta);
+                return (request, mode, Ok(outcome), platform::now_ms() - t0);
+            }
             let t0 = platform::now_ms();
             let result = match cache.lock() {
                 Ok(mut cache) => pipeline::run_cached(&poses, &motion, &request, &mut cache),
@@ -535,6 +559,39 @@ impl MokeyApp {
             *cache = Some(pipeline::OptimalCache::new(recovery, table));
         }
         true
+    }
+
+    /// For a clustering or the window aimed at a rate: the search for the
+    /// θ (or tolerance) that gives it, one run after another for about
+    /// 20 ms per frame, so a long take never freezes the page.
+    fn step_search(&mut self, ctx: &egui::Context, request: &Request) -> SearchState {
+        let Some(doc) = &self.doc else {
+            return SearchState::NotNeeded;
+        };
+        if !self.sliced {
+            return SearchState::NotNeeded;
+        }
+        let poses = Arc::clone(&doc.poses);
+        if self.search.as_ref().is_none_or(|(r, _)| r != request) {
+            self.search = pipeline::search_for(&poses, request).map(|s| (request.clone(), s));
+        }
+        let Some((_, search)) = self.search.as_mut() else {
+            return SearchState::NotNeeded;
+        };
+        let start = platform::now_ms();
+        while !search.step(&poses) {
+            if platform::now_ms() - start > 20.0 {
+                ctx.request_repaint();
+                return SearchState::Running;
+            }
+        }
+        match self.search.take() {
+            Some((_, search)) => {
+                let (knob, selection) = search.finish(&poses);
+                SearchState::Done(knob, selection)
+            }
+            None => SearchState::NotNeeded,
+        }
     }
 
     /// Shows a finished computation (or its error).
@@ -995,6 +1052,20 @@ impl MokeyApp {
                         builder.progress() * 100.0
                     )),
             );
+        }
+        if let Some((request, search)) = &self.search {
+            ui.horizontal(|ui| {
+                ui.spinner();
+                ui.label(format!(
+                    "{} search: run {}",
+                    if request.algorithm == Algorithm::Window {
+                        "tolerance"
+                    } else {
+                        "θ"
+                    },
+                    search.runs() + 1
+                ));
+            });
         }
         if let Some(job) = &self.job {
             let elapsed = ui.ctx().input(|i| i.time) - job.started_s;

@@ -168,3 +168,36 @@ fn the_optimum_precomputes_in_slices_with_a_progress_bar() {
     h.run_steps(2);
     assert_eq!(keyframes(&h), 150, "a higher rate is answered at once");
 }
+
+#[test]
+fn a_clustering_searches_its_threshold_across_frames() {
+    // Cluster 3 at 5 % on a 1 500-frame take: the θ search runs one
+    // clustering after another across frames, and lands where the
+    // one-call pipeline lands.
+    let settings = Settings {
+        algorithm: "cluster3".to_owned(),
+        rate: 0.05,
+        ..Settings::default()
+    };
+    let request = settings.request();
+    let mut h = harness(settings);
+    h.state_mut().sliced = true;
+    let bytes = fixture("bmc/static_run.trc");
+    h.state_mut().open_bytes("static_run.trc", &bytes);
+    h.run_steps(1);
+    let mut frames = 1;
+    let mut saw_search = false;
+    while h.state().computed.is_none() {
+        h.run_steps(1);
+        frames += 1;
+        saw_search |= h.query_by_label_contains("θ search: run").is_some();
+        assert!(frames < 5_000, "the search never finished");
+    }
+    assert!(saw_search, "no search line in {frames} frames");
+    let doc = h.state().doc.as_ref().unwrap();
+    let direct = mokey_core::pipeline::run(&doc.poses, &doc.motion, &request).unwrap();
+    let got = &h.state().computed.as_ref().unwrap().outcome;
+    assert_eq!(got.selection.keyframes(), direct.selection.keyframes());
+    assert_eq!(got.threshold_deg, direct.threshold_deg);
+    assert_eq!(got.measures.mean_error_mm, direct.measures.mean_error_mm);
+}
