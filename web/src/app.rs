@@ -617,7 +617,8 @@ impl MokeyApp {
         let poses = Arc::clone(&doc.poses);
         let motion = Arc::clone(&doc.motion);
         let base = self.settings.request();
-        let work = move || sweep(&poses, &motion, &base);
+        let cache = Arc::clone(&doc.optimal_cache);
+        let work = move || sweep(&poses, &motion, &base, &cache);
         if self.synchronous {
             self.sweep = work();
         } else {
@@ -725,11 +726,19 @@ impl MokeyApp {
 }
 
 /// Mean and max error against key-frame rate for every algorithm.
-fn sweep(poses: &Poses, motion: &Motion, base: &Request) -> Vec<SweepPoint> {
+/// The rate-distortion points; the optimum's table is the document's, built
+/// once at the lowest rate (the longest bound) and reused for the others.
+fn sweep(
+    poses: &Poses,
+    motion: &Motion,
+    base: &Request,
+    cache: &Mutex<Option<pipeline::OptimalCache>>,
+) -> Vec<SweepPoint> {
     let mut out = Vec::new();
     let algorithms = [
         Algorithm::Cluster3,
         Algorithm::Cluster4,
+        Algorithm::Window,
         Algorithm::Uniform,
         Algorithm::Simplify,
         Algorithm::Optimal,
@@ -741,7 +750,11 @@ fn sweep(poses: &Poses, motion: &Motion, base: &Request) -> Vec<SweepPoint> {
                 target: Target::Rate(rate),
                 ..base.clone()
             };
-            if let Ok(o) = pipeline::run(poses, motion, &request) {
+            let result = match cache.lock() {
+                Ok(mut c) => pipeline::run_cached(poses, motion, &request, &mut c),
+                Err(_) => pipeline::run(poses, motion, &request),
+            };
+            if let Ok(o) = result {
                 let m = &o.measures;
                 out.push(SweepPoint {
                     algorithm,
