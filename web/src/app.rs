@@ -276,6 +276,152 @@ impl<T: Send + 'static> Job<T> {
     }
 }
 
+/// The algorithms and rates of the rate-distortion plot.
+const SWEEP_ALGORITHMS: [Algorithm; 6] = [
+    Algorithm::Cluster3,
+    Algorithm::Cluster4,
+    Algorithm::Window,
+    Algorithm::Uniform,
+    Algorithm::Simplify,
+    Algorithm::Optimal,
+];
+const SWEEP_RATES: [f64; 4] = [0.02, 0.05, 0.1, 0.2];
+
+/// Where one point of a sliced sweep stands.
+enum PointStage {
+    Search(Box<CountSearch>),
+    Table(Recovery, extract::CostsBuilder),
+    Direct,
+}
+
+/// The sweep one small step at a time: a clustering's θ search one run
+/// after another, the optimum's table a few rows at a time, so the page
+/// stays live while every point is computed.
+struct SlicedSweep {
+    /// Requests still to run, the next last.
+    todo: Vec<Request>,
+    current: Option<(Request, PointStage)>,
+    out: Vec<SweepPoint>,
+    total: usize,
+}
+
+impl SlicedSweep {
+    fn new(base: &Request) -> Self {
+        let mut todo = Vec::new();
+        for algorithm in SWEEP_ALGORITHMS {
+            for rate in SWEEP_RATES {
+                todo.push(Request {
+                    algorithm,
+                    target: Target::Rate(rate),
+                    ..base.clone()
+                });
+            }
+        }
+        todo.reverse();
+        let total = todo.len();
+        Self {
+            todo,
+            current: None,
+            out: Vec::new(),
+            total,
+        }
+    }
+
+    fn progress(&self) -> f32 {
+        (self.total - self.todo.len() - usize::from(self.current.is_some())) as f32
+            / self.total.max(1) as f32
+    }
+
+    /// Works for about `budget_ms`; returns whether every point is done.
+    fn advance(&mut self, doc: &Doc, budget_ms: f64) -> bool {
+        let start = platform::now_ms();
+        let poses = &doc.poses;
+        loop {
+            if self.current.is_none() {
+                let Some(request) = self.todo.pop() else {
+                    return true;
+                };
+                let stage = if let Some(search) = pipeline::search_for(poses, &request) {
+                    PointStage::Search(Box::new(search))
+                } else if let Some((recovery, bound)) =
+                    pipeline::optimal_needs(&request, poses.frame_count())
+                    && !doc
+                        .optimal_cache
+                        .lock()
+                        .is_ok_and(|c| c.as_ref().is_some_and(|c| c.fits(recovery, bound)))
+                {
+                    PointStage::Table(recovery, extract::CostsBuilder::new(poses, recovery, bound))
+                } else {
+                    PointStage::Direct
+                };
+                self.current = Some((request, stage));
+            }
+            let Some((request, mut stage)) = self.current.take() else {
+                continue;
+            };
+            let outcome = match &mut stage {
+                PointStage::Search(search) => {
+                    if search.step(poses) {
+                        let PointStage::Search(search) = stage else {
+                            unreachable!("matched above")
+                        };
+                        let (knob, selection) = search.finish(poses);
+                        let theta = request.algorithm.is_clustering().then_some(knob);
+                        Some(Ok(pipeline::finish(
+                            poses,
+                            &doc.motion,
+                            &request,
+                            selection,
+                            theta,
+                        )))
+                    } else {
+                        self.current = Some((request.clone(), stage));
+                        None
+                    }
+                }
+                PointStage::Table(recovery, builder) => {
+                    if builder.advance(poses, 4) {
+                        let recovery = *recovery;
+                        let PointStage::Table(_, builder) = stage else {
+                            unreachable!("matched above")
+                        };
+                        if let (Some(table), Ok(mut cache)) =
+                            (builder.finish(), doc.optimal_cache.lock())
+                        {
+                            *cache = Some(pipeline::OptimalCache::new(recovery, table));
+                        }
+                        self.current = Some((request.clone(), PointStage::Direct));
+                    } else {
+                        self.current = Some((request.clone(), stage));
+                    }
+                    None
+                }
+                PointStage::Direct => Some(match doc.optimal_cache.lock() {
+                    Ok(mut cache) => pipeline::run_cached(poses, &doc.motion, &request, &mut cache),
+                    Err(_) => pipeline::run(poses, &doc.motion, &request),
+                }),
+            };
+            if let Some(Ok(o)) = outcome {
+                self.out.push(sweep_point(request.algorithm, &o));
+            }
+            if platform::now_ms() - start > budget_ms {
+                return self.todo.is_empty() && self.current.is_none();
+            }
+        }
+    }
+}
+
+fn sweep_point(algorithm: Algorithm, o: &Outcome) -> SweepPoint {
+    let m = &o.measures;
+    SweepPoint {
+        algorithm,
+        rate: m.keyframe_rate,
+        anchors_rate: (m.keyframes + m.reference_frames) as f64 / m.frames.max(1) as f64,
+        mean_error_mm: m.mean_error_mm,
+        max_error_mm: m.max_error_mm,
+    }
+}
+
 /// Where a clustering's search for its rate stands.
 enum SearchState {
     NotNeeded,
@@ -303,6 +449,8 @@ pub struct MokeyApp {
     /// run at a time across frames, for this request.
     search: Option<(Request, CountSearch)>,
     sweep_job: Option<Job<Vec<SweepPoint>>>,
+    /// The sweep spread over frames (the web, where there are no threads).
+    sliced_sweep: Option<SlicedSweep>,
     pub sweep: Vec<SweepPoint>,
     /// The last load error, shown until the next load.
     pub error: Option<String>,
@@ -363,6 +511,7 @@ impl MokeyApp {
             precompute: None,
             search: None,
             sweep_job: None,
+            sliced_sweep: None,
             sweep: Vec::new(),
             error: None,
             frame: 0.0,
@@ -410,6 +559,7 @@ impl MokeyApp {
                 self.search = None;
                 self.sweep.clear();
                 self.sweep_job = None;
+                self.sliced_sweep = None;
                 self.error = None;
                 self.frame = 0.0;
                 platform::log(&format!("mokey: loaded {name}"));
@@ -618,6 +768,11 @@ impl MokeyApp {
         let motion = Arc::clone(&doc.motion);
         let base = self.settings.request();
         let cache = Arc::clone(&doc.optimal_cache);
+        if self.synchronous && self.sliced {
+            self.sliced_sweep = Some(SlicedSweep::new(&base));
+            ctx.request_repaint();
+            return;
+        }
         let work = move || sweep(&poses, &motion, &base, &cache);
         if self.synchronous {
             self.sweep = work();
@@ -735,16 +890,8 @@ fn sweep(
     cache: &Mutex<Option<pipeline::OptimalCache>>,
 ) -> Vec<SweepPoint> {
     let mut out = Vec::new();
-    let algorithms = [
-        Algorithm::Cluster3,
-        Algorithm::Cluster4,
-        Algorithm::Window,
-        Algorithm::Uniform,
-        Algorithm::Simplify,
-        Algorithm::Optimal,
-    ];
-    for algorithm in algorithms {
-        for rate in [0.02, 0.05, 0.1, 0.2] {
+    for algorithm in SWEEP_ALGORITHMS {
+        for rate in SWEEP_RATES {
             let request = Request {
                 algorithm,
                 target: Target::Rate(rate),
@@ -755,15 +902,7 @@ fn sweep(
                 Err(_) => pipeline::run(poses, motion, &request),
             };
             if let Ok(o) = result {
-                let m = &o.measures;
-                out.push(SweepPoint {
-                    algorithm,
-                    rate: m.keyframe_rate,
-                    anchors_rate: (m.keyframes + m.reference_frames) as f64
-                        / m.frames.max(1) as f64,
-                    mean_error_mm: m.mean_error_mm,
-                    max_error_mm: m.max_error_mm,
-                });
+                out.push(sweep_point(algorithm, &o));
             }
         }
     }
@@ -816,6 +955,15 @@ impl eframe::App for MokeyApp {
         {
             self.sweep = points;
             self.sweep_job = None;
+        }
+        if let (Some(run), Some(doc)) = (self.sliced_sweep.as_mut(), self.doc.as_ref()) {
+            if run.advance(doc, 20.0) {
+                if let Some(run) = self.sliced_sweep.take() {
+                    self.sweep = run.out;
+                }
+            } else {
+                ctx.request_repaint();
+            }
         }
         self.playback(&ctx);
         self.update_title(&ctx);
@@ -1309,7 +1457,8 @@ impl MokeyApp {
                 c.outcome.measures.mean_error_mm,
             ]
         });
-        let sweeping = self.sweep_job.is_some();
+        let sweeping = self.sweep_job.is_some() || self.sliced_sweep.is_some();
+        let sweep_progress = self.sliced_sweep.as_ref().map(SlicedSweep::progress);
         let mut clicked_frame = None;
         let mut want_sweep = false;
         ui.horizontal(|ui| {
@@ -1355,7 +1504,13 @@ impl MokeyApp {
                 ui.set_width(width);
                 ui.horizontal(|ui| {
                     ui.label("mean error (mm) against key-frame rate (%)");
-                    if sweeping {
+                    if let Some(p) = sweep_progress {
+                        ui.add(
+                            egui::ProgressBar::new(p)
+                                .desired_width(140.0)
+                                .show_percentage(),
+                        );
+                    } else if sweeping {
                         ui.spinner();
                     } else if ui.small_button("compute").clicked() {
                         want_sweep = true;

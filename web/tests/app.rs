@@ -201,3 +201,31 @@ fn a_clustering_searches_its_threshold_across_frames() {
     assert_eq!(got.threshold_deg, direct.threshold_deg);
     assert_eq!(got.measures.mean_error_mm, direct.measures.mean_error_mm);
 }
+
+#[test]
+fn the_sweep_runs_in_slices_with_a_progress_bar() {
+    // As on the web (no threads): the rate-distortion sweep advances
+    // ~20 ms per frame and ends with every algorithm at every rate.
+    let mut h = harness(Settings::default());
+    h.state_mut().sliced = true;
+    open(&mut h, "opensim-core/test_walking.trc");
+    for _ in 0..200 {
+        if h.state().computed.is_some() {
+            break;
+        }
+        h.run_steps(1);
+    }
+    assert!(h.state().computed.is_some());
+    h.get_by_label("compute").click();
+    h.run_steps(1);
+    let mut frames = 1;
+    while h.state().sweep.is_empty() {
+        h.run_steps(1);
+        frames += 1;
+        assert!(frames < 20_000, "the sweep never finished");
+    }
+    let sweep = &h.state().sweep;
+    assert_eq!(sweep.len(), 24, "6 algorithms × 4 rates");
+    assert!(sweep.iter().all(|p| p.mean_error_mm.is_finite()));
+    assert!(frames > 2, "{frames} frames: not sliced");
+}

@@ -6,7 +6,7 @@
 
 use std::time::Instant;
 
-use mokey_core::extract::{Algorithm, Params};
+use mokey_core::extract::{self, Algorithm, Params};
 use mokey_core::pipeline::{self, Request, Target};
 use mokey_core::pose::Poses;
 use mokey_core::recover::Recovery;
@@ -79,6 +79,35 @@ fn main() {
             refine: false,
         };
         time(algorithm.as_str(), &|| {
+            let poses = Poses::from_markers(&motion, &skeleton);
+            pipeline::run(&poses, &motion, &request).map_or(f64::NAN, |o| o.measures.mean_error_mm)
+        });
+    }
+    // The app's precompute for its default (the optimum at 5 %, linear) on
+    // the bundled 806-frame walk, and the window at 5 % on the long take.
+    let walk_poses = Poses::from_markers(&one, &Skeleton::infer(&one).0);
+    time("optimum_table_walk_5%", &|| {
+        let n = walk_poses.frame_count();
+        let count = Target::Rate(0.05).count(n).unwrap_or(2);
+        let table = extract::SegmentCosts::new(
+            &walk_poses,
+            Recovery::Linear,
+            extract::default_bound(n, count),
+        );
+        table.optimal(count).1
+    });
+    for (name, algorithm, refine) in [
+        ("window@5%", Algorithm::Window, false),
+        ("window+refine@5%", Algorithm::Window, true),
+    ] {
+        let request = Request {
+            algorithm,
+            target: Target::Rate(0.05),
+            params: Params::default(),
+            recovery: Recovery::Linear,
+            refine,
+        };
+        time(name, &|| {
             let poses = Poses::from_markers(&motion, &skeleton);
             pipeline::run(&poses, &motion, &request).map_or(f64::NAN, |o| o.measures.mean_error_mm)
         });
