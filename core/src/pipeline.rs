@@ -148,6 +148,20 @@ pub fn run_cached(
     request: &Request,
     cache: &mut Option<OptimalCache>,
 ) -> Result<Outcome, RequestError> {
+    let (selection, threshold) = select(poses, request, cache)?;
+    Ok(finish(poses, motion, request, selection, threshold))
+}
+
+/// The first half of [`run_cached`]: the selection (before refinement)
+/// and the θ the clusterings used.
+///
+/// # Errors
+/// As [`run`].
+pub fn select(
+    poses: &Poses,
+    request: &Request,
+    cache: &mut Option<OptimalCache>,
+) -> Result<(Selection, Option<f64>), RequestError> {
     let frames = poses.frame_count();
     if frames == 0 {
         return Err(RequestError::NoFrames);
@@ -201,7 +215,7 @@ pub fn run_cached(
             (s, None)
         }
     };
-    Ok(finish(poses, motion, request, selection, threshold))
+    Ok((selection, threshold))
 }
 
 /// The search a request needs before its selection, when it aims a
@@ -238,9 +252,23 @@ pub fn finish(
     selection: Selection,
     threshold: Option<f64>,
 ) -> Outcome {
+    finish_with(poses, motion, request, selection, threshold, false)
+}
+
+/// [`finish`]; `refined` says the selection was already refined (by a
+/// [`crate::refine::Refiner`] stepped elsewhere), so it is not again.
+#[must_use]
+pub fn finish_with(
+    poses: &Poses,
+    motion: &Motion,
+    request: &Request,
+    selection: Selection,
+    threshold: Option<f64>,
+    refined: bool,
+) -> Outcome {
     let algorithm = request.algorithm;
     let frames = poses.frame_count();
-    let selection = if request.refine && algorithm != Algorithm::Optimal {
+    let selection = if request.refine && !refined && algorithm != Algorithm::Optimal {
         crate::refine::refine(poses, request.recovery, &selection)
     } else {
         selection

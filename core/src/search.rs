@@ -386,7 +386,8 @@ enum Knob {
         params: Params,
         geometry: Option<(Vec<f64>, Vec<f64>)>,
     },
-    Tolerance(Recovery),
+    /// The recovery, and the longest segment.
+    Tolerance(Recovery, usize),
 }
 
 /// A clustering's θ search (or the window's tolerance search) for a count,
@@ -423,12 +424,15 @@ impl CountSearch {
         }
     }
 
-    /// The window's tolerance search for `target` key frames.
+    /// The window's tolerance search for `target` key frames; segments are
+    /// at most the optimum's bound for that count long (4 × the mean
+    /// spacing, at least 64 frames), which bounds a stream's buffer and the
+    /// work of a run.
     #[must_use]
     pub fn tolerance(poses: &Poses, mode: Recovery, target: usize) -> Self {
         let ceiling = crate::refine::window_ceiling_mm(poses, mode);
         Self {
-            knob: Knob::Tolerance(mode),
+            knob: Knob::Tolerance(mode, extract::default_bound(poses.frame_count(), target)),
             stepper: Stepper::new(
                 target,
                 poses.frame_count(),
@@ -456,7 +460,9 @@ impl CountSearch {
                 };
                 extract::cluster_capped(poses, *algorithm, &p, geometry.as_ref(), cap)
             }
-            Knob::Tolerance(mode) => crate::refine::window_capped(poses, *mode, x, cap),
+            Knob::Tolerance(mode, longest) => {
+                crate::refine::window_capped(poses, *mode, x, cap, *longest)
+            }
         };
         self.stepper.feed(x, result);
         self.stepper.next().is_none()

@@ -448,6 +448,9 @@ pub struct MokeyApp {
     /// A clustering's θ search (or the window's) for the rate asked, one
     /// run at a time across frames, for this request.
     search: Option<(Request, CountSearch)>,
+    /// Refinement of a selection, a few key frames per frame, with the θ
+    /// the selection came with.
+    refining: Option<(Request, Option<f64>, mokey_core::refine::Refiner)>,
     sweep_job: Option<Job<Vec<SweepPoint>>>,
     /// The sweep spread over frames (the web, where there are no threads).
     sliced_sweep: Option<SlicedSweep>,
@@ -510,6 +513,7 @@ impl MokeyApp {
             job: None,
             precompute: None,
             search: None,
+            refining: None,
             sweep_job: None,
             sliced_sweep: None,
             sweep: Vec::new(),
@@ -557,6 +561,7 @@ impl MokeyApp {
                 self.job = None;
                 self.precompute = None;
                 self.search = None;
+                self.refining = None;
                 self.sweep.clear();
                 self.sweep_job = None;
                 self.sliced_sweep = None;
@@ -632,7 +637,12 @@ impl MokeyApp {
         let selected = match self.step_search(ctx, &request) {
             SearchState::Running => return,
             SearchState::NotNeeded => None,
-            SearchState::Done(knob, selection) => Some((knob, selection)),
+            SearchState::Done(knob, selection) => {
+                Some((request.algorithm.is_clustering().then_some(knob), selection))
+            }
+        };
+        let Some((selected, refined)) = self.step_refine(ctx, &request, selected) else {
+            return; // Refining; the rest follows.
         };
         let Some(doc) = &self.doc else { return };
         let poses = Arc::clone(&doc.poses);
@@ -640,10 +650,10 @@ impl MokeyApp {
         let cache = Arc::clone(&doc.optimal_cache);
         let mode = doc.mode;
         let work = move || {
-            if let Some((knob, selection)) = selected {
+            if let Some((theta, selection)) = selected {
                 let t0 = platform::now_ms();
-                let theta = request.algorithm.is_clustering().then_some(knob);
-                let outcome = pipeline::finish(&poses, &motion, &request, selection, theta);
+                let outcome =
+                    pipeline::finish_with(&poses, &motion, &request, selection, theta, refined);
                 return (request, mode, Ok(outcome), platform::now_ms() - t0);
             }
             let t0 = platform::now_ms();
@@ -742,6 +752,53 @@ impl MokeyApp {
             }
             None => SearchState::NotNeeded,
         }
+    }
+
+    /// Refinement, when asked, a few key frames per frame for about 20 ms
+    /// (sliced mode). `None` while it runs; else the selection to finish
+    /// (if any) and whether it is already refined.
+    #[expect(clippy::type_complexity, reason = "a selection with its θ, or none")]
+    fn step_refine(
+        &mut self,
+        ctx: &egui::Context,
+        request: &Request,
+        selected: Option<(Option<f64>, extract::Selection)>,
+    ) -> Option<(Option<(Option<f64>, extract::Selection)>, bool)> {
+        let Some(doc) = &self.doc else {
+            return Some((selected, false));
+        };
+        if !self.sliced || !request.refine || request.algorithm == Algorithm::Optimal {
+            self.refining = None;
+            return Some((selected, false));
+        }
+        let poses = Arc::clone(&doc.poses);
+        if self.refining.as_ref().is_none_or(|(r, _, _)| r != request) {
+            let (theta, selection) = match selected {
+                Some(s) => s,
+                None => {
+                    let mut cache = None;
+                    match pipeline::select(&poses, request, &mut cache) {
+                        Ok((s, theta)) => (theta, s),
+                        // The usual path reports the error.
+                        Err(_) => return Some((None, false)),
+                    }
+                }
+            };
+            let refiner = mokey_core::refine::Refiner::new(&poses, request.recovery, &selection);
+            self.refining = Some((request.clone(), theta, refiner));
+        }
+        let Some((_, _, refiner)) = self.refining.as_mut() else {
+            return Some((None, false));
+        };
+        let start = platform::now_ms();
+        while !refiner.step(&poses, 1) {
+            if platform::now_ms() - start > 20.0 {
+                ctx.request_repaint();
+                return None;
+            }
+        }
+        let (_, theta, refiner) = self.refining.take()?;
+        Some((Some((theta, refiner.finish())), true))
     }
 
     /// Shows a finished computation (or its error).
@@ -1212,6 +1269,14 @@ impl MokeyApp {
                         "optimum: segment costs {:.0} %",
                         builder.progress() * 100.0
                     )),
+            );
+        }
+        if let Some((_, _, refiner)) = &self.refining {
+            ui.add(
+                egui::ProgressBar::new(refiner.progress() as f32).text(format!(
+                    "refining key frames: pass {}",
+                    refiner.passes() + 1
+                )),
             );
         }
         if let Some((request, search)) = &self.search {

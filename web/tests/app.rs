@@ -229,3 +229,33 @@ fn the_sweep_runs_in_slices_with_a_progress_bar() {
     assert!(sweep.iter().all(|p| p.mean_error_mm.is_finite()));
     assert!(frames > 2, "{frames} frames: not sliced");
 }
+
+#[test]
+fn refinement_runs_in_slices_and_matches_the_pipeline() {
+    let settings = Settings {
+        algorithm: "uniform".to_owned(),
+        rate: 0.05,
+        refine: true,
+        ..Settings::default()
+    };
+    let request = settings.request();
+    assert!(request.refine);
+    let mut h = harness(settings);
+    h.state_mut().sliced = true;
+    let bytes = fixture("bmc/static_run.trc");
+    h.state_mut().open_bytes("static_run.trc", &bytes);
+    let mut frames = 0;
+    let mut saw_bar = false;
+    while h.state().computed.is_none() {
+        h.run_steps(1);
+        frames += 1;
+        saw_bar |= h.query_by_label_contains("refining key frames").is_some();
+        assert!(frames < 5_000, "refinement never finished");
+    }
+    assert!(saw_bar, "no progress bar in {frames} frames");
+    let doc = h.state().doc.as_ref().unwrap();
+    let direct = mokey_core::pipeline::run(&doc.poses, &doc.motion, &request).unwrap();
+    let got = &h.state().computed.as_ref().unwrap().outcome;
+    assert_eq!(got.selection, direct.selection);
+    assert_eq!(got.keyfile_bytes, direct.keyfile_bytes);
+}
