@@ -474,6 +474,15 @@ impl CountSearch {
         self.stepper.runs()
     }
 
+    /// The target count, and the nearest count found so far.
+    #[must_use]
+    pub fn nearest(&self) -> (usize, Option<usize>) {
+        (
+            self.stepper.target,
+            self.stepper.best.as_ref().map(|b| b.2.keyframe_count()),
+        )
+    }
+
     /// The knob (θ in degrees, or the tolerance in mm) and the selection
     /// nearest the target; runs what is left first.
     #[must_use]

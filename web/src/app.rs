@@ -1280,18 +1280,22 @@ impl MokeyApp {
             );
         }
         if let Some((request, search)) = &self.search {
-            ui.horizontal(|ui| {
-                ui.spinner();
-                ui.label(format!(
-                    "{} search: run {}",
-                    if request.algorithm == Algorithm::Window {
-                        "tolerance"
-                    } else {
-                        "θ"
-                    },
-                    search.runs() + 1
-                ));
-            });
+            // How near the count is: 1 − ln(1 + gap) / ln(1 + frames), so
+            // the bar fills as the search closes on the target.
+            let (target, nearest) = search.nearest();
+            let frames = self.doc.as_ref().map_or(1, |d| d.poses.frame_count());
+            let gap = nearest.map_or(frames, |c| c.abs_diff(target));
+            let filled = 1.0 - (1.0 + gap as f64).ln() / (1.0 + frames as f64).ln();
+            let knob = if request.algorithm == Algorithm::Window {
+                "tolerance"
+            } else {
+                "θ"
+            };
+            ui.add(egui::ProgressBar::new(filled as f32).text(format!(
+                "{knob} search: run {}, nearest {} key frames for {target}",
+                search.runs() + 1,
+                nearest.map_or_else(|| "-".to_owned(), |c| c.to_string())
+            )));
         }
         if let Some(job) = &self.job {
             let elapsed = ui.ctx().input(|i| i.time) - job.started_s;
