@@ -466,22 +466,7 @@ fn best_single_pass(results: &[MotionResults]) -> (String, f64) {
     let mut best: Option<(bool, f64, String)> = None;
     for method in METHODS.iter().filter(|m| m.single_pass()) {
         let name = method.name();
-        let mut worst: f64 = 0.0;
-        let mut beats_uniform = true;
-        for r in results {
-            for recovery in [Recovery::Linear, Recovery::Slerp] {
-                for rate in [0.02, 0.05, 0.1] {
-                    let e = mean_at(r, &name, recovery, rate);
-                    let ratio = e / mean_at(r, "optimal", recovery, rate);
-                    if ratio.is_finite() {
-                        worst = worst.max(ratio);
-                    }
-                    if e > mean_at(r, "uniform", recovery, rate) * (1.0 + 1e-9) {
-                        beats_uniform = false;
-                    }
-                }
-            }
-        }
+        let (worst, beats_uniform) = worst_ratio(results, &name);
         let better = best
             .as_ref()
             .is_none_or(|(b, w, _)| (beats_uniform && !*b) || (beats_uniform == *b && worst < *w));
@@ -490,6 +475,43 @@ fn best_single_pass(results: &[MotionResults]) -> (String, f64) {
         }
     }
     best.map_or((String::new(), f64::NAN), |(_, w, n)| (n, w))
+}
+
+/// A method's worst mean-error ratio to the optimum over every motion,
+/// both recoveries and 2 / 5 / 10 %, and whether it is never worse than
+/// uniform there.
+fn worst_ratio(results: &[MotionResults], name: &str) -> (f64, bool) {
+    let mut worst: f64 = 0.0;
+    let mut beats_uniform = true;
+    for r in results {
+        for recovery in [Recovery::Linear, Recovery::Slerp] {
+            for rate in [0.02, 0.05, 0.1] {
+                let e = mean_at(r, name, recovery, rate);
+                let ratio = e / mean_at(r, "optimal", recovery, rate);
+                if ratio.is_finite() {
+                    worst = worst.max(ratio);
+                }
+                if e > mean_at(r, "uniform", recovery, rate) * (1.0 + 1e-9) {
+                    beats_uniform = false;
+                }
+            }
+        }
+    }
+    (worst, beats_uniform)
+}
+
+/// A table's header and rule: `first`, then per motion the cells
+/// `columns` names (the motion's kind is passed in).
+fn header(first: &str, results: &[MotionResults], columns: impl Fn(&str) -> Vec<String>) -> String {
+    let mut head = format!("| {first} |");
+    let mut rule = "| --- |".to_owned();
+    for r in results {
+        for c in columns(r.spec.kind) {
+            let _ = write!(head, " {c} |");
+            rule.push_str(" --- |");
+        }
+    }
+    format!("{head}\n{rule}")
 }
 
 fn fmt_mm(v: f64) -> String {
@@ -663,18 +685,7 @@ fn write_page(results: &[MotionResults], out: &Path, grid: Grid) -> Result<PathB
     let mut parts = Vec::new();
     for method in METHODS {
         let name = method.name();
-        let mut worst: f64 = 0.0;
-        for r in results {
-            for recovery in [Recovery::Linear, Recovery::Slerp] {
-                for rate in [0.02, 0.05, 0.1] {
-                    let ratio =
-                        mean_at(r, &name, recovery, rate) / mean_at(r, "optimal", recovery, rate);
-                    if ratio.is_finite() {
-                        worst = worst.max(ratio);
-                    }
-                }
-            }
-        }
+        let (worst, _) = worst_ratio(results, &name);
         if name != "optimal" {
             parts.push(format!("{name} {worst:.2}×"));
         }
@@ -709,15 +720,13 @@ fn write_page(results: &[MotionResults], out: &Path, grid: Grid) -> Result<PathB
     );
     for recovery in [Recovery::Linear, Recovery::Slerp] {
         let _ = writeln!(md, "### {} recovery\n", recovery.as_str());
-        let mut header = "| method |".to_owned();
-        let mut rule = "| --- |".to_owned();
-        for r in results {
-            for rate in [0.02, 0.05, 0.1] {
-                let _ = write!(header, " {} {}% |", r.spec.kind, rate * 100.0);
-                rule.push_str(" --- |");
-            }
-        }
-        let _ = writeln!(md, "{header}\n{rule}");
+        let head = header("method", results, |kind| {
+            [0.02, 0.05, 0.1]
+                .iter()
+                .map(|rate| format!("{kind} {}%", rate * 100.0))
+                .collect()
+        });
+        let _ = writeln!(md, "{head}");
         for method in METHODS {
             let name = method.name();
             let mut line = format!("| {name} |");
@@ -749,13 +758,11 @@ fn write_page(results: &[MotionResults], out: &Path, grid: Grid) -> Result<PathB
         md,
         "The clusterings also store reference frames (a cluster id and a root position each), which recovery passes through; so below 1 above is possible. Here each clustering's mean error (mm) at 5 %, linear, against the optimum's with as many key frames as the clustering has anchors (key + reference frames, in brackets):\n"
     );
-    let mut header = "| method |".to_owned();
-    let mut rule = "| --- |".to_owned();
-    for r in results {
-        let _ = write!(header, " {} |", r.spec.kind);
-        rule.push_str(" --- |");
-    }
-    let _ = writeln!(md, "{header}\n{rule}");
+    let _ = writeln!(
+        md,
+        "{}",
+        header("method", results, |kind| vec![kind.to_owned()])
+    );
     for method in METHODS.iter().filter(|m| m.algorithm.is_clustering()) {
         let name = method.name();
         let mut line = format!("| {name} |");
@@ -816,13 +823,10 @@ fn write_page(results: &[MotionResults], out: &Path, grid: Grid) -> Result<PathB
         md,
         "Mean error (mm) at 5 % and 10 %, linear recovery. The thesis blamed Cluster 4's loss on walking on noisy derivatives; the low-pass (zero-lag, on the root path before differencing) is the test.\n"
     );
-    let mut header = "| setting |".to_owned();
-    let mut rule = "| --- |".to_owned();
-    for r in results {
-        let _ = write!(header, " {} 5% | {} 10% |", r.spec.kind, r.spec.kind);
-        rule.push_str(" --- | --- |");
-    }
-    let _ = writeln!(md, "{header}\n{rule}");
+    let head = header("setting", results, |kind| {
+        vec![format!("{kind} 5%"), format!("{kind} 10%")]
+    });
+    let _ = writeln!(md, "{head}");
     for k in 0..results[0].smoothing.len() {
         let mut line = format!("| {} |", results[0].smoothing[k].0);
         for r in results {
@@ -872,13 +876,11 @@ fn write_page(results: &[MotionResults], out: &Path, grid: Grid) -> Result<PathB
         md,
         "Mean error, slerp ÷ linear, per method at 5 % (below 1: slerp wins).\n"
     );
-    let mut header = "| method |".to_owned();
-    let mut rule = "| --- |".to_owned();
-    for r in results {
-        let _ = write!(header, " {} |", r.spec.kind);
-        rule.push_str(" --- |");
-    }
-    let _ = writeln!(md, "{header}\n{rule}");
+    let _ = writeln!(
+        md,
+        "{}",
+        header("method", results, |kind| vec![kind.to_owned()])
+    );
     for method in METHODS {
         let name = method.name();
         let mut line = format!("| {name} |");

@@ -274,7 +274,7 @@ pub fn cluster(poses: &Poses, algorithm: Algorithm, params: &Params) -> Selectio
 /// The clustering, or, as soon as more than `cap` key frames open, an
 /// estimate of the count it was heading for (the θ search needs only to
 /// know that the count passed the cap, and roughly by how much).
-fn cluster_with(
+pub(crate) fn cluster_with(
     poses: &Poses,
     algorithm: Algorithm,
     params: &Params,
@@ -530,17 +530,6 @@ pub fn cluster_to_count_from(
     hint: Option<f64>,
 ) -> (f64, Selection) {
     crate::search::CountSearch::threshold(poses, algorithm, params, target, hint).finish(poses)
-}
-
-/// A clustering cut short past `cap` key frames (for the searches).
-pub(crate) fn cluster_capped(
-    poses: &Poses,
-    algorithm: Algorithm,
-    params: &Params,
-    geometry: Option<&(Vec<f64>, Vec<f64>)>,
-    cap: usize,
-) -> Result<Selection, usize> {
-    cluster_with(poses, algorithm, params, geometry, cap)
 }
 
 /// The opening window ([`crate::refine::window`]) at the tolerance whose
