@@ -137,7 +137,7 @@ enum Command {
 /// The knobs of `extract` (SPEC §11).
 #[derive(Args, Debug, Clone)]
 struct Knobs {
-    /// cluster1 | cluster2 | cluster3 | cluster4 | window | uniform | simplify | optimal.
+    /// near-optimal (the default) | optimal | cluster1 | cluster2 | cluster3 | cluster4 | window | uniform | simplify.
     #[arg(long)]
     algorithm: Option<String>,
     /// Move the chosen key frames while the recovery error falls.
@@ -177,8 +177,10 @@ impl Knobs {
         let algorithm = match &self.algorithm {
             None => pipeline::DEFAULT_ALGORITHM,
             Some(a) => Algorithm::from_name(a).ok_or_else(|| {
+                let names: Vec<&str> = Algorithm::ALL.iter().map(|a| a.as_str()).collect();
                 InputError(format!(
-                    "--algorithm: expected one of cluster1, cluster2, cluster3, cluster4, window, uniform, simplify, optimal, found {a:?}"
+                    "--algorithm: expected one of {}, found {a:?}",
+                    names.join(", ")
                 ))
             })?,
         };

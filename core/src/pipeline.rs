@@ -36,7 +36,7 @@ impl Target {
 }
 
 /// The product's default algorithm (`mokey extract` with no `--algorithm`).
-pub const DEFAULT_ALGORITHM: Algorithm = Algorithm::Optimal;
+pub const DEFAULT_ALGORITHM: Algorithm = Algorithm::NearOptimal;
 /// The default target when none is given: 5 % key frames.
 pub const DEFAULT_TARGET: Target = Target::Rate(0.05);
 
@@ -99,13 +99,32 @@ pub fn run(poses: &Poses, motion: &Motion, request: &Request) -> Result<Outcome,
     run_cached(poses, motion, request, &mut None)
 }
 
-/// The optimum's segment-cost table, kept between runs on one pose
-/// sequence: it does not depend on the count, so a slider over the rate
-/// re-runs only the dynamic programme.
+/// The optimum's (or the near-optimum's) segment-cost table, kept between
+/// runs on one pose sequence: it does not depend on the count, so a slider
+/// over the rate re-runs only the dynamic programme.
 #[derive(Clone, Debug)]
 pub struct OptimalCache {
     recovery: Recovery,
     table: extract::SegmentCosts,
+}
+
+/// The segment-cost table a request needs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct TableNeed {
+    pub recovery: Recovery,
+    /// The longest segment, in frames.
+    pub bound: usize,
+    /// The grid's spacing: 1 for the optimum, more for the near-optimum
+    /// on a long take.
+    pub stride: usize,
+}
+
+impl TableNeed {
+    /// A builder for it, to advance a few rows at a time.
+    #[must_use]
+    pub fn builder(&self, poses: &Poses) -> extract::CostsBuilder {
+        extract::CostsBuilder::with_stride(poses, self.recovery, self.bound, self.stride)
+    }
 }
 
 impl OptimalCache {
@@ -116,23 +135,54 @@ impl OptimalCache {
         Self { recovery, table }
     }
 
-    /// Whether it serves the optimum under `recovery` with segments up to
-    /// `bound` long.
+    /// Whether it serves `need` ([`TableNeed::serves`]).
     #[must_use]
-    pub fn fits(&self, recovery: Recovery, bound: usize) -> bool {
-        self.recovery == recovery && self.table.bound() >= bound
+    pub fn fits(&self, need: &TableNeed) -> bool {
+        TableNeed {
+            recovery: self.recovery,
+            bound: self.table.bound(),
+            stride: self.table.stride(),
+        }
+        .serves(need)
     }
 }
 
-/// The segment-cost table a request needs, as (recovery, bound), when it
-/// asks for the optimum by count or rate; `None` otherwise.
-#[must_use]
-pub fn optimal_needs(request: &Request, frames: usize) -> Option<(Recovery, usize)> {
-    if request.algorithm != Algorithm::Optimal {
-        return None;
+impl TableNeed {
+    /// Whether a table built for `self` serves `need`: the same recovery
+    /// and grid, and for the optimum (stride 1) a bound at least as long
+    /// (the dynamic programme uses the count's own bound, so the answer is
+    /// the same); for the near-optimum exactly its bound, so that its
+    /// answer does not depend on what ran before.
+    #[must_use]
+    pub fn serves(&self, need: &TableNeed) -> bool {
+        self.recovery == need.recovery
+            && self.stride == need.stride
+            && if need.stride == 1 {
+                self.bound >= need.bound
+            } else {
+                self.bound == need.bound
+            }
     }
+}
+
+/// The segment-cost table a request needs when it asks for the optimum or
+/// the near-optimum by count or rate; `None` otherwise.
+#[must_use]
+pub fn optimal_needs(request: &Request, poses: &Poses) -> Option<TableNeed> {
+    let frames = poses.frame_count();
     let count = request.target.count(frames)?;
-    Some((request.recovery, extract::default_bound(frames, count)))
+    let (bound, stride) = match request.algorithm {
+        Algorithm::Optimal => (extract::default_bound(frames, count), 1),
+        Algorithm::NearOptimal => {
+            extract::near_table(frames, poses.node_count(), request.recovery, count)
+        }
+        _ => return None,
+    };
+    Some(TableNeed {
+        recovery: request.recovery,
+        bound,
+        stride,
+    })
 }
 
 /// [`run`], reusing (and filling) `cache` for the optimum. The table is
@@ -192,24 +242,28 @@ pub fn select(
                 }
                 Algorithm::Window => extract::window_to_count(poses, request.recovery, count).1,
                 _ => {
-                    let bound = extract::default_bound(frames, count);
-                    let fits = cache
-                        .as_ref()
-                        .is_some_and(|c| c.fits(request.recovery, bound));
-                    if !fits {
-                        *cache = Some(OptimalCache {
-                            recovery: request.recovery,
-                            table: extract::SegmentCosts::new(poses, request.recovery, bound),
-                        });
-                    }
-                    let table = &cache.as_ref().map(|c| &c.table);
-                    match table {
-                        Some(t) => {
-                            let (keys, _) = t.optimal(count);
-                            Selection::from_keyframes(frames, &keys)
+                    let need = optimal_needs(request, poses)
+                        .unwrap_or_else(|| unreachable!("the optimum by count"));
+                    let table = match cache.take() {
+                        Some(c) if c.fits(&need) => c.table,
+                        _ => {
+                            let mut builder = need.builder(poses);
+                            builder.advance(poses, usize::MAX);
+                            builder
+                                .finish()
+                                .unwrap_or_else(|| unreachable!("every row was computed"))
                         }
-                        None => extract::optimal(poses, request.recovery, count),
-                    }
+                    };
+                    let (keys, _) = if algorithm == Algorithm::NearOptimal {
+                        table.near_optimal(poses, count)
+                    } else {
+                        table.optimal(count)
+                    };
+                    *cache = Some(OptimalCache {
+                        recovery: request.recovery,
+                        table,
+                    });
+                    Selection::from_keyframes(frames, &keys)
                 }
             };
             (s, None)

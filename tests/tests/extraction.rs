@@ -112,7 +112,7 @@ fn the_segment_bound_does_not_change_the_optimum_on_the_fixtures() {
             let count = Target::Rate(rate).count(n).unwrap();
             let bounded = extract::SegmentCosts::new(&p, mode, extract::default_bound(n, count));
             let (_, a) = bounded.optimal(count);
-            let (_, b) = unbounded.optimal(count);
+            let (_, b) = unbounded.optimal_within(count, n);
             assert!(
                 (a - b).abs() <= 1e-9 * b.max(1.0),
                 "{name} {rate}: bound {} gives {a}, no bound {b}",
@@ -569,6 +569,98 @@ fn a_cached_optimum_is_the_optimum() {
                 );
             }
         }
+    }
+}
+
+#[test]
+fn the_grid_table_holds_the_exact_costs() {
+    let (_, p) = poses("opensim-core/hist_walk1.trc");
+    let n = p.frame_count();
+    for mode in MODES {
+        let full = extract::SegmentCosts::new(&p, mode, 30);
+        for stride in [2, 3, 7] {
+            let grid = extract::SegmentCosts::with_stride(&p, mode, 30, stride);
+            let mut seen = 0;
+            for a in (0..n).step_by(stride).chain([n - 1]) {
+                for b in (a + 1..n).filter(|&b| b % stride == 0 || b == n - 1) {
+                    let Some(c) = grid.segment_cost(a, b) else {
+                        assert!(b - a > 30 / stride * stride, "{a}-{b} missing");
+                        continue;
+                    };
+                    let exact = full.segment_cost(a, b).unwrap();
+                    assert_eq!(c, exact, "{mode:?} stride {stride}: {a}-{b}");
+                    seen += 1;
+                }
+            }
+            assert!(
+                seen > n / stride,
+                "{mode:?} stride {stride}: {seen} segments"
+            );
+        }
+    }
+}
+
+#[test]
+fn the_near_optimum_is_within_two_percent_of_the_optimum() {
+    for name in [
+        "opensim-core/walk_free_01.trc",
+        "opensim-core/hist_walk1.trc",
+        "bmc/walk.trc",
+    ] {
+        let (_, p) = poses(name);
+        let n = p.frame_count();
+        for mode in MODES {
+            for rate in [0.02, 0.05, 0.1] {
+                let count = Target::Rate(rate).count(n).unwrap();
+                let bound = extract::default_bound(n, count);
+                let (_, best) = extract::SegmentCosts::new(&p, mode, bound).optimal(count);
+                for stride in [2, 4] {
+                    let table = extract::SegmentCosts::with_stride(&p, mode, bound, stride);
+                    let (grid_keys, on_grid) = table.optimal(count);
+                    let (keys, near) = table.near_optimal(&p, count);
+                    assert_eq!(keys.len(), grid_keys.len().max(count.min(n)), "{name}");
+                    let s = Selection::from_keyframes(n, &keys);
+                    let measured = total(&p, &s, mode);
+                    assert!(
+                        (measured - near).abs() <= 1e-6 * near.max(1.0),
+                        "{name} {mode:?} {rate}: reports {near}, measures {measured}"
+                    );
+                    assert!(
+                        near <= on_grid * (1.0 + 1e-12) + 1e-9 || grid_keys.len() < count,
+                        "{name} {mode:?} {rate} stride {stride}: the passes raised {on_grid} to {near}"
+                    );
+                    assert!(
+                        near >= best * (1.0 - 1e-9) - 1e-9 && near <= best * 1.02 + 1e-9,
+                        "{name} {mode:?} {rate} stride {stride}: near {near}, optimum {best}"
+                    );
+                }
+                // Stride 1 is the optimum itself.
+                let exact = extract::SegmentCosts::with_stride(&p, mode, bound, 1);
+                assert_eq!(exact.near_optimal(&p, count).1, best, "{name}");
+            }
+        }
+    }
+}
+
+#[test]
+fn a_cached_near_optimum_equals_a_fresh_one() {
+    let (loaded, p) = poses("opensim-core/hist_walk1.trc");
+    let mut cache = None;
+    for rate in [0.05, 0.02, 0.1, 0.01, 0.05] {
+        let request = Request {
+            algorithm: Algorithm::NearOptimal,
+            target: Target::Rate(rate),
+            params: Params::default(),
+            recovery: Recovery::Linear,
+            refine: false,
+        };
+        let fresh = pipeline::run(&p, &loaded.motion, &request).unwrap();
+        let cached = pipeline::run_cached(&p, &loaded.motion, &request, &mut cache).unwrap();
+        assert_eq!(
+            fresh.selection.keyframes(),
+            cached.selection.keyframes(),
+            "{rate}"
+        );
     }
 }
 
