@@ -343,14 +343,13 @@ impl SlicedSweep {
                 };
                 let stage = if let Some(search) = pipeline::search_for(poses, &request) {
                     PointStage::Search(Box::new(search))
-                } else if let Some((recovery, bound)) =
-                    pipeline::optimal_needs(&request, poses.frame_count())
+                } else if let Some(need) = pipeline::optimal_needs(&request, poses)
                     && !doc
                         .optimal_cache
                         .lock()
-                        .is_ok_and(|c| c.as_ref().is_some_and(|c| c.fits(recovery, bound)))
+                        .is_ok_and(|c| c.as_ref().is_some_and(|c| c.fits(&need)))
                 {
-                    PointStage::Table(recovery, extract::CostsBuilder::new(poses, recovery, bound))
+                    PointStage::Table(need.recovery, need.builder(poses))
                 } else {
                     PointStage::Direct
                 };
@@ -444,7 +443,7 @@ pub struct MokeyApp {
     job: Option<Job<Finished>>,
     /// The optimum's segment-cost table, being computed a few rows per
     /// frame (with a progress bar), and for which recovery.
-    precompute: Option<(Recovery, extract::CostsBuilder)>,
+    precompute: Option<(pipeline::TableNeed, extract::CostsBuilder)>,
     /// A clustering's θ search (or the window's) for the rate asked, one
     /// run at a time across frames, for this request.
     search: Option<(Request, CountSearch)>,
@@ -671,21 +670,20 @@ impl MokeyApp {
         }
     }
 
-    /// For the optimum: makes sure the document's segment-cost table serves
+    /// For the optimum and the near-optimum: makes sure the document's segment-cost table serves
     /// `request`, computing it in slices of about 20 ms per frame, so the
     /// page never freezes and a progress bar can show. Returns whether the
     /// table is ready (or not needed).
     fn precompute_optimal(&mut self, ctx: &egui::Context, request: &Request) -> bool {
         let Some(doc) = &self.doc else { return true };
-        let Some((recovery, bound)) = pipeline::optimal_needs(request, doc.poses.frame_count())
-        else {
+        let Some(need) = pipeline::optimal_needs(request, &doc.poses) else {
             self.precompute = None;
             return true;
         };
         let fits = doc
             .optimal_cache
             .lock()
-            .map(|c| c.as_ref().is_some_and(|c| c.fits(recovery, bound)))
+            .map(|c| c.as_ref().is_some_and(|c| c.fits(&need)))
             .unwrap_or(false);
         if fits {
             self.precompute = None;
@@ -695,12 +693,9 @@ impl MokeyApp {
         let stale = self
             .precompute
             .as_ref()
-            .is_none_or(|(r, b)| *r != recovery || b.bound() < bound);
+            .is_none_or(|(building, _)| !building.serves(&need));
         if stale {
-            self.precompute = Some((
-                recovery,
-                extract::CostsBuilder::new(&poses, recovery, bound),
-            ));
+            self.precompute = Some((need, need.builder(&poses)));
         }
         let Some((_, builder)) = self.precompute.as_mut() else {
             return true;
@@ -712,11 +707,11 @@ impl MokeyApp {
             ctx.request_repaint();
             return false;
         }
-        if let Some((recovery, builder)) = self.precompute.take()
+        if let Some((need, builder)) = self.precompute.take()
             && let Some(table) = builder.finish()
             && let Ok(mut cache) = doc.optimal_cache.lock()
         {
-            *cache = Some(pipeline::OptimalCache::new(recovery, table));
+            *cache = Some(pipeline::OptimalCache::new(need.recovery, table));
         }
         true
     }
@@ -966,7 +961,8 @@ fn sweep(
     out
 }
 
-const ALGORITHMS: [Algorithm; 8] = [
+const ALGORITHMS: [Algorithm; 9] = [
+    Algorithm::NearOptimal,
     Algorithm::Cluster1,
     Algorithm::Cluster2,
     Algorithm::Cluster3,
@@ -986,6 +982,7 @@ fn algorithm_label(a: Algorithm) -> &'static str {
         Algorithm::Uniform => "Uniform",
         Algorithm::Simplify => "Simplify (largest error first)",
         Algorithm::Optimal => "Optimal (least total error)",
+        Algorithm::NearOptimal => "Near-optimal (default: optimum on a grid, refined)",
         Algorithm::Window => "Window (single pass on the error)",
     }
 }
@@ -1261,12 +1258,17 @@ impl MokeyApp {
             },
             doc.motion.units.name
         ));
-        if let Some((_, builder)) = &self.precompute {
+        if let Some((need, builder)) = &self.precompute {
+            let grid = if need.stride > 1 {
+                format!(", every {}th frame", need.stride)
+            } else {
+                String::new()
+            };
             ui.add(
                 egui::ProgressBar::new(builder.progress() as f32)
                     .show_percentage()
                     .text(format!(
-                        "optimum: segment costs {:.0} %",
+                        "segment costs (once per file{grid}) {:.0} %",
                         builder.progress() * 100.0
                     )),
             );

@@ -143,10 +143,11 @@ fn every_bundled_example_opens() {
 }
 
 #[test]
-fn the_optimum_precomputes_in_slices_with_a_progress_bar() {
-    // The default (the optimum) on a 1 500-frame take: the segment costs
-    // take several frames of about 20 ms each, with a progress bar, and the
-    // result follows; a second rate is then answered from the same table.
+fn the_default_precomputes_in_slices_with_a_progress_bar() {
+    // The default (the near-optimum) on a 1 500-frame take: the segment
+    // costs take several frames of about 20 ms each, with a progress bar,
+    // and the result follows; every rate from 2 % up is then answered from
+    // the same table, as the one-call pipeline answers it.
     let mut h = harness(Settings::default());
     h.state_mut().sliced = true;
     let bytes = fixture("bmc/static_run.trc");
@@ -154,7 +155,7 @@ fn the_optimum_precomputes_in_slices_with_a_progress_bar() {
     h.run_steps(1);
     assert!(h.state().computed.is_none(), "not done in one frame");
     h.run_steps(1);
-    h.get_by_label_contains("optimum: segment costs");
+    h.get_by_label_contains("segment costs (once per file");
     let mut frames = 2;
     while h.state().computed.is_none() {
         h.run_steps(1);
@@ -164,9 +165,20 @@ fn the_optimum_precomputes_in_slices_with_a_progress_bar() {
     assert!(frames > 3, "{frames} frames: no slicing seen");
     let k5 = keyframes(&h);
     assert_eq!(k5, 75); // 5 % of 1 500
-    h.state_mut().settings.rate = 0.1;
-    h.run_steps(2);
-    assert_eq!(keyframes(&h), 150, "a higher rate is answered at once");
+    for (rate, count) in [(0.1, 150), (0.02, 30)] {
+        h.state_mut().settings.rate = rate;
+        h.run_steps(2);
+        assert_eq!(keyframes(&h), count, "{rate} is answered at once");
+        let request = h.state().settings.request();
+        let doc = h.state().doc.as_ref().unwrap();
+        let direct = mokey_core::pipeline::run(&doc.poses, &doc.motion, &request).unwrap();
+        let got = &h.state().computed.as_ref().unwrap().outcome;
+        assert_eq!(
+            got.selection.keyframes(),
+            direct.selection.keyframes(),
+            "{rate}"
+        );
+    }
 }
 
 #[test]
