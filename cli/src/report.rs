@@ -137,7 +137,7 @@ impl Method {
     }
 }
 
-const METHODS: [Method; 11] = [
+const METHODS: [Method; 12] = [
     Method::plain(Algorithm::Cluster3),
     Method::plain(Algorithm::Cluster4),
     Method {
@@ -152,6 +152,7 @@ const METHODS: [Method; 11] = [
     Method::plain(Algorithm::Uniform),
     Method::refined(Algorithm::Uniform),
     Method::plain(Algorithm::Simplify),
+    Method::plain(Algorithm::NearOptimal),
     Method::plain(Algorithm::Optimal),
 ];
 
@@ -295,7 +296,9 @@ fn measure_motion(m: &Loaded4, grid: Grid) -> Result<MotionResults> {
     let mut points = Vec::new();
     let weights = grid.weights();
     for recovery in [Recovery::Linear, Recovery::Slerp] {
-        let mut cache = None;
+        // One table per kind: the optimum's and the near-optimum's grids
+        // differ, and one slot would rebuild them in turn.
+        let (mut cache, mut near_cache) = (None, None);
         for &rate in grid.rates() {
             for method in METHODS {
                 let started = std::time::Instant::now();
@@ -334,7 +337,12 @@ fn measure_motion(m: &Loaded4, grid: Grid) -> Result<MotionResults> {
                         recovery,
                         method.refine,
                     );
-                    let o = run_one(m, &r, &mut cache)?;
+                    let slot = if method.algorithm == Algorithm::NearOptimal {
+                        &mut near_cache
+                    } else {
+                        &mut cache
+                    };
+                    let o = run_one(m, &r, slot)?;
                     let knobs = o
                         .threshold_deg
                         .map_or_else(String::new, |t| format!("θ={t:.4}"));
@@ -568,16 +576,23 @@ fn write_page(results: &[MotionResults], out: &Path, grid: Grid) -> Result<PathB
     md.push_str("<!-- summary -->\n");
     let _ = writeln!(
         md,
-        "| motion | cluster3 | cluster4 | best of ours ({best}) | optimal |\n| --- | --- | --- | --- | --- |"
+        "| motion | cluster3 | cluster4 | best of ours ({best}) | default ({}) | optimal |\n| --- | --- | --- | --- | --- | --- |",
+        pipeline::DEFAULT_ALGORITHM.as_str()
     );
     for r in results {
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} | {} |",
             r.spec.kind,
             fmt_mm(mean_at(r, "cluster3", Recovery::Linear, 0.05)),
             fmt_mm(mean_at(r, "cluster4", Recovery::Linear, 0.05)),
             fmt_mm(mean_at(r, &best, Recovery::Linear, 0.05)),
+            fmt_mm(mean_at(
+                r,
+                pipeline::DEFAULT_ALGORITHM.as_str(),
+                Recovery::Linear,
+                0.05
+            )),
             fmt_mm(mean_at(r, "optimal", Recovery::Linear, 0.05)),
         );
     }
@@ -702,16 +717,35 @@ fn write_page(results: &[MotionResults], out: &Path, grid: Grid) -> Result<PathB
             })
         })
     });
+    let default = pipeline::DEFAULT_ALGORITHM.as_str();
+    let (default_ratio, _) = worst_ratio(results, default);
     let _ = writeln!(
         md,
-        "- **The default** (`mokey extract` with no `--algorithm`, and the app) is `{}`: 1.000× the optimum by construction. **The best single pass** is {best}, {best_ratio:.3}× the optimum at worst, {} uniform.",
-        pipeline::DEFAULT_ALGORITHM.as_str(),
+        "- **The default** (`mokey extract` with no `--algorithm`, and the app) is `{default}`: {default_ratio:.4}× the optimum at worst (issue 6 asks 1.02×); its segment-cost table holds key frames on every `stride`-th frame only (below). **The best single pass** is {best}, {best_ratio:.3}× the optimum at worst, {} uniform.",
         if never_worse {
             "never worse than"
         } else {
             "sometimes worse than"
         }
     );
+    let _ = writeln!(
+        md,
+        "\nThe default's table, one per file and recovery, serves every rate from 2 % up (`extract::near_table`): segments up to `bound` frames, key frames on every `stride`-th frame, then moved frame by frame with exact costs.\n"
+    );
+    let head = header("recovery", results, |kind| {
+        vec![format!("{kind} bound, stride")]
+    });
+    let _ = writeln!(md, "{head}");
+    for recovery in [Recovery::Linear, Recovery::Slerp] {
+        let mut line = format!("| {} |", recovery.as_str());
+        for r in results {
+            let count = Target::Rate(0.02).count(r.frames).unwrap_or(2);
+            let (bound, stride) =
+                mokey_core::extract::near_table(r.frames, r.nodes, recovery, count);
+            let _ = write!(line, " {bound}, {stride} |");
+        }
+        let _ = writeln!(md, "{line}");
+    }
     // Ratio to the optimum.
     let _ = writeln!(md, "\n## How far from the optimum\n");
     let _ = writeln!(
