@@ -923,7 +923,7 @@ impl SegmentCosts {
     /// The default for `count` key frames: the grid's optimum, then every
     /// key frame free to step half a grid step either way or stay, all at
     /// once, by dynamic programming over those choices with exact costs
-    /// ([`banded`]), until no key frame moves; then a quarter step, and so
+    /// (`banded`), until no key frame moves; then a quarter step, and so
     /// on down to one frame. With stride 1 it is
     /// [`Self::optimal`]. Returns the key frames and their total error
     /// (mm).
