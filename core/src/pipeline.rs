@@ -165,6 +165,39 @@ impl TableNeed {
     }
 }
 
+/// The segment-cost tables of one pose sequence, one per recovery and
+/// kind (the optimum's every-frame table, the near-optimum's grid), so
+/// that switching the recovery or the algorithm back does not recompute.
+#[derive(Clone, Debug, Default)]
+pub struct Tables {
+    slots: [Option<OptimalCache>; 4],
+}
+
+impl Tables {
+    fn index(request: &Request) -> usize {
+        usize::from(request.recovery == Recovery::Slerp) * 2
+            + usize::from(request.algorithm == Algorithm::Optimal)
+    }
+
+    /// The slot [`run_cached`] reads and fills for `request`.
+    pub fn slot(&mut self, request: &Request) -> &mut Option<OptimalCache> {
+        &mut self.slots[Self::index(request)]
+    }
+
+    /// Whether a table is kept that serves `need` for `request`.
+    #[must_use]
+    pub fn fits(&self, request: &Request, need: &TableNeed) -> bool {
+        self.slots[Self::index(request)]
+            .as_ref()
+            .is_some_and(|c| c.fits(need))
+    }
+
+    /// Keeps `table` (computed elsewhere, for `request`).
+    pub fn insert(&mut self, request: &Request, table: OptimalCache) {
+        self.slots[Self::index(request)] = Some(table);
+    }
+}
+
 /// The segment-cost table a request needs when it asks for the optimum or
 /// the near-optimum by count or rate; `None` otherwise.
 #[must_use]

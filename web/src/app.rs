@@ -149,7 +149,7 @@ pub struct Doc {
     pub depth: usize,
     pub mode_warnings: Vec<String>,
     /// The optimum's segment-cost table, kept while the knobs move.
-    optimal_cache: Arc<Mutex<Option<pipeline::OptimalCache>>>,
+    optimal_cache: Arc<Mutex<pipeline::Tables>>,
 }
 
 impl std::fmt::Debug for Doc {
@@ -208,7 +208,7 @@ impl Doc {
             hi: hi.as_vec3(),
             depth,
             mode_warnings: warnings.iter().map(ToString::to_string).collect(),
-            optimal_cache: Arc::new(Mutex::new(None)),
+            optimal_cache: Arc::new(Mutex::new(pipeline::Tables::default())),
             loaded,
         })
     }
@@ -347,7 +347,7 @@ impl SlicedSweep {
                     && !doc
                         .optimal_cache
                         .lock()
-                        .is_ok_and(|c| c.as_ref().is_some_and(|c| c.fits(&need)))
+                        .is_ok_and(|c| c.fits(&request, &need))
                 {
                     PointStage::Table(need.recovery, need.builder(poses))
                 } else {
@@ -387,7 +387,7 @@ impl SlicedSweep {
                         if let (Some(table), Ok(mut cache)) =
                             (builder.finish(), doc.optimal_cache.lock())
                         {
-                            *cache = Some(pipeline::OptimalCache::new(recovery, table));
+                            cache.insert(&request, pipeline::OptimalCache::new(recovery, table));
                         }
                         self.current = Some((request.clone(), PointStage::Direct));
                     } else {
@@ -396,7 +396,9 @@ impl SlicedSweep {
                     None
                 }
                 PointStage::Direct => Some(match doc.optimal_cache.lock() {
-                    Ok(mut cache) => pipeline::run_cached(poses, &doc.motion, &request, &mut cache),
+                    Ok(mut cache) => {
+                        pipeline::run_cached(poses, &doc.motion, &request, cache.slot(&request))
+                    }
                     Err(_) => pipeline::run(poses, &doc.motion, &request),
                 }),
             };
@@ -657,7 +659,9 @@ impl MokeyApp {
             }
             let t0 = platform::now_ms();
             let result = match cache.lock() {
-                Ok(mut cache) => pipeline::run_cached(&poses, &motion, &request, &mut cache),
+                Ok(mut cache) => {
+                    pipeline::run_cached(&poses, &motion, &request, cache.slot(&request))
+                }
                 Err(_) => pipeline::run(&poses, &motion, &request),
             }
             .map_err(|e| e.to_string());
@@ -683,7 +687,7 @@ impl MokeyApp {
         let fits = doc
             .optimal_cache
             .lock()
-            .map(|c| c.as_ref().is_some_and(|c| c.fits(&need)))
+            .map(|c| c.fits(request, &need))
             .unwrap_or(false);
         if fits {
             self.precompute = None;
@@ -711,7 +715,7 @@ impl MokeyApp {
             && let Some(table) = builder.finish()
             && let Ok(mut cache) = doc.optimal_cache.lock()
         {
-            *cache = Some(pipeline::OptimalCache::new(need.recovery, table));
+            cache.insert(request, pipeline::OptimalCache::new(need.recovery, table));
         }
         true
     }
@@ -939,7 +943,7 @@ fn sweep(
     poses: &Poses,
     motion: &Motion,
     base: &Request,
-    cache: &Mutex<Option<pipeline::OptimalCache>>,
+    cache: &Mutex<pipeline::Tables>,
 ) -> Vec<SweepPoint> {
     let mut out = Vec::new();
     for algorithm in SWEEP_ALGORITHMS {
@@ -950,7 +954,7 @@ fn sweep(
                 ..base.clone()
             };
             let result = match cache.lock() {
-                Ok(mut c) => pipeline::run_cached(poses, motion, &request, &mut c),
+                Ok(mut c) => pipeline::run_cached(poses, motion, &request, c.slot(&request)),
                 Err(_) => pipeline::run(poses, motion, &request),
             };
             if let Ok(o) = result {

@@ -6,6 +6,7 @@
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable as _;
 use mokey_app::{MokeyApp, Settings};
+use mokey_core::recover::Recovery;
 use mokey_tests::fixture;
 
 fn harness(settings: Settings) -> Harness<'static, MokeyApp> {
@@ -179,6 +180,31 @@ fn the_default_precomputes_in_slices_with_a_progress_bar() {
             "{rate}"
         );
     }
+    // Slerp needs its own table; back on linear, the first one is kept.
+    h.state_mut().settings.slerp = true;
+    let mut frames = 0;
+    while h
+        .state()
+        .computed
+        .as_ref()
+        .is_none_or(|c| c.request.recovery != Recovery::Slerp)
+    {
+        h.run_steps(1);
+        frames += 1;
+        assert!(frames < 5_000, "the slerp table never finished");
+    }
+    assert!(
+        frames > 3,
+        "slerp answered in {frames} frames: no table built"
+    );
+    h.state_mut().settings.slerp = false;
+    h.run_steps(2);
+    let c = h.state().computed.as_ref().unwrap();
+    assert_eq!(
+        c.request.recovery,
+        Recovery::Linear,
+        "linear answered at once"
+    );
 }
 
 #[test]
