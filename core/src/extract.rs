@@ -892,7 +892,7 @@ impl SegmentCosts {
             for b in 1..n {
                 let lo = b.saturating_sub(limit);
                 for (a, &base) in prev.iter().enumerate().take(b).skip(lo) {
-                    let v = base + self.cost(a, b);
+                    let v = base + finite_cost(self.cost(a, b));
                     if v < next[b] {
                         next[b] = v;
                         from[b] = a as u32;
@@ -914,6 +914,9 @@ impl SegmentCosts {
             }
             at = a as usize;
             keys.push(at);
+        }
+        if at != 0 {
+            keys.push(0); // Unreachable with finite costs; kept whole anyway.
         }
         keys.reverse();
         keys.dedup();
@@ -988,10 +991,17 @@ impl Memo<'_> {
         if let Some(&c) = self.known.get(&(a, b)) {
             return c;
         }
-        let c = self.eval.cost(self.poses, a, b, &mut self.scratch);
+        let c = finite_cost(self.eval.cost(self.poses, a, b, &mut self.scratch));
         self.known.insert((a, b), c);
         c
     }
+}
+
+/// A segment's cost for the programmes: an overflowing or undefined one
+/// (coordinates near f64's limits) becomes a huge finite penalty, so that
+/// a path always exists and sums of them stay finite.
+fn finite_cost(c: f64) -> f64 {
+    if c.is_finite() { c } else { f64::MAX / 1e12 }
 }
 
 /// The most banded passes [`SegmentCosts::near_optimal`] makes at one

@@ -1,5 +1,6 @@
-//! Property tests: the reader never panics, whatever the bytes, and writing
-//! then reading is the identity on generated motions.
+//! Property tests: the reader never panics, whatever the bytes; writing
+//! then reading is the identity on generated motions; the (near-)optimum
+//! gives a proper key-frame set on any of them.
 
 use glam::DVec3;
 use mokey_core::trc::{self, ReadOptions, WriteOptions};
@@ -110,6 +111,42 @@ fn apply(bytes: &mut Vec<u8>, edits: &[(prop::sample::Index, u8, u8)]) {
                 bytes.remove(i);
             }
             _ => bytes.insert(i, *byte),
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(96))]
+
+    /// The near-optimum on any motion, any grid and any count: no panic,
+    /// and a proper key-frame set of the count asked (first and last frame
+    /// included, increasing).
+    #[test]
+    fn the_near_optimum_always_gives_the_count(
+        motion in motions(),
+        stride in 1usize..5,
+        count in 0usize..40,
+        slerp in any::<bool>(),
+    ) {
+        use mokey_core::extract::SegmentCosts;
+        use mokey_core::pose::Poses;
+        use mokey_core::recover::Recovery;
+        let (skeleton, _) = mokey_core::Skeleton::infer(&motion);
+        let poses = Poses::from_markers(&motion, &skeleton);
+        let n = poses.frame_count();
+        let mode = if slerp { Recovery::Slerp } else { Recovery::Linear };
+        let table = SegmentCosts::with_stride(&poses, mode, 12, stride);
+        let (keys, _) = table.near_optimal(&poses, count);
+        prop_assert_eq!(keys.len(), count.clamp(2.min(n), n));
+        prop_assert!(keys.windows(2).all(|w| w[0] < w[1]), "{:?}", keys);
+        if n > 0 {
+            prop_assert_eq!(keys[0], 0);
+            prop_assert_eq!(*keys.last().unwrap(), n - 1);
+            // The grid's own optimum, and so the optimum (stride 1), too.
+            let (grid, _) = table.optimal(count);
+            prop_assert_eq!(grid[0], 0);
+            prop_assert_eq!(*grid.last().unwrap(), n - 1);
+            prop_assert!(grid.windows(2).all(|w| w[0] < w[1]), "{:?}", grid);
         }
     }
 }

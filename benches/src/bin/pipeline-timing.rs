@@ -39,7 +39,12 @@ fn main() {
         positions,
     );
     let (skeleton, _) = Skeleton::infer(&motion);
+    // Arguments pick steps by name (all when none), for profiling one.
+    let only: Vec<String> = std::env::args().skip(1).collect();
     let time = |name: &str, f: &dyn Fn() -> f64| {
+        if !only.is_empty() && !only.iter().any(|o| o == name) {
+            return;
+        }
         let mut best = f64::INFINITY;
         let mut check = 0.0;
         for _ in 0..5 {
