@@ -39,11 +39,13 @@ const firstFrameMs = Date.now() - started;
 console.log(`first motion computed after ${firstFrameMs} ms: ${await page.title()}`);
 
 const name = basename(fixture);
-const bytes = Array.from(readFileSync(fixture));
+// Base64: an array of numbers this long takes seconds to pass in.
+const b64 = readFileSync(fixture).toString("base64");
 await page.evaluate(
-  ({ name, bytes }) => {
+  ({ name, b64 }) => {
     const canvas = document.getElementById("mokey_canvas");
-    const file = new File([new Uint8Array(bytes)], name, { type: "text/plain" });
+    const bytes = Uint8Array.from(atob(b64), (c) => c.charCodeAt(0));
+    const file = new File([bytes], name, { type: "text/plain" });
     const data = new DataTransfer();
     data.items.add(file);
     const at = { clientX: 640, clientY: 400, bubbles: true, cancelable: true, dataTransfer: data };
@@ -51,8 +53,9 @@ await page.evaluate(
     canvas.dispatchEvent(new DragEvent("dragover", at));
     canvas.dispatchEvent(new DragEvent("drop", at));
   },
-  { name, bytes },
+  { name, b64 },
 );
+const dropped = Date.now();
 try {
   await page.waitForFunction(
     (name) => document.title.includes(name) && document.title.includes("key frames"),
@@ -63,7 +66,7 @@ try {
   fail(`the dropped ${name} never loaded; title: ${await page.title()}`);
 }
 const title = await page.title();
-console.log(`after the drop: ${title}`);
+console.log(`after the drop, computed in ${Date.now() - dropped} ms: ${title}`);
 if (!/\d+ frames, \d+ key frames/.test(title)) fail(`the title does not give frames and key frames: ${title}`);
 // Let a few frames draw, then keep what the page shows.
 await page.waitForTimeout(1500);

@@ -3,6 +3,10 @@
 # (scripts/browser-test.mjs) in Debian's chromium through playwright-core.
 # The screenshot is kept in target/ci-artifacts/app.png; it must not be
 # blank. Installs chromium, imagemagick and playwright-core when missing.
+#
+#   scripts/browser-test.sh [FILE]   drop FILE (default walk_free_01.trc);
+#                                    the log gives the time from the drop
+#                                    to its computed key frames
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -30,7 +34,7 @@ mkdir -p target/ci-artifacts
 shot=target/ci-artifacts/app.png
 PLAYWRIGHT_CORE="$PWD/$node_dir/node_modules/playwright-core" \
   node scripts/browser-test.mjs "http://127.0.0.1:$port/" \
-  tests/fixtures/opensim-core/walk_free_01.trc "$shot"
+  "${1:-tests/fixtures/opensim-core/walk_free_01.trc}" "$shot"
 
 # Not blank: the screenshot's grey levels must vary.
 spread=$(convert "$shot" -colorspace gray -format "%[fx:standard_deviation]" info:)

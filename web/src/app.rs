@@ -469,7 +469,17 @@ pub struct MokeyApp {
     /// The optimum's table is computed in slices across frames (the app);
     /// else at once (tests).
     pub sliced: bool,
+    /// How long the long work may run in this frame ([`Self::plan_slice`]).
+    slice_ms: f64,
+    /// When the last frame's `ui` ended, and whether long work was under
+    /// way then.
+    last_end: Option<(f64, bool)>,
 }
+
+/// The least time long work gets per frame.
+const SLICE_MS: f64 = 20.0;
+/// The most: the page still answers about four times a second.
+const SLICE_MAX_MS: f64 = 250.0;
 
 impl std::fmt::Debug for MokeyApp {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -527,6 +537,8 @@ impl MokeyApp {
             title: String::new(),
             synchronous: true,
             sliced: false,
+            slice_ms: SLICE_MS,
+            last_end: None,
         }
     }
 
@@ -706,7 +718,7 @@ impl MokeyApp {
         };
         let start = platform::now_ms();
         let rows = if self.sliced { 4 } else { usize::MAX };
-        while !builder.advance(&poses, rows) && platform::now_ms() - start < 20.0 {}
+        while !builder.advance(&poses, rows) && platform::now_ms() - start < self.slice_ms {}
         if !builder.is_done() {
             ctx.request_repaint();
             return false;
@@ -739,7 +751,7 @@ impl MokeyApp {
         };
         let start = platform::now_ms();
         while !search.step(&poses) {
-            if platform::now_ms() - start > 20.0 {
+            if platform::now_ms() - start > self.slice_ms {
                 ctx.request_repaint();
                 return SearchState::Running;
             }
@@ -791,7 +803,7 @@ impl MokeyApp {
         };
         let start = platform::now_ms();
         while !refiner.step(&poses, 1) {
-            if platform::now_ms() - start > 20.0 {
+            if platform::now_ms() - start > self.slice_ms {
                 ctx.request_repaint();
                 return None;
             }
@@ -1004,6 +1016,35 @@ fn sweep_colour(a: Algorithm) -> Color32 {
 
 impl eframe::App for MokeyApp {
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        self.plan_slice();
+        self.frame_ui(ui);
+        let busy = self.precompute.is_some()
+            || self.search.is_some()
+            || self.refining.is_some()
+            || self.sliced_sweep.is_some();
+        self.last_end = Some((platform::now_ms(), busy));
+    }
+
+    fn save(&mut self, storage: &mut dyn eframe::Storage) {
+        eframe::set_value(storage, eframe::APP_KEY, &self.settings);
+    }
+}
+
+impl MokeyApp {
+    /// The time long work may take this frame: at least [`SLICE_MS`]; while
+    /// work goes on from frame to frame, as long as the rest of the last
+    /// frame took (drawing, the browser), up to [`SLICE_MAX_MS`]. Where
+    /// drawing is slow (a software GPU) the work still gets about half the
+    /// time instead of a sliver of it.
+    fn plan_slice(&mut self) {
+        let now = platform::now_ms();
+        self.slice_ms = match self.last_end {
+            Some((end, true)) => (now - end).clamp(SLICE_MS, SLICE_MAX_MS),
+            _ => SLICE_MS,
+        };
+    }
+
+    fn frame_ui(&mut self, ui: &mut egui::Ui) {
         let ctx = ui.ctx().clone();
         self.take_dropped(&ctx);
         self.take_inbox();
@@ -1015,7 +1056,7 @@ impl eframe::App for MokeyApp {
             self.sweep_job = None;
         }
         if let (Some(run), Some(doc)) = (self.sliced_sweep.as_mut(), self.doc.as_ref()) {
-            if run.advance(doc, 20.0) {
+            if run.advance(doc, self.slice_ms) {
                 if let Some(run) = self.sliced_sweep.take() {
                     self.sweep = run.out;
                 }
@@ -1056,10 +1097,6 @@ impl eframe::App for MokeyApp {
                 self.plots(ui);
             });
         egui::CentralPanel::default().show(ui, |ui| self.view_3d(ui));
-    }
-
-    fn save(&mut self, storage: &mut dyn eframe::Storage) {
-        eframe::set_value(storage, eframe::APP_KEY, &self.settings);
     }
 }
 
