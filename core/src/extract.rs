@@ -34,8 +34,9 @@ pub enum Algorithm {
     Optimal,
     /// The product's default: the optimum on a coarser grid of frames,
     /// then every key frame moved by an exact banded optimum, coarse to
-    /// fine ([`SegmentCosts::near_optimal`]); within a few tenths of a
-    /// per cent of the optimum on the fixtures, in a fraction of its time.
+    /// fine ([`SegmentCosts::near_optimal`]); on the experiment motions at
+    /// 2–10 % within 1.0 % of the optimum's error with linear recovery and
+    /// 1.8 % with slerp, from a table a fraction of the optimum's cost.
     NearOptimal,
     /// Single pass on the recovery error: a segment grows while every
     /// frame in it recovers within a tolerance ([`crate::refine::window`]).
