@@ -15,7 +15,7 @@ FIXTURES = [
     "pose2sim/S00_P00_T01_BalancingTrial_0-100.trc",
     "trc-data-reader/test_file_03.trc",
 ]
-ALGORITHMS = "cluster1,cluster2,cluster3,cluster4,uniform,simplify,optimal"
+ALGORITHMS = "cluster1,cluster2,cluster3,cluster4,window,uniform,simplify,near-optimal,optimal"
 RATES = ["0.02", "0.05", "0.1", "0.2"]
 
 out = ["# Rate against distortion on the fixtures", "",
