@@ -705,13 +705,9 @@ struct Evaluator {
 impl Evaluator {
     fn new(poses: &Poses, mode: Recovery) -> Self {
         let frames = poses.frame_count();
-        let n = poses.node_count();
         let (mut anchor, mut present, mut starts) = (Vec::new(), Vec::new(), Vec::new());
         if mode == Recovery::Linear {
-            anchor = vec![DVec3::ZERO; frames * n];
-            for f in 0..frames {
-                poses.reconstruct_into(&poses.pose(f), &mut anchor[f * n..(f + 1) * n]);
-            }
+            anchor = poses.reconstruct_all();
             starts.reserve(frames + 1);
             for f in 0..frames {
                 starts.push(present.len());
@@ -863,9 +859,10 @@ impl SegmentCosts {
 
     /// The `count` key frames (first and last included) on the grid with
     /// the least total error, by dynamic programming; segments are at most
-    /// [`default_bound`] for the count long (the table must hold them). With stride 1 this is the optimum. Returns the key
-    /// frames and their total error (mm); fewer key frames than asked when
-    /// the grid has fewer points.
+    /// [`default_bound`] for the count long (the table must hold them).
+    /// With stride 1 this is the optimum. Returns the key frames and their
+    /// total error (mm); fewer key frames than asked when the grid has
+    /// fewer points.
     #[must_use]
     pub fn optimal(&self, count: usize) -> (Vec<usize>, f64) {
         // Segments as long as the count's own bound, whatever the table
@@ -1022,30 +1019,33 @@ fn banded(memo: &mut Memo<'_>, keys: &[usize], step: usize) -> (Vec<usize>, f64)
         let total = keys.windows(2).map(|w| memo.cost(w[0], w[1])).sum();
         return (keys.to_vec(), total);
     }
-    let window = |i: usize| -> Vec<usize> {
-        let at = keys[i];
-        if i == 0 || i == k - 1 {
-            vec![at]
-        } else {
-            let mut w = Vec::with_capacity(3);
-            if at > step {
-                w.push(at - step);
+    // Each layer's candidates: the key frame, and a step either way.
+    let layers: Vec<Vec<usize>> = (0..k)
+        .map(|i| {
+            let at = keys[i];
+            if i == 0 || i == k - 1 {
+                vec![at]
+            } else {
+                let mut w = Vec::with_capacity(3);
+                if at > step {
+                    w.push(at - step);
+                }
+                w.push(at);
+                if at + step < frames - 1 {
+                    w.push(at + step);
+                }
+                w
             }
-            w.push(at);
-            if at + step < frames - 1 {
-                w.push(at + step);
-            }
-            w
-        }
-    };
+        })
+        .collect();
     // dp[p]: least error to reach candidate p of layer i; from[i][p]: the
     // candidate of layer i − 1 it came from.
     let mut prev: Vec<(usize, f64)> = vec![(keys[0], 0.0)];
     let mut from: Vec<Vec<u32>> = Vec::with_capacity(k);
-    for i in 1..k {
+    for layer in &layers[1..] {
         let mut next = Vec::new();
         let mut back = Vec::new();
-        for &p in &window(i) {
+        for &p in layer {
             let mut best = (f64::INFINITY, u32::MAX);
             for (qi, &(q, base)) in prev.iter().enumerate() {
                 if q >= p || !base.is_finite() {
@@ -1064,10 +1064,6 @@ fn banded(memo: &mut Memo<'_>, keys: &[usize], step: usize) -> (Vec<usize>, f64)
     }
     let (mut at, total) = (0, prev[0].1);
     let mut out = vec![prev[0].0];
-    let mut layers: Vec<Vec<usize>> = Vec::with_capacity(k);
-    for i in 0..k {
-        layers.push(window(i));
-    }
     for i in (1..k).rev() {
         let q = from[i - 1][at];
         if q == u32::MAX {

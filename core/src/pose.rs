@@ -318,6 +318,18 @@ impl Poses {
     pub fn reconstruct_into(&self, pose: &Pose, out: &mut [DVec3]) {
         self.rig.reconstruct_into(pose, out);
     }
+
+    /// Every frame's positions reconstructed from its own pose, frame-major
+    /// (what linear recovery interpolates between).
+    #[must_use]
+    pub(crate) fn reconstruct_all(&self) -> Vec<DVec3> {
+        let n = self.node_count();
+        let mut all = vec![DVec3::ZERO; self.frames * n];
+        for f in 0..self.frames {
+            self.reconstruct_into(&self.pose(f), &mut all[f * n..(f + 1) * n]);
+        }
+        all
+    }
 }
 
 /// Frame `frame` of frame-major, node-minor data.

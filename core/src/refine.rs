@@ -116,11 +116,7 @@ pub(crate) fn window_capped(
     // straight from them (no per-check set-up).
     let n = poses.node_count();
     let anchors: Vec<DVec3> = if mode == Recovery::Linear {
-        let mut all = vec![DVec3::ZERO; frames * n];
-        for f in 0..frames {
-            poses.reconstruct_into(&poses.pose(f), &mut all[f * n..(f + 1) * n]);
-        }
-        all
+        poses.reconstruct_all()
     } else {
         Vec::new()
     };

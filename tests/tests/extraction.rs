@@ -548,9 +548,8 @@ fn a_cached_optimum_is_the_optimum() {
                 let request = Request {
                     algorithm: Algorithm::Optimal,
                     target: Target::Rate(rate),
-                    params: Params::default(),
                     recovery,
-                    refine: false,
+                    ..Request::default()
                 };
                 let fresh = pipeline::run(&p, &loaded.motion, &request).unwrap();
                 let cached =
@@ -650,9 +649,7 @@ fn a_cached_near_optimum_equals_a_fresh_one() {
         let request = Request {
             algorithm: Algorithm::NearOptimal,
             target: Target::Rate(rate),
-            params: Params::default(),
-            recovery: Recovery::Linear,
-            refine: false,
+            ..Request::default()
         };
         let fresh = pipeline::run(&p, &loaded.motion, &request).unwrap();
         let cached = pipeline::run_cached(&p, &loaded.motion, &request, &mut cache).unwrap();

@@ -34,6 +34,27 @@ fn keyframes(h: &Harness<'static, MokeyApp>) -> usize {
         .keyframes
 }
 
+/// Runs frames until `done`, failing past `limit`; returns how many ran
+/// and whether a widget whose label contains `label` showed in any.
+fn run_until(
+    h: &mut Harness<'static, MokeyApp>,
+    label: &str,
+    limit: usize,
+    done: impl Fn(&MokeyApp) -> bool,
+) -> (usize, bool) {
+    let (mut frames, mut seen) = (0, false);
+    while !done(h.state()) {
+        h.run_steps(1);
+        frames += 1;
+        seen |= h.query_by_label_contains(label).is_some();
+        assert!(
+            frames < limit,
+            "not done in {limit} frames (watching {label:?})"
+        );
+    }
+    (frames, seen)
+}
+
 #[test]
 fn the_threshold_changes_the_key_frame_count() {
     let settings = Settings {
@@ -157,13 +178,8 @@ fn the_default_precomputes_in_slices_with_a_progress_bar() {
     assert!(h.state().computed.is_none(), "not done in one frame");
     h.run_steps(1);
     h.get_by_label_contains("segment costs (once per file");
-    let mut frames = 2;
-    while h.state().computed.is_none() {
-        h.run_steps(1);
-        frames += 1;
-        assert!(frames < 5_000, "the precompute never finished");
-    }
-    assert!(frames > 3, "{frames} frames: no slicing seen");
+    let (frames, _) = run_until(&mut h, "segment costs", 5_000, |a| a.computed.is_some());
+    assert!(frames > 1, "{} frames: no slicing seen", frames + 2);
     let k5 = keyframes(&h);
     assert_eq!(k5, 75); // 5 % of 1 500
     for (rate, count) in [(0.1, 150), (0.02, 30)] {
@@ -182,19 +198,13 @@ fn the_default_precomputes_in_slices_with_a_progress_bar() {
     }
     // Slerp needs its own table; back on linear, the first one is kept.
     h.state_mut().settings.slerp = true;
-    let mut frames = 0;
-    while h
-        .state()
-        .computed
-        .as_ref()
-        .is_none_or(|c| c.request.recovery != Recovery::Slerp)
-    {
-        h.run_steps(1);
-        frames += 1;
-        assert!(frames < 5_000, "the slerp table never finished");
-    }
+    let (frames, bar) = run_until(&mut h, "segment costs", 5_000, |a| {
+        a.computed
+            .as_ref()
+            .is_some_and(|c| c.request.recovery == Recovery::Slerp)
+    });
     assert!(
-        frames > 3,
+        frames > 3 && bar,
         "slerp answered in {frames} frames: no table built"
     );
     h.state_mut().settings.slerp = false;
@@ -223,15 +233,8 @@ fn a_clustering_searches_its_threshold_across_frames() {
     let bytes = fixture("bmc/static_run.trc");
     h.state_mut().open_bytes("static_run.trc", &bytes);
     h.run_steps(1);
-    let mut frames = 1;
-    let mut saw_search = false;
-    while h.state().computed.is_none() {
-        h.run_steps(1);
-        frames += 1;
-        saw_search |= h.query_by_label_contains("θ search: run").is_some();
-        assert!(frames < 5_000, "the search never finished");
-    }
-    assert!(saw_search, "no search line in {frames} frames");
+    let (frames, saw_search) = run_until(&mut h, "θ search: run", 5_000, |a| a.computed.is_some());
+    assert!(saw_search, "no search line in {} frames", frames + 1);
     let doc = h.state().doc.as_ref().unwrap();
     let direct = mokey_core::pipeline::run(&doc.poses, &doc.motion, &request).unwrap();
     let got = &h.state().computed.as_ref().unwrap().outcome;
@@ -282,14 +285,9 @@ fn refinement_runs_in_slices_and_matches_the_pipeline() {
     h.state_mut().sliced = true;
     let bytes = fixture("bmc/static_run.trc");
     h.state_mut().open_bytes("static_run.trc", &bytes);
-    let mut frames = 0;
-    let mut saw_bar = false;
-    while h.state().computed.is_none() {
-        h.run_steps(1);
-        frames += 1;
-        saw_bar |= h.query_by_label_contains("refining key frames").is_some();
-        assert!(frames < 5_000, "refinement never finished");
-    }
+    let (frames, saw_bar) = run_until(&mut h, "refining key frames", 5_000, |a| {
+        a.computed.is_some()
+    });
     assert!(saw_bar, "no progress bar in {frames} frames");
     let doc = h.state().doc.as_ref().unwrap();
     let direct = mokey_core::pipeline::run(&doc.poses, &doc.motion, &request).unwrap();
