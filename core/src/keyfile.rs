@@ -31,7 +31,7 @@ use glam::{DQuat, DVec3};
 
 use crate::extract::{FrameKind, Selection};
 use crate::pose::{Pose, Poses, Rig, canonical};
-use crate::recover::{Anchor, Recovery};
+use crate::recover::{Anchor, AnchorRef, Recovery};
 use crate::report::ParseError;
 use crate::skeleton::{Skeleton, SkeletonSource};
 
@@ -202,7 +202,32 @@ impl KeyFile {
     /// The recovered motion, frame-major positions in the file's units.
     #[must_use]
     pub fn recover(&self) -> Vec<DVec3> {
-        crate::recover::recover(&self.rig, self.frames, &self.anchors(), self.recovery)
+        let anchors: Vec<AnchorRef<'_>> = self
+            .anchors
+            .iter()
+            .map(|a| match a {
+                StoredAnchor::Key { frame, pose } => AnchorRef {
+                    frame: *frame,
+                    root: pose.root,
+                    rotations: &pose.rotations,
+                    lengths: &pose.lengths,
+                },
+                StoredAnchor::Reference {
+                    frame,
+                    root,
+                    centre,
+                } => {
+                    let (rotations, lengths) = &self.centres[*centre];
+                    AnchorRef {
+                        frame: *frame,
+                        root: *root,
+                        rotations,
+                        lengths,
+                    }
+                }
+            })
+            .collect();
+        crate::recover::recover_views(&self.rig, self.frames, &anchors, self.recovery)
     }
 
     /// The file's bytes.

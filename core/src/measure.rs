@@ -70,24 +70,19 @@ pub fn measure(
     let mut counted = 0usize;
     let (mut max, mut max_frame) = (0.0f64, 0usize);
     let mut worst: Option<WorstSample> = None;
+    let unit = poses.mm_per_unit();
     for f in 0..frames {
         let rec = &recovered[f * n..(f + 1) * n];
-        let e = frame_error_mm(poses, f, rec);
-        match e {
-            Some(e) => {
-                total += e;
-                counted += 1;
-                if e > max {
-                    max = e;
-                    max_frame = f;
-                }
-                per_frame.push(e);
-            }
-            None => per_frame.push(f64::NAN),
-        }
+        // As frame_error_mm, with each sample's distance taken once for
+        // both the frame's mean and the worst sample.
+        let mut sum = 0.0;
+        let mut count = 0usize;
         for (m, (o, r)) in poses.original(f).iter().zip(rec).enumerate() {
             if is_present(*o) {
-                let d = o.distance(*r) * poses.mm_per_unit();
+                let d = o.distance(*r);
+                sum += d;
+                count += 1;
+                let d = d * unit;
                 if worst.is_none_or(|w| d > w.error_mm) {
                     worst = Some(WorstSample {
                         frame: f,
@@ -96,6 +91,18 @@ pub fn measure(
                     });
                 }
             }
+        }
+        if count > 0 {
+            let e = sum / count as f64 * unit;
+            total += e;
+            counted += 1;
+            if e > max {
+                max = e;
+                max_frame = f;
+            }
+            per_frame.push(e);
+        } else {
+            per_frame.push(f64::NAN);
         }
     }
     Measures {

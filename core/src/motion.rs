@@ -3,6 +3,8 @@
 //! Missing samples are kept as missing (all three coordinates NaN), never
 //! turned into zeros and never dropped; `is_present` tells them apart.
 
+use std::sync::Arc;
+
 use glam::DVec3;
 
 use crate::report::{Warning, WarningCode};
@@ -75,7 +77,9 @@ pub struct Motion {
     pub frame_numbers: Vec<i64>,
     /// The time column as written, in seconds.
     pub times_secs: Vec<f64>,
-    positions: Vec<DVec3>,
+    /// Shared, so that the representation built on the motion keeps the
+    /// file's positions (what errors are measured against) without a copy.
+    positions: Arc<Vec<DVec3>>,
     /// Missing samples per marker, counted once (the motion is immutable).
     missing_per_marker: Vec<usize>,
     pub trc_header: TrcHeaderInfo,
@@ -147,7 +151,7 @@ impl Motion {
             units,
             frame_numbers,
             times_secs,
-            positions,
+            positions: Arc::new(positions),
             missing_per_marker,
             trc_header: TrcHeaderInfo::default(),
         }
@@ -181,6 +185,12 @@ impl Motion {
     #[must_use]
     pub fn positions(&self) -> &[DVec3] {
         &self.positions
+    }
+
+    /// Every position, shared rather than copied.
+    #[must_use]
+    pub(crate) fn shared_positions(&self) -> Arc<Vec<DVec3>> {
+        Arc::clone(&self.positions)
     }
 
     /// The number of (frame, marker) samples with no position.

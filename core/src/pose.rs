@@ -13,6 +13,8 @@
 //! distances skip the filled ones, and errors are measured only on the
 //! positions the file had.
 
+use std::sync::Arc;
+
 use glam::{DQuat, DVec3};
 
 use crate::articulated::Articulated;
@@ -73,10 +75,11 @@ pub struct Poses {
     lengths: Vec<f64>,
     /// Whether a bone sample had both ends in the file (frame-major).
     valid: Vec<bool>,
-    /// The gap-filled positions (frame-major, marker-minor).
-    filled: Vec<DVec3>,
+    /// The gap-filled positions (frame-major, marker-minor): the file's
+    /// own, shared, when it has no gap.
+    filled: Arc<Vec<DVec3>>,
     /// The file's positions: what errors are measured against.
-    original: Vec<DVec3>,
+    original: Arc<Vec<DVec3>>,
     mm_per_unit: f64,
     rate_hz: f64,
     metres_per_unit: f64,
@@ -99,51 +102,53 @@ impl Poses {
         let frames = motion.frame_count();
         let filled = fill_gaps(motion, skeleton);
         let mut reference = vec![DVec3::ZERO; n];
+        // Frame-major, in memory order: a bone sample is valid where the
+        // file has both its ends.
+        let present: Vec<bool> = motion.positions().iter().map(|p| is_present(*p)).collect();
         let mut valid = vec![false; frames * n];
-        let present = |f: usize, m: usize| is_present(motion.positions()[f * n + m]);
-        for node in 0..n {
-            match skeleton.parent(node) {
-                None => {
-                    for f in 0..frames {
-                        valid[f * n + node] = present(f, node);
-                    }
-                }
-                Some(parent) => {
-                    for f in 0..frames {
-                        valid[f * n + node] = present(f, node) && present(f, parent);
-                    }
-                    // First frame with a real, non-degenerate bone; else any
-                    // non-degenerate one; else no direction (length 0 always).
-                    let bone = |f: usize| filled[f * n + node] - filled[f * n + parent];
-                    let pick = (0..frames)
-                        .find(|&f| valid[f * n + node] && bone(f).length() > MIN_BONE)
-                        .or_else(|| (0..frames).find(|&f| bone(f).length() > MIN_BONE));
-                    reference[node] = pick
-                        .and_then(|f| bone(f).try_normalize())
-                        .unwrap_or(DVec3::X);
-                }
+        for (valid, present) in valid
+            .chunks_exact_mut(n.max(1))
+            .zip(present.chunks_exact(n.max(1)))
+        {
+            for node in 0..n {
+                valid[node] = present[node] && skeleton.parent(node).is_none_or(|p| present[p]);
             }
         }
-        let mut rotations = vec![DQuat::IDENTITY; frames * n];
-        let mut lengths = vec![0.0; frames * n];
+        for node in 0..n {
+            if let Some(parent) = skeleton.parent(node) {
+                // First frame with a real, non-degenerate bone; else any
+                // non-degenerate one; else no direction (length 0 always).
+                let bone = |f: usize| filled[f * n + node] - filled[f * n + parent];
+                let pick = (0..frames)
+                    .find(|&f| valid[f * n + node] && bone(f).length() > MIN_BONE)
+                    .or_else(|| (0..frames).find(|&f| bone(f).length() > MIN_BONE));
+                reference[node] = pick
+                    .and_then(|f| bone(f).try_normalize())
+                    .unwrap_or(DVec3::X);
+            }
+        }
+        let mut rotations = Vec::with_capacity(frames * n);
+        let mut lengths = Vec::with_capacity(frames * n);
         let mut root_positions = Vec::with_capacity(frames);
         let root = skeleton.root();
         for f in 0..frames {
             root_positions.push(filled[f * n + root]);
             for node in 0..n {
                 let Some(parent) = skeleton.parent(node) else {
+                    rotations.push(DQuat::IDENTITY);
+                    lengths.push(0.0);
                     continue;
                 };
                 let b = filled[f * n + node] - filled[f * n + parent];
                 let l = b.length();
-                lengths[f * n + node] = l;
-                rotations[f * n + node] = if l > MIN_BONE {
+                lengths.push(l);
+                rotations.push(if l > MIN_BONE {
                     canonical(quat::swing_unit(reference[node], b / l))
                 } else if f > 0 {
                     rotations[(f - 1) * n + node]
                 } else {
                     DQuat::IDENTITY
-                };
+                });
             }
         }
         let metres = motion.units.metres_per_unit().unwrap_or(1e-3);
@@ -159,7 +164,7 @@ impl Poses {
             lengths,
             valid,
             filled,
-            original: motion.positions().to_vec(),
+            original: motion.shared_positions(),
             mm_per_unit: metres * 1e3,
             rate_hz: motion.frame_rate_hz,
             metres_per_unit: metres,
@@ -218,8 +223,8 @@ impl Poses {
             rotations,
             lengths,
             valid: vec![true; frames * n],
-            filled: motion.positions().to_vec(),
-            original: motion.positions().to_vec(),
+            filled: motion.shared_positions(),
+            original: motion.shared_positions(),
             mm_per_unit: metres * 1e3,
             rate_hz: figure.rate_hz,
             metres_per_unit: metres,
@@ -384,7 +389,10 @@ pub fn canonical(q: DQuat) -> DQuat {
 /// Each marker's gaps filled in time: linear between its own samples, held
 /// before the first and after the last. A marker with no sample at all sits
 /// on its parent (or at the origin if it is the root).
-fn fill_gaps(motion: &Motion, skeleton: &Skeleton) -> Vec<DVec3> {
+fn fill_gaps(motion: &Motion, skeleton: &Skeleton) -> Arc<Vec<DVec3>> {
+    if motion.missing_count() == 0 {
+        return motion.shared_positions();
+    }
     let n = motion.marker_count();
     let frames = motion.frame_count();
     let mut out = motion.positions().to_vec();
@@ -436,5 +444,5 @@ fn fill_gaps(motion: &Motion, skeleton: &Skeleton) -> Vec<DVec3> {
                 .map_or(DVec3::ZERO, |p| out[f * n + p]);
         }
     }
-    out
+    Arc::new(out)
 }

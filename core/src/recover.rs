@@ -46,6 +46,32 @@ pub struct Anchor {
     pub pose: Pose,
 }
 
+impl Anchor {
+    /// The anchor, borrowed.
+    #[must_use]
+    pub fn view(&self) -> AnchorRef<'_> {
+        AnchorRef {
+            frame: self.frame,
+            root: self.pose.root,
+            rotations: &self.pose.rotations,
+            lengths: &self.pose.lengths,
+        }
+    }
+}
+
+/// An [`Anchor`] whose pose lives elsewhere (a key-frame file's centre,
+/// shared by its reference frames), so recovery copies no pose.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AnchorRef<'a> {
+    pub frame: usize,
+    /// The root's position (file units).
+    pub root: DVec3,
+    /// Per node.
+    pub rotations: &'a [DQuat],
+    /// Per node.
+    pub lengths: &'a [f64],
+}
+
 /// Slerp between two fixed rotations, with the arc worked out once.
 #[derive(Clone, Copy, Debug)]
 struct Arc {
@@ -94,8 +120,8 @@ impl Arc {
 /// positions)` for every one. Positions are in file units.
 pub struct Segment<'a> {
     rig: &'a Rig,
-    a: &'a Anchor,
-    b: &'a Anchor,
+    a: AnchorRef<'a>,
+    b: AnchorRef<'a>,
     mode: Recovery,
     arcs: Vec<Arc>,
     /// Per arc, sin(j·θ/steps) for j = 0..=steps, `steps + 1` apart.
@@ -119,6 +145,12 @@ impl std::fmt::Debug for Segment<'_> {
 impl<'a> Segment<'a> {
     #[must_use]
     pub fn new(rig: &'a Rig, a: &'a Anchor, b: &'a Anchor, mode: Recovery) -> Self {
+        Self::between(rig, a.view(), b.view(), mode)
+    }
+
+    /// [`Segment::new`] on borrowed anchors.
+    #[must_use]
+    pub fn between(rig: &'a Rig, a: AnchorRef<'a>, b: AnchorRef<'a>, mode: Recovery) -> Self {
         let n = rig.node_count();
         let mut xa = Vec::new();
         let mut xb = Vec::new();
@@ -128,12 +160,12 @@ impl<'a> Segment<'a> {
             Recovery::Linear => {
                 xa = vec![DVec3::ZERO; n];
                 xb = vec![DVec3::ZERO; n];
-                rig.reconstruct_into(&a.pose, &mut xa);
-                rig.reconstruct_into(&b.pose, &mut xb);
+                reconstruct(rig, a.root, a.rotations, a.lengths, &mut xa);
+                reconstruct(rig, b.root, b.rotations, b.lengths, &mut xb);
             }
             Recovery::Slerp => {
                 arcs = (0..n)
-                    .map(|i| Arc::new(a.pose.rotations[i], b.pose.rotations[i]))
+                    .map(|i| Arc::new(a.rotations[i], b.rotations[i]))
                     .collect();
                 // The angles of a segment are j·θ/steps, evenly spaced: a
                 // rotation by θ/steps, applied step after step (error
@@ -179,10 +211,10 @@ impl<'a> Segment<'a> {
                 let tables = self.sines.chunks_exact(steps + 1);
                 for (i, (arc, sines)) in self.arcs.iter().zip(tables).enumerate() {
                     self.rotations[i] = arc.at_step(k, steps, sines);
-                    self.lengths[i] = self.a.pose.lengths[i]
-                        + u * (self.b.pose.lengths[i] - self.a.pose.lengths[i]);
+                    self.lengths[i] =
+                        self.a.lengths[i] + u * (self.b.lengths[i] - self.a.lengths[i]);
                 }
-                let root = self.a.pose.root.lerp(self.b.pose.root, u);
+                let root = self.a.root.lerp(self.b.root, u);
                 reconstruct(self.rig, root, &self.rotations, &self.lengths, out);
             }
         }
@@ -196,6 +228,23 @@ impl<'a> Segment<'a> {
 /// If there are no anchors, or they do not span the motion.
 #[must_use]
 pub fn recover(rig: &Rig, frames: usize, anchors: &[Anchor], mode: Recovery) -> Vec<DVec3> {
+    let views: Vec<AnchorRef<'_>> = anchors.iter().map(Anchor::view).collect();
+    recover_views(rig, frames, &views, mode)
+}
+
+/// [`recover`] on borrowed anchors. Each anchor is reconstructed once, into
+/// its own frame; linear recovery then blends those rows, which is what
+/// [`Segment`] gives, to the bit.
+///
+/// # Panics
+/// As [`recover`].
+#[must_use]
+pub fn recover_views(
+    rig: &Rig,
+    frames: usize,
+    anchors: &[AnchorRef<'_>],
+    mode: Recovery,
+) -> Vec<DVec3> {
     let n = rig.node_count();
     let mut out = vec![DVec3::ZERO; frames * n];
     assert!(!anchors.is_empty(), "recovery needs anchors");
@@ -205,15 +254,37 @@ pub fn recover(rig: &Rig, frames: usize, anchors: &[Anchor], mode: Recovery) -> 
         frames - 1,
         "the last frame is an anchor"
     );
-    for w in anchors.windows(2) {
-        let mut seg = Segment::new(rig, &w[0], &w[1], mode);
-        for t in w[0].frame + 1..w[1].frame {
-            seg.frame_into(t, &mut out[t * n..(t + 1) * n]);
-        }
-    }
     // Anchors themselves exactly as their pose says.
     for a in anchors {
-        rig.reconstruct_into(&a.pose, &mut out[a.frame * n..(a.frame + 1) * n]);
+        let row = &mut out[a.frame * n..(a.frame + 1) * n];
+        reconstruct(rig, a.root, a.rotations, a.lengths, row);
+    }
+    for w in anchors.windows(2) {
+        let (fa, fb) = (w[0].frame, w[1].frame);
+        if fb <= fa + 1 {
+            continue;
+        }
+        match mode {
+            Recovery::Linear => {
+                let steps = (fb - fa) as f64;
+                let (head, tail) = out.split_at_mut(fb * n);
+                let (before, between) = head.split_at_mut((fa + 1) * n);
+                let xa = &before[fa * n..];
+                let xb = &tail[..n];
+                for (k, row) in between.chunks_exact_mut(n).enumerate() {
+                    let u = (k + 1) as f64 / steps;
+                    for ((o, p), q) in row.iter_mut().zip(xa).zip(xb) {
+                        *o = p.lerp(*q, u);
+                    }
+                }
+            }
+            Recovery::Slerp => {
+                let mut seg = Segment::between(rig, w[0], w[1], mode);
+                for t in fa + 1..fb {
+                    seg.frame_into(t, &mut out[t * n..(t + 1) * n]);
+                }
+            }
+        }
     }
     out
 }

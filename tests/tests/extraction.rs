@@ -444,6 +444,51 @@ fn the_key_frame_file_recovers_bit_for_bit() {
 }
 
 #[test]
+fn recovery_in_one_pass_equals_recovery_segment_by_segment() {
+    // `recover` reconstructs each anchor once and blends rows; a Segment
+    // (what the optimum's costs and refinement use) reconstructs its two
+    // ends itself. They must agree to the bit, reference frames included.
+    let mut references = 0;
+    for name in SMALL {
+        let (_, p) = poses(name);
+        for recovery in MODES {
+            let request = Request {
+                algorithm: Algorithm::Cluster3,
+                target: Target::Rate(0.1),
+                recovery,
+                ..Request::default()
+            };
+            let (selection, _) = pipeline::select(&p, &request, &mut None).unwrap();
+            let anchors = selection.anchors(&p);
+            let n = p.node_count();
+            let frames = p.frame_count();
+            let all = mokey_core::recover::recover(p.rig(), frames, &anchors, recovery);
+            let mut expected = vec![glam::DVec3::ZERO; frames * n];
+            for w in anchors.windows(2) {
+                let mut seg = mokey_core::recover::Segment::new(p.rig(), &w[0], &w[1], recovery);
+                for t in w[0].frame + 1..w[1].frame {
+                    seg.frame_into(t, &mut expected[t * n..(t + 1) * n]);
+                }
+            }
+            for a in &anchors {
+                p.reconstruct_into(&a.pose, &mut expected[a.frame * n..(a.frame + 1) * n]);
+            }
+            references += selection.reference_count();
+            for (k, (a, b)) in all.iter().zip(&expected).enumerate() {
+                assert_eq!(
+                    a.to_array().map(f64::to_bits),
+                    b.to_array().map(f64::to_bits),
+                    "{name} {recovery:?} frame {} marker {}",
+                    k / n,
+                    k % n
+                );
+            }
+        }
+    }
+    assert!(references > 0, "the test wants reference frames");
+}
+
+#[test]
 fn a_broken_key_frame_file_is_an_error_not_a_panic() {
     let (loaded, p) = poses("opensim-core/walk_free_01.trc");
     let o = pipeline::run(&p, &loaded.motion, &Request::default()).unwrap();
