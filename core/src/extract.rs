@@ -275,8 +275,32 @@ struct ClusterState {
 #[must_use]
 pub fn cluster(poses: &Poses, algorithm: Algorithm, params: &Params) -> Selection {
     let geometry = (algorithm == Algorithm::Cluster4).then(|| root_geometry(poses, params));
-    cluster_with(poses, algorithm, params, geometry.as_ref(), usize::MAX)
-        .unwrap_or_else(|_| unreachable!("no cap"))
+    cluster_with(
+        poses,
+        algorithm,
+        params,
+        geometry.as_ref(),
+        usize::MAX,
+        true,
+    )
+    .unwrap_or_else(|_| unreachable!("no cap"))
+}
+
+/// [`cluster`] comparing every frame with every centre in full, with none
+/// of the pruning: what the pruning must not change, for the tests.
+#[doc(hidden)]
+#[must_use]
+pub fn cluster_exhaustive(poses: &Poses, algorithm: Algorithm, params: &Params) -> Selection {
+    let geometry = (algorithm == Algorithm::Cluster4).then(|| root_geometry(poses, params));
+    cluster_with(
+        poses,
+        algorithm,
+        params,
+        geometry.as_ref(),
+        usize::MAX,
+        false,
+    )
+    .unwrap_or_else(|_| unreachable!("no cap"))
 }
 
 /// The clustering, or, as soon as more than `cap` key frames open, an
@@ -288,6 +312,7 @@ pub(crate) fn cluster_with(
     params: &Params,
     geometry: Option<&(Vec<f64>, Vec<f64>)>,
     cap: usize,
+    prune: bool,
 ) -> Result<Selection, usize> {
     assert!(
         algorithm.is_clustering(),
@@ -299,22 +324,36 @@ pub(crate) fn cluster_with(
     let theta = params.threshold_deg;
     let mut kinds = Vec::with_capacity(frames);
     let mut clusters: Vec<ClusterState> = Vec::new();
-    // Triangle-inequality pruning (d is a weighted mean of metrics, so a
-    // metric when every bone counts): the pose that opened the latest
-    // cluster is a fixed pivot P, and d(x, c) ≥ |d(x, P) − d(P, c)|, with
-    // d(P, c) kept for every centre c.
-    let full_total: f64 = alpha.iter().sum();
-    let full =
-        |a: &[DQuat], b: &[DQuat]| frame_distance(a, b, &alpha, None, full_total, f64::INFINITY);
+    // Triangle-inequality pruning, bone by bone. Each bone's angle is a
+    // metric, so for a fixed pivot pose P and any centre c,
+    // dist(x_i, c_i) ≥ |dist(x_i, P_i) − dist(P_i, c_i)|, and
+    // d(x, c) ≥ Σ α_i |dist(x_i, P_i) − dist(P_i, c_i)| / Σ α_i over the
+    // bones x has: n subtractions instead of n angles, and far tighter than
+    // the inequality on d itself, which only bounds it by |Σ …|.
+    // `to_pivot` holds dist(P_i, c_i), n per centre.
+    let per_bone = |a: &[DQuat], b: &[DQuat], out: &mut [f64]| {
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = if alpha[i] > 0.0 {
+                quat::distance_deg(a[i], b[i])
+            } else {
+                0.0
+            };
+        }
+    };
     // Any fixed pose serves as the pivot; one near the current pose prunes
     // best. It moves to a newly opened cluster every √K openings, so keeping
-    // d(P, c) costs O(K^1.5) distances in all, not O(K²).
+    // dist(P, c) costs O(K^1.5) distances in all, not O(K²).
     let mut pivot: Vec<DQuat> = Vec::new();
     let mut to_pivot: Vec<f64> = Vec::new();
     let mut since_pivot = usize::MAX;
+    let weighted = |row: &[f64]| -> f64 { row.iter().zip(&alpha).map(|(d, a)| a * d).sum() };
+    // Σ α_i dist(P_i, c_i) per centre: with every bone there, the
+    // inequality on d itself, one subtraction, tried first.
+    let mut pivot_sums: Vec<f64> = Vec::new();
     let mut open = |clusters: &mut Vec<ClusterState>,
                     pivot: &mut Vec<DQuat>,
                     to_pivot: &mut Vec<f64>,
+                    pivot_sums: &mut Vec<f64>,
                     f: usize| {
         let r = poses.rotations(f).to_vec();
         clusters.push(ClusterState {
@@ -324,23 +363,31 @@ pub(crate) fn cluster_with(
             members: 1,
         });
         let k = clusters.len();
-        if since_pivot >= 8usize.max(k.isqrt()) {
+        to_pivot.resize(k * n, 0.0);
+        pivot_sums.resize(k, 0.0);
+        let refresh = if since_pivot >= 8usize.max(k.isqrt()) {
             *pivot = r;
-            to_pivot.clear();
-            to_pivot.extend(clusters.iter().map(|c| full(pivot, &c.rotations)));
             since_pivot = 0;
+            0..k
         } else {
-            if k >= 2 {
-                to_pivot[k - 2] = full(pivot, &clusters[k - 2].rotations);
-            }
-            to_pivot.push(full(pivot, &clusters[k - 1].rotations));
+            // The previous latest moved while it was the latest (the
+            // search never prunes the latest): refreshed now.
             since_pivot += 1;
+            k.saturating_sub(2)..k
+        };
+        for c in refresh {
+            let row = &mut to_pivot[c * n..(c + 1) * n];
+            per_bone(pivot, &clusters[c].rotations, row);
+            pivot_sums[c] = weighted(row);
         }
         k - 1
     };
+    // Per frame: the weights of the bones it has, and its angles to the pivot.
+    let mut weights = vec![0.0; n];
+    let mut to_p = vec![0.0; n];
     for f in 0..frames {
         if f == 0 || f + 1 == frames {
-            let c = open(&mut clusters, &mut pivot, &mut to_pivot, f);
+            let c = open(&mut clusters, &mut pivot, &mut to_pivot, &mut pivot_sums, f);
             kinds.push(FrameKind::Key { cluster: Some(c) });
             continue;
         }
@@ -361,26 +408,42 @@ pub(crate) fn cluster_with(
         // skips a centre, as soon as that bar is passed.
         let (mut j, mut dj) = (latest, d_latest);
         let mut bar = d_latest.min(theta + TIE_DEG);
-        let all_valid = (total - full_total).abs() <= 1e-12 * full_total.max(1.0);
-        let to_p = if all_valid {
-            full(rotations, &pivot)
-        } else {
-            0.0
-        };
         // Cluster 2 only asks whether some earlier centre is nearer than the
         // latest, and only when the latest is within θ: the first one found
         // settles it.
         let first_nearer_only = algorithm == Algorithm::Cluster2;
-        let skip_search = first_nearer_only && d_latest >= theta;
+        let skip_search = (first_nearer_only && d_latest >= theta) || latest == 0;
+        let all_valid = (0..n).all(|i| valid[i] || alpha[i] <= 0.0);
+        let mut to_p_sum = 0.0;
+        if !skip_search {
+            for i in 0..n {
+                let w = if valid[i] { alpha[i] } else { 0.0 };
+                weights[i] = w;
+                to_p[i] = if w > 0.0 {
+                    quat::distance_deg(rotations[i], pivot[i])
+                } else {
+                    0.0
+                };
+            }
+            to_p_sum = weighted(&to_p);
+        }
         for (k, c) in clusters
             .iter()
             .enumerate()
             .take(if skip_search { 0 } else { latest })
         {
-            if all_valid && (to_p - to_pivot[k]).abs() >= bar - TIE_DEG {
-                continue;
+            // A centre whose bound reaches the bar cannot be accepted (that
+            // needs d < bar − TIE_DEG); the margin covers rounding.
+            if prune && total > 0.0 {
+                if all_valid && (to_p_sum - pivot_sums[k]).abs() >= bar * total {
+                    continue;
+                }
+                let row = &to_pivot[k * n..(k + 1) * n];
+                if bound_reaches(&weights, &to_p, row, bar * total) {
+                    continue;
+                }
             }
-            let d = distance(c, bar - TIE_DEG);
+            let d = distance(c, if prune { bar - TIE_DEG } else { f64::INFINITY });
             // Nearer by more than rounding: identical poses averaged into a
             // centre differ in the last bits, and must still tie.
             if d < bar - TIE_DEG {
@@ -427,7 +490,9 @@ pub(crate) fn cluster_with(
                 // when it stops being the latest (the search never prunes
                 // the latest).
                 if c != latest {
-                    to_pivot[c] = full(&pivot, &clusters[c].rotations);
+                    let row = &mut to_pivot[c * n..(c + 1) * n];
+                    per_bone(&pivot, &clusters[c].rotations, row);
+                    pivot_sums[c] = weighted(row);
                 }
                 kinds.push(kind);
             }
@@ -437,7 +502,7 @@ pub(crate) fn cluster_with(
                     let pace = (clusters.len() + 2) as f64 / (f + 1) as f64;
                     return Err(((pace * frames as f64) as usize).max(cap + 1));
                 }
-                let c = open(&mut clusters, &mut pivot, &mut to_pivot, f);
+                let c = open(&mut clusters, &mut pivot, &mut to_pivot, &mut pivot_sums, f);
                 kinds.push(FrameKind::Key { cluster: Some(c) });
             }
         }
@@ -478,6 +543,30 @@ fn frame_distance(
         }
     }
     d / total
+}
+
+/// Whether Σ w_i |a_i − b_i| reaches `limit`: summed eight terms at a
+/// time in four independent sums (a single running sum waits on each
+/// addition in turn), stopping once the partial sum is there.
+#[inline]
+fn bound_reaches(w: &[f64], a: &[f64], b: &[f64], limit: f64) -> bool {
+    let mut sums = [0.0f64; 4];
+    let (w8, w_rest) = w.as_chunks::<8>();
+    let (a8, a_rest) = a.as_chunks::<8>();
+    let (b8, b_rest) = b.as_chunks::<8>();
+    for ((w, a), b) in w8.iter().zip(a8).zip(b8) {
+        for l in 0..8 {
+            sums[l % 4] += w[l] * (a[l] - b[l]).abs();
+        }
+        if (sums[0] + sums[1]) + (sums[2] + sums[3]) >= limit {
+            return true;
+        }
+    }
+    let mut rest = (sums[0] + sums[1]) + (sums[2] + sums[3]);
+    for ((w, a), b) in w_rest.iter().zip(a_rest).zip(b_rest) {
+        rest += w * (a - b).abs();
+    }
+    rest >= limit
 }
 
 fn update(c: &mut ClusterState, rotations: &[DQuat], lengths: &[f64], mode: CentreUpdate) {

@@ -458,7 +458,7 @@ impl CountSearch {
                     threshold_deg: x,
                     ..params.clone()
                 };
-                extract::cluster_with(poses, *algorithm, &p, geometry.as_ref(), cap)
+                extract::cluster_with(poses, *algorithm, &p, geometry.as_ref(), cap, true)
             }
             Knob::Tolerance(mode, longest) => {
                 crate::refine::window_capped(poses, *mode, x, cap, *longest)

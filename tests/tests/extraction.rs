@@ -330,6 +330,36 @@ fn the_threshold_search_from_a_hint_lands_as_near() {
 }
 
 #[test]
+fn pruning_never_changes_a_clustering() {
+    // The nearest-centre search skips centres by partial sums and by two
+    // triangle inequalities; on real motions, at thresholds from a handful
+    // of clusters to hundreds, the result must be the exhaustive search's,
+    // centres and all.
+    let mut compared = 0;
+    for name in SMALL {
+        let (_, p) = poses(name);
+        for algorithm in [
+            Algorithm::Cluster1,
+            Algorithm::Cluster2,
+            Algorithm::Cluster3,
+            Algorithm::Cluster4,
+        ] {
+            for theta in [0.5, 2.0, 8.0] {
+                let params = Params {
+                    threshold_deg: theta,
+                    ..Params::default()
+                };
+                let pruned = extract::cluster(&p, algorithm, &params);
+                let exhaustive = extract::cluster_exhaustive(&p, algorithm, &params);
+                assert_eq!(pruned, exhaustive, "{name} {algorithm:?} θ = {theta}");
+                compared += usize::from(pruned.centres.len() > 10);
+            }
+        }
+    }
+    assert!(compared > 10, "the comparison wants many-centre cases");
+}
+
+#[test]
 fn a_repeated_cycle_collapses_keeps_or_references() {
     let m = motions::repeated_cycle(5, 3);
     let s = motions::chain();
