@@ -1306,12 +1306,102 @@ struct Tallies {
     blank: LineTally,
 }
 
+/// Eight bytes from `i`, little-endian (zero past the end of `buf`).
+#[inline(always)]
+fn word(buf: &[u8], i: usize) -> u64 {
+    buf.get(i..)
+        .and_then(|b| b.first_chunk::<8>())
+        .map_or(0, |w| u64::from_le_bytes(*w))
+}
+
+/// The high bit of each byte of `v` that is not an ASCII digit. After
+/// `^ '0'` digits are 0..=9 and `+ 0x76` reaches 0x80 from 10 on; a carry
+/// only leaves a byte that is flagged already, so the lowest flag is exact,
+/// which is all that is used.
+#[inline(always)]
+fn non_digits(v: u64) -> u64 {
+    let x = v ^ 0x3030_3030_3030_3030;
+    (x.wrapping_add(0x7676_7676_7676_7676) | x) & 0x8080_8080_8080_8080
+}
+
+/// The value of the first `n` (0..=8) ASCII digits of `v` (little-endian:
+/// the first byte is the most significant digit).
+#[inline(always)]
+fn leading_digits(v: u64, n: usize) -> u64 {
+    // Keep the n digits, move them to the top and fill the low (most
+    // significant) places with '0', so the 8-digit SWAR gives their value.
+    let shift = 64 - 8 * n as u32;
+    let aligned = v.checked_shl(shift).unwrap_or(0)
+        | 0x3030_3030_3030_3030u64
+            .checked_shr(8 * n as u32)
+            .unwrap_or(0);
+    eight_digits(aligned)
+}
+
+/// Powers of ten to 10¹⁹ as integers.
+const POW10_INT: [u64; 20] = {
+    let mut p = [1u64; 20];
+    let mut k = 1;
+    while k < 20 {
+        p[k] = p[k - 1] * 10;
+        k += 1;
+    }
+    p
+};
+
+/// The field at `s` of the padded row `buf` (`len` bytes of row), when it
+/// is a plain decimal — an optional `-`, at most 7 integer digits, an
+/// optional `.` and at most 16 fraction digits, 19 digits at most and one
+/// at least, mantissa below 2⁵³ (Clinger's fast path: divided by an exact
+/// power of ten, correctly rounded) — ended by a tab or the row's end:
+/// the value and the end. `None` for anything else.
+#[inline(always)]
+fn plain_decimal(buf: &[u8], s: usize, len: usize) -> Option<(f64, usize)> {
+    let negative = buf.get(s) == Some(&b'-');
+    let p = s + usize::from(negative);
+    let w = word(buf, p);
+    let ip = (non_digits(w).trailing_zeros() / 8) as usize;
+    if ip == 8 {
+        return None;
+    }
+    let dot = p + ip;
+    let (f, frac, e) = if buf.get(dot) == Some(&b'.') {
+        let q = dot + 1;
+        let lo = word(buf, q);
+        let n1 = (non_digits(lo).trailing_zeros() / 8) as usize;
+        if n1 < 8 {
+            (n1, leading_digits(lo, n1), q + n1)
+        } else {
+            let hi = word(buf, q + 8);
+            let n2 = (non_digits(hi).trailing_zeros() / 8) as usize;
+            if n2 == 8 {
+                return None;
+            }
+            let value = eight_digits(lo) * POW10_INT[n2] + leading_digits(hi, n2);
+            (8 + n2, value, q + 8 + n2)
+        }
+    } else {
+        (0, 0, dot)
+    };
+    if (e < len && buf.get(e) != Some(&b'\t')) || ip + f == 0 || ip + f > 19 {
+        return None;
+    }
+    let mantissa = leading_digits(w, ip) * POW10_INT[f] + frac;
+    if mantissa >= 1 << 53 {
+        return None;
+    }
+    #[expect(clippy::cast_precision_loss, reason = "mantissa < 2^53 is exact")]
+    let v = mantissa as f64 / POW10[f];
+    Some((if negative { -v } else { v }, e))
+}
+
 /// The markers of a tab-separated row from byte `pos`, when every value is
-/// blank or a plain decimal (Clinger's fast path: a mantissa below 2⁵³ over
-/// an exact power of ten is correctly rounded) and the row holds exactly the
-/// fields the markers need (trailing blank fields allowed). Pushes one
-/// sample per marker and returns true; returns false, having pushed some,
-/// for anything else, which the general path then reads.
+/// blank or a number and the row holds exactly the fields the markers need
+/// (trailing blank fields allowed). Plain decimals go through
+/// [`plain_decimal`], other numbers (exponents, long mantissas) through the
+/// full parser, field by field. Pushes one sample per marker and returns
+/// true; returns false, having pushed some, for anything else (NaN, spaces,
+/// a partial or short row), which the general path then reads.
 #[inline]
 #[expect(
     clippy::too_many_arguments,
@@ -1319,7 +1409,7 @@ struct Tallies {
 )]
 fn fast_row(
     line: &[u8],
-    mut i: usize,
+    pos: usize,
     markers: usize,
     out: &mut Vec<DVec3>,
     missing: &mut [usize],
@@ -1327,62 +1417,37 @@ fn fast_row(
     n: usize,
     options: ReadOptions,
 ) -> bool {
-    let len = line.len();
-    let at = |i: usize| -> u8 { if i < len { line[i] } else { b'\t' } };
+    let Some(rest) = line.get(pos..) else {
+        return false;
+    };
+    let buf = rest;
+    let len = rest.len();
+    let mut s = 0usize;
     for count in missing.iter_mut().take(markers) {
         let mut xyz = [0.0f64; 3];
         let mut blanks = 0;
         for slot in &mut xyz {
-            if i > len {
+            if s > len {
                 return false; // The row ended before this field.
             }
-            let field_start = i;
-            if at(i) == b'\t' {
+            if s == len || buf.get(s) == Some(&b'\t') {
                 blanks += 1;
-                i += 1;
+                s += 1;
                 continue;
             }
-            let negative = at(i) == b'-';
-            if negative {
-                i += 1;
-            }
-            let mut mantissa = 0u64;
-            let mut count = 0usize;
-            let mut fraction = 0usize;
-            let mut long = false;
-            match digits(line, i, &mut mantissa, &mut count) {
-                Some(next) => i = next,
-                None => long = true,
-            }
-            if !long && at(i) == b'.' {
-                let before = count;
-                match digits(line, i + 1, &mut mantissa, &mut count) {
-                    Some(next) => {
-                        i = next;
-                        fraction = count - before;
-                    }
-                    None => long = true,
-                }
-            }
-            if long || mantissa >= 1 << 53 {
-                // More digits than the fast path takes (a float32 written in
-                // full, say): the full parser, on this field alone.
-                let end =
-                    memchr::memchr(b'\t', &line[field_start..]).map_or(len, |k| field_start + k);
-                match fast_float2::parse::<f64, _>(&line[field_start..end]) {
-                    Ok(v) if v.is_finite() => *slot = v,
-                    _ => return false,
-                }
-                i = end + 1;
+            if let Some((v, e)) = plain_decimal(buf, s, len) {
+                *slot = v;
+                s = e + 1;
                 continue;
             }
-            if count == 0 || at(i) != b'\t' {
-                return false;
+            // Another number (an exponent, a long mantissa): the full
+            // parser, on this field alone.
+            let e = memchr::memchr(b'\t', &buf[s..len]).map_or(len, |k| s + k);
+            match fast_float2::parse::<f64, _>(&buf[s..e]) {
+                Ok(v) if v.is_finite() => *slot = v,
+                _ => return false,
             }
-            #[expect(clippy::cast_precision_loss, reason = "mantissa < 2^53 is exact")]
-            let v = mantissa as f64 / POW10[fraction];
-            *slot = if negative { -v } else { v };
-            i += 1;
+            s = e + 1;
         }
         out.push(match blanks {
             0 => {
@@ -1406,7 +1471,7 @@ fn fast_row(
         });
     }
     // What is left must be blank fields (trailing tabs, spaces).
-    i >= len || line[i..].iter().all(|&b| b == b'\t' || b == b' ')
+    s >= len || buf[s..len].iter().all(|&b| b == b'\t' || b == b' ')
 }
 
 /// One marker's sample from its three value fields (missing where the row
@@ -1504,6 +1569,26 @@ mod tests {
             match parse_value(text.as_bytes()) {
                 Some(Value::Number(v)) => prop_assert_eq!(Some(v), full, "{}", text),
                 _ => prop_assert!(full.is_none(), "{}", text),
+            }
+        }
+
+        #[test]
+        fn the_row_path_equals_the_full_parser(
+            sign in prop_oneof![Just(""), Just("-"), Just("+")],
+            int in "[0-9]{0,10}",
+            frac in proptest::option::of("[0-9]{0,20}"),
+            after in prop_oneof![Just(""), Just("\t"), Just("\t12.5"), Just("x"), Just(" ")],
+        ) {
+            let field = match &frac {
+                Some(f) => format!("{sign}{int}.{f}"),
+                None => format!("{sign}{int}"),
+            };
+            let text = format!("{field}{after}");
+            let full: Option<f64> = field.parse().ok();
+            if !field.is_empty() && let Some((v, end)) = plain_decimal(text.as_bytes(), 0, text.len()) {
+                prop_assert_eq!(Some(v), full, "{:?}", text);
+                prop_assert_eq!(end, field.len(), "{:?}", text);
+                prop_assert!(after.is_empty() || after.starts_with('\t'), "{:?}", text);
             }
         }
 

@@ -1,0 +1,24 @@
+//! Times `trc::read` on a file already in memory, best of 5 (no file I/O,
+//! no tree inference): `parse-file FILE.trc`.
+use std::time::Instant;
+
+use mokey_core::trc::{self, ReadOptions};
+
+fn main() {
+    let path = std::env::args().nth(1).expect("a TRC file");
+    let bytes = std::fs::read(&path).expect("reads");
+    let mut best = f64::INFINITY;
+    let mut frames = 0;
+    for _ in 0..5 {
+        let t = Instant::now();
+        let file = trc::read(&bytes, &ReadOptions::default()).expect("parses");
+        best = best.min(t.elapsed().as_secs_f64());
+        frames = file.motion.frame_count();
+    }
+    let mb = bytes.len() as f64 / 1e6;
+    println!(
+        "{path}: {frames} frames, {:.1} ms, {:.0} MB/s",
+        best * 1e3,
+        mb / best
+    );
+}
