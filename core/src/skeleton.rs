@@ -543,8 +543,60 @@ fn pair_costs(motion: &Motion, frames: &[usize]) -> Vec<f64> {
     let mut first = vec![0.0f64; n * n];
     let mut sum = vec![0.0f64; n * n];
     let mut sum2 = vec![0.0f64; n * n];
+    // Each pair's first distance, from the first frame that has both.
+    let mut has_first = vec![false; n * n];
+    let mut left = n * n.saturating_sub(1) / 2;
+    for &f in frames {
+        if left == 0 {
+            break;
+        }
+        let pose = motion.frame(f);
+        for (a, &pa) in pose.iter().enumerate() {
+            if !is_present(pa) {
+                continue;
+            }
+            for (b, &pb) in pose.iter().enumerate().skip(a + 1) {
+                let k = a * n + b;
+                if !has_first[k] && is_present(pb) {
+                    has_first[k] = true;
+                    first[k] = pa.distance(pb);
+                    left -= 1;
+                }
+            }
+        }
+    }
+    // The coordinates of a frame apart (x, y, z), so that a frame with
+    // every marker runs one loop over pairs without branches.
+    let (mut xs, mut ys, mut zs) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
     for &f in frames {
         let pose = motion.frame(f);
+        if pose.iter().all(|p| is_present(*p)) {
+            for (m, p) in pose.iter().enumerate() {
+                (xs[m], ys[m], zs[m]) = (p.x, p.y, p.z);
+            }
+            for a in 0..n {
+                let row = a * n;
+                let (xa, ya, za) = (xs[a], ys[a], zs[a]);
+                let span = row + a + 1..row + n;
+                let pairs = xs[a + 1..]
+                    .iter()
+                    .zip(&ys[a + 1..])
+                    .zip(&zs[a + 1..])
+                    .zip(&first[span.clone()])
+                    .zip(&mut sum[span.clone()])
+                    .zip(&mut sum2[span.clone()])
+                    .zip(&mut count[span]);
+                for ((((((x, y), z), f0), s), s2), c) in pairs {
+                    // DVec3::distance, term for term.
+                    let (dx, dy, dz) = (xa - x, ya - y, za - z);
+                    let e = (dx * dx + dy * dy + dz * dz).sqrt() - f0;
+                    *s += e;
+                    *s2 += e * e;
+                    *c += 1;
+                }
+            }
+            continue;
+        }
         for (a, &pa) in pose.iter().enumerate() {
             if !is_present(pa) {
                 continue;
@@ -554,13 +606,9 @@ fn pair_costs(motion: &Motion, frames: &[usize]) -> Vec<f64> {
                 if !is_present(pb) {
                     continue;
                 }
-                let d = pa.distance(pb);
                 let k = row + b;
-                if count[k] == 0 {
-                    first[k] = d;
-                }
                 count[k] += 1;
-                let e = d - first[k];
+                let e = pa.distance(pb) - first[k];
                 sum[k] += e;
                 sum2[k] += e * e;
             }
@@ -710,4 +758,79 @@ fn hop_eccentricity(start: usize, adjacency: &[Vec<usize>]) -> usize {
         }
     }
     far
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::motion::{MISSING, Units};
+    use glam::DVec3;
+
+    /// The pair sums as first written: one loop, every branch inside.
+    fn pair_sums_plainly(motion: &Motion, frames: &[usize]) -> Vec<(u32, f64, f64, f64)> {
+        let n = motion.marker_count();
+        let mut out = vec![(0u32, 0.0, 0.0, 0.0); n * n];
+        for &f in frames {
+            let pose = motion.frame(f);
+            for (a, &pa) in pose.iter().enumerate() {
+                for (b, &pb) in pose.iter().enumerate().skip(a + 1) {
+                    if !is_present(pa) || !is_present(pb) {
+                        continue;
+                    }
+                    let d = pa.distance(pb);
+                    let (count, first, sum, sum2) = &mut out[a * n + b];
+                    if *count == 0 {
+                        *first = d;
+                    }
+                    *count += 1;
+                    let e = d - *first;
+                    *sum += e;
+                    *sum2 += e * e;
+                }
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn pair_costs_equal_the_plain_sums_to_the_bit() {
+        // Seven markers on wobbling paths, some frames with gaps (the
+        // branchy loop) and most without (the branch-free one).
+        let (n, frames) = (7, 60);
+        let mut positions = Vec::new();
+        for f in 0..frames {
+            for m in 0..n {
+                let t = f as f64 * 0.1 + m as f64;
+                let p = DVec3::new(t.sin() * 100.0, (1.3 * t).cos() * 80.0 + m as f64, 0.37 * t);
+                positions.push(if (f * 7 + m * 3) % 11 == 0 {
+                    MISSING
+                } else {
+                    p
+                });
+            }
+        }
+        let names = (0..n).map(|m| format!("M{m}")).collect();
+        let motion = Motion::new(
+            names,
+            100.0,
+            Units::new("mm"),
+            (1..=frames as i64).collect(),
+            (0..frames).map(|f| f as f64 / 100.0).collect(),
+            positions,
+        );
+        let sample: Vec<usize> = (0..frames).collect();
+        let sums = pair_sums_plainly(&motion, &sample);
+        let cost = pair_costs(&motion, &sample);
+        for a in 0..n {
+            for b in a + 1..n {
+                let (count, first, sum, sum2) = sums[a * n + b];
+                let c = f64::from(count);
+                let shift = sum / c;
+                let mean = first + shift;
+                let spread = ((sum2 - sum * shift).max(0.0) / c).sqrt();
+                let expected = spread + PROXIMITY_WEIGHT * mean;
+                assert_eq!(cost[a * n + b].to_bits(), expected.to_bits(), "{a}-{b}");
+            }
+        }
+    }
 }
