@@ -346,14 +346,23 @@ pub(crate) fn cluster_with(
     let mut pivot: Vec<DQuat> = Vec::new();
     let mut to_pivot: Vec<f64> = Vec::new();
     let mut since_pivot = usize::MAX;
-    let weighted = |row: &[f64]| -> f64 { row.iter().zip(&alpha).map(|(d, a)| a * d).sum() };
-    // Σ α_i dist(P_i, c_i) per centre: with every bone there, the
+    // Σ α_i dist(P_i, c_i) per centre over the bones a frame has (`counted`:
+    // the last frame's, kept while frames have the same bones): the
     // inequality on d itself, one subtraction, tried first.
+    let mut counted: Vec<bool> = vec![true; n];
+    let weighted = |row: &[f64], counted: &[bool]| -> f64 {
+        row.iter()
+            .zip(&alpha)
+            .zip(counted)
+            .map(|((d, a), &c)| if c { a * d } else { 0.0 })
+            .sum()
+    };
     let mut pivot_sums: Vec<f64> = Vec::new();
     let mut open = |clusters: &mut Vec<ClusterState>,
                     pivot: &mut Vec<DQuat>,
                     to_pivot: &mut Vec<f64>,
                     pivot_sums: &mut Vec<f64>,
+                    counted: &[bool],
                     f: usize| {
         let r = poses.rotations(f).to_vec();
         clusters.push(ClusterState {
@@ -378,7 +387,7 @@ pub(crate) fn cluster_with(
         for c in refresh {
             let row = &mut to_pivot[c * n..(c + 1) * n];
             per_bone(pivot, &clusters[c].rotations, row);
-            pivot_sums[c] = weighted(row);
+            pivot_sums[c] = weighted(row, counted);
         }
         k - 1
     };
@@ -387,7 +396,14 @@ pub(crate) fn cluster_with(
     let mut to_p = vec![0.0; n];
     for f in 0..frames {
         if f == 0 || f + 1 == frames {
-            let c = open(&mut clusters, &mut pivot, &mut to_pivot, &mut pivot_sums, f);
+            let c = open(
+                &mut clusters,
+                &mut pivot,
+                &mut to_pivot,
+                &mut pivot_sums,
+                &counted,
+                f,
+            );
             kinds.push(FrameKind::Key { cluster: Some(c) });
             continue;
         }
@@ -413,7 +429,6 @@ pub(crate) fn cluster_with(
         // settles it.
         let first_nearer_only = algorithm == Algorithm::Cluster2;
         let skip_search = (first_nearer_only && d_latest >= theta) || latest == 0;
-        let all_valid = (0..n).all(|i| valid[i] || alpha[i] <= 0.0);
         let mut to_p_sum = 0.0;
         if !skip_search {
             for i in 0..n {
@@ -425,7 +440,14 @@ pub(crate) fn cluster_with(
                     0.0
                 };
             }
-            to_p_sum = weighted(&to_p);
+            // Other bones than the last frame's: the centres' sums again.
+            if counted.iter().zip(valid).any(|(c, v)| c != v) {
+                counted.copy_from_slice(valid);
+                for (sum, row) in pivot_sums.iter_mut().zip(to_pivot.chunks_exact(n.max(1))) {
+                    *sum = weighted(row, &counted);
+                }
+            }
+            to_p_sum = weighted(&to_p, &counted);
         }
         for (k, c) in clusters
             .iter()
@@ -435,7 +457,7 @@ pub(crate) fn cluster_with(
             // A centre whose bound reaches the bar cannot be accepted (that
             // needs d < bar − TIE_DEG); the margin covers rounding.
             if prune && total > 0.0 {
-                if all_valid && (to_p_sum - pivot_sums[k]).abs() >= bar * total {
+                if (to_p_sum - pivot_sums[k]).abs() >= bar * total {
                     continue;
                 }
                 let row = &to_pivot[k * n..(k + 1) * n];
@@ -492,7 +514,7 @@ pub(crate) fn cluster_with(
                 if c != latest {
                     let row = &mut to_pivot[c * n..(c + 1) * n];
                     per_bone(&pivot, &clusters[c].rotations, row);
-                    pivot_sums[c] = weighted(row);
+                    pivot_sums[c] = weighted(row, &counted);
                 }
                 kinds.push(kind);
             }
@@ -502,7 +524,14 @@ pub(crate) fn cluster_with(
                     let pace = (clusters.len() + 2) as f64 / (f + 1) as f64;
                     return Err(((pace * frames as f64) as usize).max(cap + 1));
                 }
-                let c = open(&mut clusters, &mut pivot, &mut to_pivot, &mut pivot_sums, f);
+                let c = open(
+                    &mut clusters,
+                    &mut pivot,
+                    &mut to_pivot,
+                    &mut pivot_sums,
+                    &counted,
+                    f,
+                );
                 kinds.push(FrameKind::Key { cluster: Some(c) });
             }
         }
