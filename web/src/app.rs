@@ -998,8 +998,39 @@ fn algorithm_label(a: Algorithm) -> &'static str {
         Algorithm::Uniform => "Uniform",
         Algorithm::Simplify => "Simplify (largest error first)",
         Algorithm::Optimal => "Optimal (least total error)",
-        Algorithm::NearOptimal => "Near-optimal (default: optimum on a grid, refined)",
+        Algorithm::NearOptimal => "Near-optimal (default)",
         Algorithm::Window => "Window (single pass on the error)",
+    }
+}
+
+/// What each algorithm does, in a sentence, for its tooltip.
+fn algorithm_hint(a: Algorithm) -> &'static str {
+    match a {
+        Algorithm::Cluster1 => {
+            "The thesis' Cluster 1: a frame joins the nearest cluster within the threshold, else opens a key frame."
+        }
+        Algorithm::Cluster2 => {
+            "The thesis' Cluster 2: a frame joins the latest cluster when that is the nearest within the threshold, else it is a key frame."
+        }
+        Algorithm::Cluster3 => {
+            "The thesis' traditional clustering: frames near an earlier cluster become reference frames."
+        }
+        Algorithm::Cluster4 => {
+            "The thesis' method: Cluster 3, with the root path's curvature and torsion added to the distance to the latest cluster so that corners stay key frames."
+        }
+        Algorithm::Uniform => "Every n-th frame: the baseline any method must beat.",
+        Algorithm::Simplify => {
+            "Starts from the ends and adds the frame with the largest recovery error, one at a time."
+        }
+        Algorithm::Optimal => {
+            "The least total recovery error possible at this count (dynamic programming; slow to precompute on long takes)."
+        }
+        Algorithm::NearOptimal => {
+            "The optimum on a grid of frames, then refined frame by frame: within 2 % of the optimum, one precompute per file."
+        }
+        Algorithm::Window => {
+            "One pass: a key frame wherever the recovery error would pass a tolerance."
+        }
     }
 }
 
@@ -1191,13 +1222,19 @@ impl MokeyApp {
         let s = &mut self.settings;
         ui.heading("Key frames");
         let mut algorithm = s.algorithm();
-        egui::ComboBox::from_label("Algorithm")
+        // The label above the box, which takes the panel's width: beside a
+        // long name it was squeezed to a column of single letters.
+        ui.label("Algorithm");
+        let combo = egui::ComboBox::from_id_salt("algorithm")
+            .width(ui.available_width())
             .selected_text(algorithm_label(algorithm))
             .show_ui(ui, |ui| {
                 for a in ALGORITHMS {
-                    ui.selectable_value(&mut algorithm, a, algorithm_label(a));
+                    ui.selectable_value(&mut algorithm, a, algorithm_label(a))
+                        .on_hover_text(algorithm_hint(a));
                 }
             });
+        combo.response.on_hover_text(algorithm_hint(algorithm));
         s.algorithm = algorithm.as_str().to_owned();
         if algorithm.is_clustering() {
             ui.horizontal(|ui| {
@@ -1606,7 +1643,8 @@ impl MokeyApp {
                     .show(ui, |plot| {
                         plot.line(Line::new("κ", PlotPoints::from(kappa)));
                         plot.line(Line::new("τ", PlotPoints::from(tau)));
-                        plot.vline(VLine::new("now", frame).color(Color32::WHITE));
+                        // Unnamed, so the small plot's legend holds κ and τ only.
+                        plot.vline(VLine::new("", frame).color(Color32::WHITE));
                         if plot.response().clicked() {
                             clicked_frame = plot.pointer_coordinate().map(|p| p.x);
                         }
