@@ -274,16 +274,7 @@ struct ClusterState {
 /// If `algorithm` is not a clustering.
 #[must_use]
 pub fn cluster(poses: &Poses, algorithm: Algorithm, params: &Params) -> Selection {
-    let geometry = (algorithm == Algorithm::Cluster4).then(|| root_geometry(poses, params));
-    cluster_with(
-        poses,
-        algorithm,
-        params,
-        geometry.as_ref(),
-        usize::MAX,
-        true,
-    )
-    .unwrap_or_else(|_| unreachable!("no cap"))
+    cluster_uncapped(poses, algorithm, params, true)
 }
 
 /// [`cluster`] comparing every frame with every centre in full, with none
@@ -291,6 +282,15 @@ pub fn cluster(poses: &Poses, algorithm: Algorithm, params: &Params) -> Selectio
 #[doc(hidden)]
 #[must_use]
 pub fn cluster_exhaustive(poses: &Poses, algorithm: Algorithm, params: &Params) -> Selection {
+    cluster_uncapped(poses, algorithm, params, false)
+}
+
+fn cluster_uncapped(
+    poses: &Poses,
+    algorithm: Algorithm,
+    params: &Params,
+    prune: bool,
+) -> Selection {
     let geometry = (algorithm == Algorithm::Cluster4).then(|| root_geometry(poses, params));
     cluster_with(
         poses,
@@ -298,7 +298,7 @@ pub fn cluster_exhaustive(poses: &Poses, algorithm: Algorithm, params: &Params) 
         params,
         geometry.as_ref(),
         usize::MAX,
-        false,
+        prune,
     )
     .unwrap_or_else(|_| unreachable!("no cap"))
 }

@@ -162,48 +162,15 @@ impl KeyFile {
     /// The anchors recovery passes through.
     #[must_use]
     pub fn anchors(&self) -> Vec<Anchor> {
-        self.anchors
+        self.anchor_views()
             .iter()
-            .map(|a| match a {
-                StoredAnchor::Key { frame, pose } => Anchor {
-                    frame: *frame,
-                    pose: pose.clone(),
-                },
-                StoredAnchor::Reference {
-                    frame,
-                    root,
-                    centre,
-                } => {
-                    let (rotations, lengths) = &self.centres[*centre];
-                    Anchor {
-                        frame: *frame,
-                        pose: Pose {
-                            root: *root,
-                            rotations: rotations.clone(),
-                            lengths: lengths.clone(),
-                        },
-                    }
-                }
-            })
+            .map(AnchorRef::to_anchor)
             .collect()
     }
 
-    /// Counts of key and reference frames.
-    #[must_use]
-    pub fn counts(&self) -> (usize, usize) {
-        let keys = self
-            .anchors
-            .iter()
-            .filter(|a| matches!(a, StoredAnchor::Key { .. }))
-            .count();
-        (keys, self.anchors.len() - keys)
-    }
-
-    /// The recovered motion, frame-major positions in the file's units.
-    #[must_use]
-    pub fn recover(&self) -> Vec<DVec3> {
-        let anchors: Vec<AnchorRef<'_>> = self
-            .anchors
+    /// The anchors, borrowed: a reference frame's pose is its centre's.
+    fn anchor_views(&self) -> Vec<AnchorRef<'_>> {
+        self.anchors
             .iter()
             .map(|a| match a {
                 StoredAnchor::Key { frame, pose } => AnchorRef {
@@ -226,8 +193,24 @@ impl KeyFile {
                     }
                 }
             })
-            .collect();
-        crate::recover::recover_views(&self.rig, self.frames, &anchors, self.recovery)
+            .collect()
+    }
+
+    /// Counts of key and reference frames.
+    #[must_use]
+    pub fn counts(&self) -> (usize, usize) {
+        let keys = self
+            .anchors
+            .iter()
+            .filter(|a| matches!(a, StoredAnchor::Key { .. }))
+            .count();
+        (keys, self.anchors.len() - keys)
+    }
+
+    /// The recovered motion, frame-major positions in the file's units.
+    #[must_use]
+    pub fn recover(&self) -> Vec<DVec3> {
+        crate::recover::recover_views(&self.rig, self.frames, &self.anchor_views(), self.recovery)
     }
 
     /// The file's bytes.

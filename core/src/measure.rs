@@ -12,12 +12,26 @@ use crate::pose::Poses;
 #[must_use]
 #[inline]
 pub fn frame_error_mm(poses: &Poses, frame: usize, recovered: &[DVec3]) -> Option<f64> {
+    frame_error_with(poses, frame, recovered, |_, _| {})
+}
+
+/// [`frame_error_mm`], handing `each` every sample's marker and distance
+/// (file units) on the way, so callers need not take them again.
+#[inline]
+fn frame_error_with(
+    poses: &Poses,
+    frame: usize,
+    recovered: &[DVec3],
+    mut each: impl FnMut(usize, f64),
+) -> Option<f64> {
     let original = poses.original(frame);
     let mut sum = 0.0;
     let mut count = 0usize;
-    for (o, r) in original.iter().zip(recovered) {
+    for (m, (o, r)) in original.iter().zip(recovered).enumerate() {
         if is_present(*o) {
-            sum += o.distance(*r);
+            let d = o.distance(*r);
+            each(m, d);
+            sum += d;
             count += 1;
         }
     }
@@ -73,36 +87,27 @@ pub fn measure(
     let unit = poses.mm_per_unit();
     for f in 0..frames {
         let rec = &recovered[f * n..(f + 1) * n];
-        // As frame_error_mm, with each sample's distance taken once for
-        // both the frame's mean and the worst sample.
-        let mut sum = 0.0;
-        let mut count = 0usize;
-        for (m, (o, r)) in poses.original(f).iter().zip(rec).enumerate() {
-            if is_present(*o) {
-                let d = o.distance(*r);
-                sum += d;
-                count += 1;
-                let d = d * unit;
-                if worst.is_none_or(|w| d > w.error_mm) {
-                    worst = Some(WorstSample {
-                        frame: f,
-                        marker: m,
-                        error_mm: d,
-                    });
+        let e = frame_error_with(poses, f, rec, |m, d| {
+            let d = d * unit;
+            if worst.is_none_or(|w| d > w.error_mm) {
+                worst = Some(WorstSample {
+                    frame: f,
+                    marker: m,
+                    error_mm: d,
+                });
+            }
+        });
+        match e {
+            Some(e) => {
+                total += e;
+                counted += 1;
+                if e > max {
+                    max = e;
+                    max_frame = f;
                 }
+                per_frame.push(e);
             }
-        }
-        if count > 0 {
-            let e = sum / count as f64 * unit;
-            total += e;
-            counted += 1;
-            if e > max {
-                max = e;
-                max_frame = f;
-            }
-            per_frame.push(e);
-        } else {
-            per_frame.push(f64::NAN);
+            None => per_frame.push(f64::NAN),
         }
     }
     Measures {

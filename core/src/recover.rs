@@ -72,6 +72,21 @@ pub struct AnchorRef<'a> {
     pub lengths: &'a [f64],
 }
 
+impl AnchorRef<'_> {
+    /// The anchor with its pose copied out.
+    #[must_use]
+    pub fn to_anchor(&self) -> Anchor {
+        Anchor {
+            frame: self.frame,
+            pose: Pose {
+                root: self.root,
+                rotations: self.rotations.to_vec(),
+                lengths: self.lengths.to_vec(),
+            },
+        }
+    }
+}
+
 /// Slerp between two fixed rotations, with the arc worked out once.
 #[derive(Clone, Copy, Debug)]
 struct Arc {

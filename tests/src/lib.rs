@@ -74,3 +74,51 @@ pub fn poses(name: &str) -> (mokey_core::Loaded, mokey_core::pose::Poses) {
     let poses = mokey_core::pose::Poses::from_markers(&loaded.motion, &loaded.skeleton);
     (loaded, poses)
 }
+
+/// A long motion made at test time from a real fixture (no big file is
+/// committed): the fixture repeated end to end until it has at least
+/// `min_frames` frames, frame numbers and times continuing across the
+/// copies.
+///
+/// # Panics
+/// If the fixture does not read: the caller cannot run without it.
+#[must_use]
+pub fn tiled_motion(fixture: &str, min_frames: usize) -> mokey_core::Motion {
+    tiled_motion_with(fixture, min_frames, mokey_core::trc::ReadOptions::default())
+}
+
+/// [`tiled_motion`] with read options (zeros as gaps, say).
+///
+/// # Panics
+/// If the fixture does not read.
+#[must_use]
+pub fn tiled_motion_with(
+    fixture: &str,
+    min_frames: usize,
+    options: mokey_core::trc::ReadOptions,
+) -> mokey_core::Motion {
+    let bytes = self::fixture(fixture);
+    let m = mokey_core::trc::read(&bytes, &options)
+        .unwrap_or_else(|e| panic!("{fixture}: {e}"))
+        .motion;
+    let copies = min_frames.div_ceil(m.frame_count().max(1));
+    let frames = copies * m.frame_count();
+    let dt = 1.0 / m.frame_rate_hz;
+    let frame_numbers = (0..frames as i64).map(|k| k + 1).collect();
+    let times = (0..frames).map(|k| k as f64 * dt).collect();
+    let mut positions = Vec::with_capacity(frames * m.marker_count());
+    for _ in 0..copies {
+        positions.extend_from_slice(m.positions());
+    }
+    let mut tiled = mokey_core::Motion::new(
+        m.marker_names.clone(),
+        m.frame_rate_hz,
+        m.units.clone(),
+        frame_numbers,
+        times,
+        positions,
+    );
+    tiled.trc_header = m.trc_header;
+    tiled.trc_header.orig_num_frames = None;
+    tiled
+}

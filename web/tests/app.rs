@@ -217,25 +217,6 @@ fn the_default_precomputes_in_slices_with_a_progress_bar() {
     );
 }
 
-/// A real take repeated `copies` times, as TRC text: a long take made at
-/// test time (the file itself is short).
-fn tiled(name: &str, copies: usize) -> Vec<u8> {
-    use mokey_core::trc;
-    let one = trc::read(&fixture(name), &trc::ReadOptions::default())
-        .unwrap()
-        .motion;
-    let frames = one.frame_count() * copies;
-    let motion = mokey_core::Motion::new(
-        one.marker_names.clone(),
-        one.frame_rate_hz,
-        one.units.clone(),
-        (1..=frames as i64).collect(),
-        (0..frames).map(|k| k as f64 / one.frame_rate_hz).collect(),
-        one.positions().repeat(copies),
-    );
-    trc::write(&motion, &trc::WriteOptions::default()).into_bytes()
-}
-
 #[test]
 fn a_clustering_searches_its_threshold_across_frames() {
     // Cluster 3 at 5 % on a 6 000-frame take (static_run four times): the θ
@@ -249,8 +230,11 @@ fn a_clustering_searches_its_threshold_across_frames() {
     let request = settings.request();
     let mut h = harness(settings);
     h.state_mut().sliced = true;
-    let bytes = tiled("bmc/static_run.trc", 4);
-    h.state_mut().open_bytes("static_run_x4.trc", &bytes);
+    // The 1 500-frame take four times over, as TRC text.
+    let motion = mokey_tests::tiled_motion("bmc/static_run.trc", 6_000);
+    let bytes = mokey_core::trc::write(&motion, &mokey_core::trc::WriteOptions::default());
+    h.state_mut()
+        .open_bytes("static_run_x4.trc", bytes.as_bytes());
     h.run_steps(1);
     let (frames, saw_search) = run_until(&mut h, "θ search: run", 5_000, |a| a.computed.is_some());
     assert!(saw_search, "no search line in {} frames", frames + 1);

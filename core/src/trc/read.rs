@@ -1159,62 +1159,22 @@ fn eight_digits(mut v: u64) -> u64 {
         >> 32
 }
 
-/// Powers of ten as integers, for joining digit groups.
-const POW10_U64: [u64; 9] = [
-    1,
-    10,
-    100,
-    1000,
-    10_000,
-    100_000,
-    1_000_000,
-    10_000_000,
-    100_000_000,
-];
-
 /// Digits from `i`, eight at a time: adds them to `mantissa`, returns the
 /// new index and how many digits there were. Gives up (`None`) past 19.
 #[inline(always)]
 fn digits(line: &[u8], mut i: usize, mantissa: &mut u64, count: &mut usize) -> Option<usize> {
     loop {
-        // Eight bytes from `i`, padded with NUL (a non-digit) past the end.
-        let v = match line.get(i..i + 8) {
-            Some(bytes) => {
-                let mut word = [0u8; 8];
-                word.copy_from_slice(bytes);
-                u64::from_le_bytes(word)
-            }
-            None => {
-                let mut word = [0u8; 8];
-                for (w, b) in word.iter_mut().zip(line.get(i..).unwrap_or_default()) {
-                    *w = *b;
-                }
-                u64::from_le_bytes(word)
-            }
-        };
-        // A byte's high bit is set in `flags` where it is not a digit: after
-        // `^ '0'` digits are 0..=9, and `+ 0x76` reaches 0x80 from 10 on. A
-        // carry only leaves a byte that is flagged already, so the first
-        // flagged byte is exact, which is all that is used.
-        let x = v ^ 0x3030_3030_3030_3030;
-        let flags = (x.wrapping_add(0x7676_7676_7676_7676) | x) & 0x8080_8080_8080_8080;
-        let n = (flags.trailing_zeros() / 8) as usize;
+        let v = word(line, i);
+        let n = (non_digits(v).trailing_zeros() / 8) as usize;
         if n == 0 {
             return Some(i);
         }
         if *count + n > 19 {
             return None;
         }
-        // Keep the n digits, move them to the top, and fill the low (most
-        // significant) places with '0' so the 8-digit SWAR gives their value.
-        let aligned = if n == 8 {
-            v
-        } else {
-            (v << (64 - 8 * n)) | (0x3030_3030_3030_3030 >> (8 * n))
-        };
         *mantissa = mantissa
-            .wrapping_mul(POW10_U64[n])
-            .wrapping_add(eight_digits(aligned));
+            .wrapping_mul(POW10_INT[n])
+            .wrapping_add(leading_digits(v, n));
         *count += n;
         i += n;
         if n < 8 {
@@ -1306,12 +1266,24 @@ struct Tallies {
     blank: LineTally,
 }
 
-/// Eight bytes from `i`, little-endian (zero past the end of `buf`).
+/// Eight bytes from `i`, little-endian, padded with NUL (a non-digit, and
+/// not a tab) past the end of `buf`.
 #[inline(always)]
 fn word(buf: &[u8], i: usize) -> u64 {
-    buf.get(i..)
-        .and_then(|b| b.first_chunk::<8>())
-        .map_or(0, |w| u64::from_le_bytes(*w))
+    match buf.get(i..).and_then(|b| b.first_chunk::<8>()) {
+        Some(bytes) => u64::from_le_bytes(*bytes),
+        None => word_at_end(buf, i),
+    }
+}
+
+/// [`word`] within eight bytes of the end (once per row at most).
+#[cold]
+fn word_at_end(buf: &[u8], i: usize) -> u64 {
+    let mut w = [0u8; 8];
+    for (w, b) in w.iter_mut().zip(buf.get(i..).unwrap_or_default()) {
+        *w = *b;
+    }
+    u64::from_le_bytes(w)
 }
 
 /// The high bit of each byte of `v` that is not an ASCII digit. After
@@ -1349,7 +1321,7 @@ const POW10_INT: [u64; 20] = {
     p
 };
 
-/// The field at `s` of the padded row `buf` (`len` bytes of row), when it
+/// The field at `s` of the row `buf` (`len` bytes long), when it
 /// is a plain decimal — an optional `-`, at most 7 integer digits, an
 /// optional `.` and at most 16 fraction digits, 19 digits at most and one
 /// at least, mantissa below 2⁵³ (Clinger's fast path: divided by an exact
@@ -1417,11 +1389,10 @@ fn fast_row(
     n: usize,
     options: ReadOptions,
 ) -> bool {
-    let Some(rest) = line.get(pos..) else {
+    let Some(buf) = line.get(pos..) else {
         return false;
     };
-    let buf = rest;
-    let len = rest.len();
+    let len = buf.len();
     let mut s = 0usize;
     for count in missing.iter_mut().take(markers) {
         let mut xyz = [0.0f64; 3];
