@@ -792,6 +792,42 @@ mod tests {
         out
     }
 
+    /// `pair_costs` against the plain sums, bit for bit.
+    fn assert_costs_are_the_plain_sums(motion: &Motion, sample: &[usize]) {
+        let n = motion.marker_count();
+        let sums = pair_sums_plainly(motion, sample);
+        let cost = pair_costs(motion, sample);
+        for a in 0..n {
+            for b in a + 1..n {
+                let (count, first, sum, sum2) = sums[a * n + b];
+                let expected = if count as usize >= MIN_COMMON.min(sample.len().max(1)) {
+                    let c = f64::from(count);
+                    let shift = sum / c;
+                    let mean = first + shift;
+                    let spread = ((sum2 - sum * shift).max(0.0) / c).sqrt();
+                    spread + PROXIMITY_WEIGHT * mean
+                } else {
+                    f64::INFINITY
+                };
+                assert_eq!(cost[a * n + b].to_bits(), expected.to_bits(), "{a}-{b}");
+            }
+        }
+    }
+
+    #[test]
+    fn pair_costs_equal_the_plain_sums_on_a_real_take_with_gaps() {
+        // OpenSim's hist_walk1.trc: 442 frames × 22 markers, 60 samples
+        // missing, so both the branch-free loop (frames with every marker)
+        // and the branchy one run.
+        let bytes = include_bytes!("../../tests/fixtures/opensim-core/hist_walk1.trc");
+        let motion = crate::trc::read(bytes, &crate::trc::ReadOptions::default())
+            .map(|f| f.motion)
+            .unwrap_or_else(|e| panic!("{e}"));
+        assert!(motion.missing_count() > 0);
+        let sample = sample_frames(motion.frame_count(), INFER_FRAMES);
+        assert_costs_are_the_plain_sums(&motion, &sample);
+    }
+
     #[test]
     fn pair_costs_equal_the_plain_sums_to_the_bit() {
         // Seven markers on wobbling paths, some frames with gaps (the
@@ -819,18 +855,6 @@ mod tests {
             positions,
         );
         let sample: Vec<usize> = (0..frames).collect();
-        let sums = pair_sums_plainly(&motion, &sample);
-        let cost = pair_costs(&motion, &sample);
-        for a in 0..n {
-            for b in a + 1..n {
-                let (count, first, sum, sum2) = sums[a * n + b];
-                let c = f64::from(count);
-                let shift = sum / c;
-                let mean = first + shift;
-                let spread = ((sum2 - sum * shift).max(0.0) / c).sqrt();
-                let expected = spread + PROXIMITY_WEIGHT * mean;
-                assert_eq!(cost[a * n + b].to_bits(), expected.to_bits(), "{a}-{b}");
-            }
-        }
+        assert_costs_are_the_plain_sums(&motion, &sample);
     }
 }

@@ -11,6 +11,12 @@ use mokey_core::refine;
 use mokey_tests::{motions, poses, trc_fixtures};
 
 const MODES: [Recovery; 2] = [Recovery::Linear, Recovery::Slerp];
+const CLUSTERINGS: [Algorithm; 4] = [
+    Algorithm::Cluster1,
+    Algorithm::Cluster2,
+    Algorithm::Cluster3,
+    Algorithm::Cluster4,
+];
 
 fn recover_selection(p: &Poses, s: &Selection, mode: Recovery) -> mokey_core::measure::Measures {
     let file = KeyFile::new(p, s, 1, 0.0, "mm", "test", mode, "");
@@ -148,12 +154,7 @@ fn the_threshold_search_lands_within_one_frame_where_reachable() {
     for name in SMALL {
         let (_, p) = poses(name);
         let n = p.frame_count();
-        for a in [
-            Algorithm::Cluster1,
-            Algorithm::Cluster2,
-            Algorithm::Cluster3,
-            Algorithm::Cluster4,
-        ] {
+        for a in CLUSTERINGS {
             for rate in [0.05, 0.1, 0.2] {
                 let target = Target::Rate(rate).count(n).unwrap();
                 let (theta, s) = extract::cluster_to_count(&p, a, &Params::default(), target);
@@ -338,12 +339,7 @@ fn pruning_never_changes_a_clustering() {
     let mut compared = 0;
     for name in SMALL {
         let (_, p) = poses(name);
-        for algorithm in [
-            Algorithm::Cluster1,
-            Algorithm::Cluster2,
-            Algorithm::Cluster3,
-            Algorithm::Cluster4,
-        ] {
+        for algorithm in CLUSTERINGS {
             for theta in [0.5, 2.0, 8.0] {
                 let params = Params {
                     threshold_deg: theta,
