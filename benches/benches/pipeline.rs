@@ -3,6 +3,10 @@
 //! (zeros read as gaps), for every algorithm at about 5 % key frames;
 //! throughput in frames per second. The optimum runs on 5 000 frames.
 
+/// The system allocator with large blocks on huge pages (see `alloc/`).
+#[global_allocator]
+static ALLOCATOR: mokey_alloc::HugePages = mokey_alloc::HugePages;
+
 use std::hint::black_box;
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};

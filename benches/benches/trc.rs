@@ -3,6 +3,10 @@
 //! (40 markers, 250 Hz); BVH parse and forward kinematics on the CMU walk
 //! tiled to ≥ 10 000 frames.
 
+/// The system allocator with large blocks on huge pages (see `alloc/`).
+#[global_allocator]
+static ALLOCATOR: mokey_alloc::HugePages = mokey_alloc::HugePages;
+
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use mokey_core::trc::{self, ReadOptions, WriteOptions};
 use std::hint::black_box;

@@ -1,6 +1,10 @@
 //! `mokey`: Mokey's work headless (SPEC §11). Exit status 0 on success, 2 on
 //! bad input with a one-line error naming the file and the place.
 
+/// The system allocator with large blocks on huge pages (see `alloc/`).
+#[global_allocator]
+static ALLOCATOR: mokey_alloc::HugePages = mokey_alloc::HugePages;
+
 use std::path::{Path, PathBuf};
 
 /// `println!` that ignores a closed stdout (`mokey info … | head`), where

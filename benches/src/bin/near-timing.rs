@@ -6,6 +6,10 @@
 //! as `motion recovery algorithm step ms`; arguments pick motions and
 //! `near` skips the optimum (its 2 % tables take a minute natively).
 
+/// The system allocator with large blocks on huge pages (see `alloc/`).
+#[global_allocator]
+static ALLOCATOR: mokey_alloc::HugePages = mokey_alloc::HugePages;
+
 use std::time::Instant;
 
 use mokey_core::LoadOptions;

@@ -1,5 +1,9 @@
 //! Times `trc::read` on a file already in memory, best of 5 (no file I/O,
 //! no tree inference): `parse-file FILE.trc`.
+/// The system allocator with large blocks on huge pages (see `alloc/`).
+#[global_allocator]
+static ALLOCATOR: mokey_alloc::HugePages = mokey_alloc::HugePages;
+
 use std::time::Instant;
 
 use mokey_core::trc::{self, ReadOptions};

@@ -4,6 +4,10 @@
 //! algorithm's full pipeline (representation, extraction, recovery,
 //! measures) is timed, best of 5, printed as `name ms frames_per_s`.
 
+/// The system allocator with large blocks on huge pages (see `alloc/`).
+#[global_allocator]
+static ALLOCATOR: mokey_alloc::HugePages = mokey_alloc::HugePages;
+
 use std::time::Instant;
 
 use mokey_core::extract::{self, Algorithm, Params};
