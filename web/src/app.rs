@@ -1124,6 +1124,10 @@ impl MokeyApp {
             .resizable(true)
             .default_size(230.0)
             .show(ui, |ui| {
+                // Claim the whole panel: egui stores a panel's size from what
+                // its content used, so before a file is open (no plots yet)
+                // it would shrink to the timeline and stay that small.
+                ui.set_min_height(ui.available_height());
                 self.timeline(ui);
                 self.plots(ui);
             });
@@ -1638,7 +1642,7 @@ impl MokeyApp {
                 ui.label("root curvature κ and torsion τ (1/m)");
                 Plot::new("kappa_tau")
                     .height(height - 20.0)
-                    .legend(Legend::default())
+                    .legend(Legend::default().text_style(egui::TextStyle::Small))
                     .allow_scroll(false)
                     .show(ui, |plot| {
                         plot.line(Line::new("κ", PlotPoints::from(kappa)));
@@ -1653,7 +1657,7 @@ impl MokeyApp {
             ui.vertical(|ui| {
                 ui.set_width(width);
                 ui.horizontal(|ui| {
-                    ui.label("mean error (mm) against key-frame rate (%)");
+                    ui.label("mean error (mm) by key-frame rate (%)");
                     if let Some(p) = sweep_progress {
                         ui.add(
                             egui::ProgressBar::new(p)
@@ -1668,7 +1672,7 @@ impl MokeyApp {
                 });
                 Plot::new("rate_distortion")
                     .height(height - 24.0)
-                    .legend(Legend::default())
+                    .legend(Legend::default().text_style(egui::TextStyle::Small))
                     .allow_scroll(false)
                     .show(ui, |plot| {
                         for (a, pts) in sweep_lines {

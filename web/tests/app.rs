@@ -298,3 +298,31 @@ fn refinement_runs_in_slices_and_matches_the_pipeline() {
     assert_eq!(got.selection, direct.selection);
     assert_eq!(got.keyfile_bytes, direct.keyfile_bytes);
 }
+
+#[test]
+fn the_plots_keep_their_room_and_every_control_is_on_screen() {
+    // At 1280 × 800 the bottom panel keeps its default height once a file
+    // is open (it used to shrink to the timeline of the empty first frames,
+    // leaving plots a few pixels high and cut off at the window's edge),
+    // and the rate plot's button stays inside the window.
+    let mut h = harness(Settings::default());
+    open(&mut h, "opensim-core/hist_walk1.trc");
+    run_until(&mut h, "Key frames", 400, |app| app.computed.is_some());
+    h.run_steps(3);
+    let window = eframe::egui::Rect::from_min_size(
+        eframe::egui::Pos2::ZERO,
+        eframe::egui::vec2(1280.0, 800.0),
+    );
+    let compute = h.get_by_label("compute").rect();
+    assert!(window.contains_rect(compute), "compute at {compute:?}");
+    for title in [
+        "error per frame (mm)",
+        "root curvature κ and torsion τ (1/m)",
+    ] {
+        let label = h.get_by_label(title).rect();
+        let below = window.bottom() - label.bottom();
+        assert!(below >= 140.0, "{title}: {below} px for its plot");
+    }
+    let rate = h.get_by_label_contains("key-frame rate (%)").rect();
+    assert!(window.contains_rect(rate), "rate plot title at {rate:?}");
+}
