@@ -341,8 +341,11 @@ pub(crate) fn cluster_with(
         }
     };
     // Any fixed pose serves as the pivot; one near the current pose prunes
-    // best. It moves to a newly opened cluster every √K openings, so keeping
-    // dist(P, c) costs O(K^1.5) distances in all, not O(K²).
+    // best. It moves to a newly opened cluster every 8√K openings (64 at
+    // least), so keeping dist(P, c) costs O(K^1.5) distances in all, not
+    // O(K²). Moving it every √K, as first, pruned a little better but spent
+    // more on the refreshes: the θ search at 5 % on 10 000-frame takes took
+    // 4–12 % longer (`docs/benchmarks.md`).
     let mut pivot: Vec<DQuat> = Vec::new();
     let mut to_pivot: Vec<f64> = Vec::new();
     let mut since_pivot = usize::MAX;
@@ -350,19 +353,15 @@ pub(crate) fn cluster_with(
     // the last frame's, kept while frames have the same bones): the
     // inequality on d itself, one subtraction, tried first.
     let mut counted: Vec<bool> = vec![true; n];
-    let weighted = |row: &[f64], counted: &[bool]| -> f64 {
-        row.iter()
-            .zip(&alpha)
-            .zip(counted)
-            .map(|((d, a), &c)| if c { a * d } else { 0.0 })
-            .sum()
-    };
+    // α_i where bone i is counted, 0 elsewhere.
+    let mut counted_alpha: Vec<f64> = alpha.clone();
+    let weighted = |row: &[f64], counted_alpha: &[f64]| -> f64 { dot(row, counted_alpha) };
     let mut pivot_sums: Vec<f64> = Vec::new();
     let mut open = |clusters: &mut Vec<ClusterState>,
                     pivot: &mut Vec<DQuat>,
                     to_pivot: &mut Vec<f64>,
                     pivot_sums: &mut Vec<f64>,
-                    counted: &[bool],
+                    counted_alpha: &[f64],
                     f: usize| {
         let r = poses.rotations(f).to_vec();
         clusters.push(ClusterState {
@@ -374,7 +373,7 @@ pub(crate) fn cluster_with(
         let k = clusters.len();
         to_pivot.resize(k * n, 0.0);
         pivot_sums.resize(k, 0.0);
-        let refresh = if since_pivot >= 8usize.max(k.isqrt()) {
+        let refresh = if since_pivot >= 64usize.max(8 * k.isqrt()) {
             *pivot = r;
             since_pivot = 0;
             0..k
@@ -387,7 +386,7 @@ pub(crate) fn cluster_with(
         for c in refresh {
             let row = &mut to_pivot[c * n..(c + 1) * n];
             per_bone(pivot, &clusters[c].rotations, row);
-            pivot_sums[c] = weighted(row, counted);
+            pivot_sums[c] = weighted(row, counted_alpha);
         }
         k - 1
     };
@@ -401,7 +400,7 @@ pub(crate) fn cluster_with(
                 &mut pivot,
                 &mut to_pivot,
                 &mut pivot_sums,
-                &counted,
+                &counted_alpha,
                 f,
             );
             kinds.push(FrameKind::Key { cluster: Some(c) });
@@ -443,11 +442,12 @@ pub(crate) fn cluster_with(
             // Other bones than the last frame's: the centres' sums again.
             if counted.iter().zip(valid).any(|(c, v)| c != v) {
                 counted.copy_from_slice(valid);
+                counted_alpha.copy_from_slice(&weights);
                 for (sum, row) in pivot_sums.iter_mut().zip(to_pivot.chunks_exact(n.max(1))) {
-                    *sum = weighted(row, &counted);
+                    *sum = weighted(row, &counted_alpha);
                 }
             }
-            to_p_sum = weighted(&to_p, &counted);
+            to_p_sum = weighted(&to_p, &counted_alpha);
         }
         for (k, c) in clusters
             .iter()
@@ -514,7 +514,7 @@ pub(crate) fn cluster_with(
                 if c != latest {
                     let row = &mut to_pivot[c * n..(c + 1) * n];
                     per_bone(&pivot, &clusters[c].rotations, row);
-                    pivot_sums[c] = weighted(row, &counted);
+                    pivot_sums[c] = weighted(row, &counted_alpha);
                 }
                 kinds.push(kind);
             }
@@ -529,7 +529,7 @@ pub(crate) fn cluster_with(
                     &mut pivot,
                     &mut to_pivot,
                     &mut pivot_sums,
-                    &counted,
+                    &counted_alpha,
                     f,
                 );
                 kinds.push(FrameKind::Key { cluster: Some(c) });
@@ -572,6 +572,25 @@ fn frame_distance(
         }
     }
     d / total
+}
+
+/// Σ a_i b_i, in four interleaved sums (one running sum would wait on each
+/// addition in turn).
+#[inline]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let mut sums = [0.0f64; 4];
+    let (a4, a_rest) = a.as_chunks::<4>();
+    let (b4, b_rest) = b.as_chunks::<4>();
+    for (a, b) in a4.iter().zip(b4) {
+        for l in 0..4 {
+            sums[l] += a[l] * b[l];
+        }
+    }
+    let mut total = (sums[0] + sums[1]) + (sums[2] + sums[3]);
+    for (a, b) in a_rest.iter().zip(b_rest) {
+        total += a * b;
+    }
+    total
 }
 
 /// Whether Σ w_i |a_i − b_i| reaches `limit`: summed eight terms at a
