@@ -19,17 +19,29 @@ rustup target add wasm32-wasip1 >/dev/null
 cargo build --release --quiet -p mokey-benches --bin "$bin"
 cargo build --release --quiet -p mokey-benches --bin "$bin" --target wasm32-wasip1
 native=$("target/release/$bin" "${args[@]}")
-# node 20's experimental WASI can crash on exit; the wasm writes its lines
-# to a file, so nothing is lost with the process.
+# node 20's experimental WASI segfaults when the process exits, and after a
+# long run it lost the last lines; the wasm writes its lines to a file, and
+# the pipeline's steps run one process each (by name, as the native run
+# printed them), so a crash takes nothing with it.
 out=$(mktemp)
-node --no-warnings -e '
+run_wasm() {
+  # In a subshell, so bash's own "Segmentation fault" line goes too.
+  (node --no-warnings -e '
 const fs = require("fs"); const { WASI } = require("node:wasi");
-const fd = fs.openSync(process.argv[1], "w");
+const fd = fs.openSync(process.argv[1], "a");
 const wasi = new WASI({ version: "preview1", args: ["x", ...process.argv.slice(3)], env: {}, stdout: fd });
 const m = new WebAssembly.Module(fs.readFileSync(process.argv[2]));
 const i = new WebAssembly.Instance(m, wasi.getImportObject());
 wasi.start(i);
-fs.closeSync(fd);' "$out" "target/wasm32-wasip1/release/$bin.wasm" "${args[@]}" 2>/dev/null || true
+fs.closeSync(fd);' "$out" "target/wasm32-wasip1/release/$bin.wasm" "$@" 2>/dev/null) 2>/dev/null || true
+}
+if [ "$bin" = near-timing ]; then
+  run_wasm "${args[@]}"
+else
+  for step in $(echo "$native" | awk '{print $1}'); do
+    run_wasm "$step"
+  done
+fi
 wasm=$(cat "$out")
 rm -f "$out"
 if [ "$bin" = near-timing ]; then

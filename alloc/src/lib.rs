@@ -51,6 +51,7 @@ pub const ADVISED_FROM: usize = 4 << 20;
 
 /// The base page of x86-64 (and of most aarch64 kernels). A smaller real
 /// page only makes the advised range a few pages short of the block's edges.
+#[cfg(any(target_os = "linux", test))]
 const PAGE: usize = 4 << 10;
 
 // SAFETY: every method forwards its arguments unchanged to `System`, whose
@@ -96,6 +97,7 @@ unsafe impl GlobalAlloc for HugePages {
 /// glibc can still grow it in place with `mremap` (which works on one
 /// mapping only; after a split it copied instead). The kernel puts huge
 /// pages on the 2 MiB-aligned stretches of an advised range.
+#[cfg(any(target_os = "linux", test))]
 fn pages_of(block: usize, size: usize) -> Option<(usize, usize)> {
     if size < ADVISED_FROM || block == 0 {
         return None;
