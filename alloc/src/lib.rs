@@ -12,14 +12,6 @@
 //! inside. Where the kernel has them off (`never`) the advice is ignored;
 //! elsewhere than Linux this is the system allocator.
 //!
-//! With glibc it also keeps what the program frees for its next
-//! allocations instead of handing it back to the kernel at once (blocks up to
-//! 32 MiB come from the heap, whose top is not trimmed below 1 GiB free),
-//! so a pipeline run again — the app's knobs, `mokey sweep`, a benchmark —
-//! finds its arrays already faulted in, as the same code finds them under
-//! wasm32, whose memory is never handed back. The representation of a
-//! 10 478-frame take took 20 ms with fresh pages, 15 ms without.
-//!
 //! Blocks are neither moved nor padded. The advice covers the pages the
 //! block touches; a page at its edge that it shares with a neighbour (only
 //! for blocks from glibc's heap rather than a mapping of their own) is then
@@ -60,7 +52,6 @@ const PAGE: usize = 4 << 10;
 // block just returned, which changes neither their contents nor who owns them.
 unsafe impl GlobalAlloc for HugePages {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        keep_freed_memory();
         // SAFETY: the caller keeps `GlobalAlloc::alloc`'s contract, which is
         // `System.alloc`'s.
         let block = unsafe { System.alloc(layout) };
@@ -69,7 +60,6 @@ unsafe impl GlobalAlloc for HugePages {
     }
 
     unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        keep_freed_memory();
         // SAFETY: as for `alloc`.
         let block = unsafe { System.alloc_zeroed(layout) };
         advise(block, layout.size());
@@ -106,37 +96,6 @@ fn pages_of(block: usize, size: usize) -> Option<(usize, usize)> {
     let end = block.checked_add(size)?.checked_next_multiple_of(PAGE)?;
     Some((start, end - start))
 }
-
-/// glibc's heap serves blocks up to this size (its largest allowed
-/// threshold); larger ones get a mapping of their own, unmapped when freed.
-#[cfg(all(target_os = "linux", target_env = "gnu"))]
-const HEAP_UP_TO: i32 = 32 << 20;
-
-/// Free memory glibc keeps at the top of its heap before it trims.
-#[cfg(all(target_os = "linux", target_env = "gnu"))]
-const TRIM_ABOVE: i32 = 1 << 30;
-
-/// Once, before the first allocation: glibc keeps freed memory (see the
-/// crate's documentation). Its defaults adapt only after a first large
-/// free, and still trim the heap's top once twice the largest block is
-/// free there, which a pipeline that frees all its arrays always reaches.
-#[cfg(all(target_os = "linux", target_env = "gnu"))]
-fn keep_freed_memory() {
-    static ONCE: std::sync::Once = std::sync::Once::new();
-    // `Once` does not allocate, so this cannot recurse into the allocator.
-    ONCE.call_once(|| {
-        // SAFETY: mallopt only sets glibc's tuning parameters, both within
-        // their documented ranges; on a refusal (return 0) glibc keeps its
-        // defaults, which is harmless.
-        unsafe {
-            libc::mallopt(libc::M_MMAP_THRESHOLD, HEAP_UP_TO);
-            libc::mallopt(libc::M_TRIM_THRESHOLD, TRIM_ABOVE);
-        }
-    });
-}
-
-#[cfg(not(all(target_os = "linux", target_env = "gnu")))]
-fn keep_freed_memory() {}
 
 #[cfg(target_os = "linux")]
 fn advise(block: *mut u8, size: usize) {
