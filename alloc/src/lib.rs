@@ -5,7 +5,8 @@
 //!
 //! Why: a long take's positions are one large block (59 MB for a 75 MB TRC),
 //! and with 4 KiB pages the kernel takes one fault per page to hand it over,
-//! about 15 000 faults that cost `mokey info` some 20 ms of its ~160.
+//! about 15 000 faults. With the advice, `mokey info --threads 1` on a 75 MB
+//! TRC takes 7–13 ms less (of 140–165).
 //! Debian and Ubuntu ship transparent huge pages in `madvise` mode, so a
 //! program must ask for them; glibc asks only when the user sets
 //! `GLIBC_TUNABLES=glibc.malloc.hugetlb=1`, which is what this does from
@@ -101,10 +102,10 @@ fn pages_of(block: usize, size: usize) -> Option<(usize, usize)> {
 fn advise(block: *mut u8, size: usize) {
     if let Some((start, len)) = pages_of(block as usize, size) {
         // SAFETY: `[start, start + len)` is the pages the block the allocator
-        // just returned lies in, page-aligned as madvise needs, all mapped. MADV_HUGEPAGE is a
-        // hint: it changes no byte of the block and unmaps nothing, and a
-        // failure (huge pages off, an old kernel) leaves the block as it was,
-        // so the result is ignored.
+        // just returned lies in, page-aligned as madvise needs, all mapped.
+        // MADV_HUGEPAGE is a hint: it changes no byte of the block and unmaps
+        // nothing, and a failure (huge pages off, an old kernel) leaves the
+        // block as it was, so the result is ignored.
         unsafe {
             libc::madvise(start as *mut libc::c_void, len, libc::MADV_HUGEPAGE);
         }

@@ -349,11 +349,10 @@ pub(crate) fn cluster_with(
     let mut pivot: Vec<DQuat> = Vec::new();
     let mut to_pivot: Vec<f64> = Vec::new();
     let mut since_pivot = usize::MAX;
-    // Σ α_i dist(P_i, c_i) per centre over the bones a frame has (`counted`:
-    // the last frame's, kept while frames have the same bones): the
-    // inequality on d itself, one subtraction, tried first.
-    let mut counted: Vec<bool> = vec![true; n];
-    // α_i where bone i is counted, 0 elsewhere.
+    // Σ α_i dist(P_i, c_i) per centre over the bones a frame has (weights
+    // `counted_alpha`: α_i where the last frame had bone i, 0 elsewhere,
+    // kept while frames have the same weights): the inequality on d itself,
+    // one subtraction, tried first.
     let mut counted_alpha: Vec<f64> = alpha.clone();
     let weighted = |row: &[f64], counted_alpha: &[f64]| -> f64 { dot(row, counted_alpha) };
     let mut pivot_sums: Vec<f64> = Vec::new();
@@ -440,8 +439,7 @@ pub(crate) fn cluster_with(
                 };
             }
             // Other bones than the last frame's: the centres' sums again.
-            if counted.iter().zip(valid).any(|(c, v)| c != v) {
-                counted.copy_from_slice(valid);
+            if counted_alpha != weights {
                 counted_alpha.copy_from_slice(&weights);
                 for (sum, row) in pivot_sums.iter_mut().zip(to_pivot.chunks_exact(n.max(1))) {
                     *sum = weighted(row, &counted_alpha);
