@@ -1367,6 +1367,10 @@ fn plain_decimal(buf: &[u8], s: usize, len: usize) -> Option<(f64, usize)> {
     Some((if negative { -v } else { v }, e))
 }
 
+/// `0\t0\t0` read little-endian, and the mask of its five bytes.
+const ZEROS: u64 = u64::from_le_bytes(*b"0\t0\t0\0\0\0");
+const ZEROS_MASK: u64 = 0xFF_FFFF_FFFF;
+
 /// The markers of a tab-separated row from byte `pos`, when every value is
 /// blank or a number and the row holds exactly the fields the markers need
 /// (trailing blank fields allowed). Plain decimals go through
@@ -1395,6 +1399,20 @@ fn fast_row(
     let len = buf.len();
     let mut s = 0usize;
     for count in missing.iter_mut().take(markers) {
+        // `0 0 0`, as many exporters write a marker they lost, in one
+        // comparison instead of three fields' parses.
+        let w = word(buf, s);
+        if w & ZEROS_MASK == ZEROS && (s + 5 == len || (w >> 40) & 0xFF == u64::from(b'\t')) {
+            zeros.add(n);
+            out.push(if options.zeros_are_missing {
+                *count += 1;
+                MISSING
+            } else {
+                DVec3::ZERO
+            });
+            s += 6;
+            continue;
+        }
         let mut xyz = [0.0f64; 3];
         let mut blanks = 0;
         for slot in &mut xyz {
@@ -1428,7 +1446,7 @@ fn fast_row(
                         *count += 1;
                         MISSING
                     } else {
-                        DVec3::ZERO
+                        DVec3::from_array(xyz) // -0 kept as written
                     }
                 } else {
                     DVec3::from_array(xyz)
@@ -1560,6 +1578,62 @@ mod tests {
                 prop_assert_eq!(Some(v), full, "{:?}", text);
                 prop_assert_eq!(end, field.len(), "{:?}", text);
                 prop_assert!(after.is_empty() || after.starts_with('\t'), "{:?}", text);
+            }
+        }
+
+        #[test]
+        fn rows_read_as_a_field_by_field_model_reads_them(
+            rows in proptest::collection::vec(
+                proptest::collection::vec(
+                    prop_oneof![
+                        8 => Just("0"), 3 => Just(""), 1 => Just("-0"), 1 => Just("0.0"),
+                        1 => Just("00"), 1 => Just("2.5"), 1 => Just("-1"), 1 => Just("0 "),
+                        1 => Just(" 0"), 1 => Just("1e2"), 1 => Just("nan"),
+                    ],
+                    6,
+                ),
+                1..6,
+            ),
+            trailing_tab in any::<bool>(),
+            zeros_are_missing in any::<bool>(),
+        ) {
+            // Two markers; `0 0 0` triples (the fast path's shortcut) among
+            // everything that is near them but not them.
+            let mut text = String::from(
+                "PathFileType\t4\t(X/Y/Z)\tp.trc\nDataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\n\
+                 100\t100\t1\t2\tmm\nFrame#\tTime\tA\t\t\tB\n\t\tX1\tY1\tZ1\tX2\tY2\tZ2\n",
+            );
+            for (r, row) in rows.iter().enumerate() {
+                text += &format!("{}\t{}\t{}{}\n", r + 1, r, row.join("\t"), if trailing_tab { "\t" } else { "" });
+            }
+            let file = read(text.as_bytes(), &ReadOptions { zeros_are_missing }).unwrap();
+            let mut zero_samples = 0;
+            for (r, row) in rows.iter().enumerate() {
+                for m in 0..2 {
+                    let values: Vec<Option<f64>> = row[3 * m..3 * m + 3]
+                        .iter()
+                        .map(|f| f.trim().parse::<f64>().ok().filter(|v| !v.is_nan()))
+                        .collect();
+                    let expected = match values[..] {
+                        [Some(x), Some(y), Some(z)] if [x, y, z] == [0.0; 3] => {
+                            zero_samples += 1;
+                            (!zeros_are_missing).then_some(DVec3::new(x, y, z))
+                        }
+                        [Some(x), Some(y), Some(z)] => Some(DVec3::new(x, y, z)),
+                        _ => None,
+                    };
+                    let got = file.motion.position(r, m);
+                    prop_assert_eq!(
+                        got.map(|p| p.to_array().map(f64::to_bits)),
+                        expected.map(|p| p.to_array().map(f64::to_bits)),
+                        "row {} marker {} in {:?}", r, m, text
+                    );
+                }
+            }
+            let reported = file.warnings.iter().find(|w| w.code == WarningCode::ZeroSamples);
+            match reported {
+                Some(w) => prop_assert!(w.message.starts_with(&format!("{zero_samples} sample")), "{}", w.message),
+                None => prop_assert_eq!(zero_samples, 0),
             }
         }
 
