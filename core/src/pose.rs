@@ -143,7 +143,7 @@ impl Poses {
                 let l = b.length();
                 lengths.push(l);
                 rotations.push(if l > MIN_BONE {
-                    canonical(quat::swing_unit(reference[node], b / l))
+                    canonical(quat::swing_to(reference[node], b, l))
                 } else if f > 0 {
                     rotations[(f - 1) * n + node]
                 } else {
