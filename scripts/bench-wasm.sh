@@ -25,7 +25,8 @@ native=$("target/release/$bin" "${args[@]}")
 # printed them), so a crash takes nothing with it.
 out=$(mktemp)
 run_wasm() {
-  # In a subshell, so bash's own "Segmentation fault" line goes too.
+  # In a subshell that does not exec node (the `; true`), so the crash is
+  # reported by the subshell, whose stderr is silenced, and not by this one.
   (node --no-warnings -e '
 const fs = require("fs"); const { WASI } = require("node:wasi");
 const fd = fs.openSync(process.argv[1], "a");
@@ -33,7 +34,7 @@ const wasi = new WASI({ version: "preview1", args: ["x", ...process.argv.slice(3
 const m = new WebAssembly.Module(fs.readFileSync(process.argv[2]));
 const i = new WebAssembly.Instance(m, wasi.getImportObject());
 wasi.start(i);
-fs.closeSync(fd);' "$out" "target/wasm32-wasip1/release/$bin.wasm" "$@" 2>/dev/null) 2>/dev/null || true
+fs.closeSync(fd);' "$out" "target/wasm32-wasip1/release/$bin.wasm" "$@" 2>/dev/null; true) 2>/dev/null
 }
 if [ "$bin" = near-timing ]; then
   run_wasm "${args[@]}"
