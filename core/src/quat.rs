@@ -157,30 +157,12 @@ pub fn swing(from: DVec3, to: DVec3) -> DQuat {
 #[must_use]
 #[inline]
 pub fn swing_unit(a: DVec3, b: DVec3) -> DQuat {
-    let cos = a.dot(b);
-    if cos < -1.0 + 1e-6 {
-        // (Nearly) opposite: the half-way vector is ill-conditioned. The
-        // rotation about a × b by atan2(|a × b|, a · b) — or, exactly
-        // opposite, a half turn about any axis perpendicular to `from`.
-        let axis = a.cross(b);
-        let sin = axis.length();
-        if sin < 1e-12 {
-            return DQuat::from_axis_angle(a.any_orthonormal_vector(), std::f64::consts::PI);
-        }
-        return DQuat::from_axis_angle(axis / sin, sin.atan2(cos));
-    }
-    // The same rotation without trigonometry: the quaternion (a × b, 1 + a·b)
-    // has angle atan2(|a × b|, a · b) about a × b once normalised (its half
-    // angle's tangent is |a × b| / (1 + a · b)). Parallel gives the identity.
-    let axis = a.cross(b);
-    let q = DQuat::from_xyzw(axis.x, axis.y, axis.z, 1.0 + cos);
-    normalize_or(q, DQuat::IDENTITY)
+    swing_to(a, b, 1.0)
 }
 
 /// [`swing_unit`] from the unit vector `a` to a vector `b` of length
 /// `l > 0` that is not normalised: the same rotation, without dividing `b`
-/// by its length (the quaternion (a × b, l + a · b) is (a × b̂, 1 + a · b̂)
-/// scaled by `l`). Divisions and square roots share one unit of the CPU,
+/// by its length. Divisions and square roots share one unit of the CPU,
 /// and three divisions fewer per bone make the representation of a long
 /// take about a tenth faster.
 ///
@@ -191,16 +173,26 @@ pub fn swing_unit(a: DVec3, b: DVec3) -> DQuat {
 pub fn swing_to(a: DVec3, b: DVec3, l: f64) -> DQuat {
     let cos_l = a.dot(b);
     if cos_l < (-1.0 + 1e-6) * l {
-        return swing_unit(a, b / l);
+        // (Nearly) opposite: the half-way vector is ill-conditioned. The
+        // rotation about a × b by atan2(|a × b|, a · b) — or, exactly
+        // opposite, a half turn about any axis perpendicular to `from`.
+        let u = b / l;
+        let axis = a.cross(u);
+        let sin = axis.length();
+        if sin < 1e-12 {
+            return DQuat::from_axis_angle(a.any_orthonormal_vector(), std::f64::consts::PI);
+        }
+        return DQuat::from_axis_angle(axis / sin, sin.atan2(a.dot(u)));
     }
+    // The same rotation without trigonometry: the quaternion (a × b̂, 1 + a·b̂)
+    // has angle atan2(|a × b̂|, a · b̂) about a × b once normalised (its half
+    // angle's tangent is |a × b̂| / (1 + a · b̂)), and (a × b, l + a · b) is
+    // that quaternion scaled by l. Parallel gives the identity. Its length
+    // is at least l·√(2·10⁻⁶) here, above `normalize_or`'s floor for any
+    // bone longer than 10⁻⁹.
     let axis = a.cross(b);
     let q = DQuat::from_xyzw(axis.x, axis.y, axis.z, l + cos_l);
-    let len = q.length();
-    if len > 0.0 && len.is_finite() {
-        q * (1.0 / len)
-    } else {
-        DQuat::IDENTITY
-    }
+    normalize_or(q, DQuat::IDENTITY)
 }
 
 #[cfg(test)]

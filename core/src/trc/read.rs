@@ -1403,13 +1403,7 @@ fn fast_row(
         // comparison instead of three fields' parses.
         let w = word(buf, s);
         if w & ZEROS_MASK == ZEROS && (s + 5 == len || (w >> 40) & 0xFF == u64::from(b'\t')) {
-            zeros.add(n);
-            out.push(if options.zeros_are_missing {
-                *count += 1;
-                MISSING
-            } else {
-                DVec3::ZERO
-            });
+            out.push(zero_sample(DVec3::ZERO, options, count, zeros, n));
             s += 6;
             continue;
         }
@@ -1441,13 +1435,7 @@ fn fast_row(
         out.push(match blanks {
             0 => {
                 if xyz == [0.0; 3] {
-                    zeros.add(n);
-                    if options.zeros_are_missing {
-                        *count += 1;
-                        MISSING
-                    } else {
-                        DVec3::from_array(xyz) // -0 kept as written
-                    }
+                    zero_sample(DVec3::from_array(xyz), options, count, zeros, n)
                 } else {
                     DVec3::from_array(xyz)
                 }
@@ -1461,6 +1449,26 @@ fn fast_row(
     }
     // What is left must be blank fields (trailing tabs, spaces).
     s >= len || buf[s..len].iter().all(|&b| b == b'\t' || b == b' ')
+}
+
+/// A sample read as (0, 0, 0) (signs of zero kept as written) on line `n`
+/// by [`fast_row`]: tallied, and missing when the user asks, which adds to
+/// the marker's `count`.
+#[inline]
+fn zero_sample(
+    p: DVec3,
+    options: ReadOptions,
+    count: &mut usize,
+    zeros: &mut LineTally,
+    n: usize,
+) -> DVec3 {
+    zeros.add(n);
+    if options.zeros_are_missing {
+        *count += 1;
+        MISSING
+    } else {
+        p
+    }
 }
 
 /// One marker's sample from its three value fields (missing where the row
