@@ -76,6 +76,12 @@ pub fn derivatives(r: &[DVec3], h: f64) -> [Vec<DVec3>; 3] {
 /// speed in m/s, and |r′ × r″| in m²/s³.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Guards {
+    /// 5 cm/s by default: above a standing subject's sway (1–7 mm/s on
+    /// bmc/static_run's pelvis), below the slowest gait among the fixtures
+    /// (walk_free_01, 0.10 m/s at least). Below it κ = |a⊥| / |v|² is sway
+    /// and marker noise over a vanishing speed (up to 2.6·10⁴ 1/m on the
+    /// static trial, a 0.04 mm radius), which in Cluster 4 turned most of a
+    /// still take into reference frames. Measured in `docs/decisions.md`.
     pub min_speed: f64,
     pub min_cross: f64,
 }
@@ -83,7 +89,7 @@ pub struct Guards {
 impl Default for Guards {
     fn default() -> Self {
         Self {
-            min_speed: 1e-3,
+            min_speed: 0.05,
             min_cross: 1e-9,
         }
     }

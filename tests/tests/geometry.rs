@@ -1,13 +1,17 @@
 //! Root geometry (SPEC §6): the finite differences are exact on the
 //! polynomials their order claims; curvature and torsion of a helix; a
-//! straight line and a still root give 0, never NaN.
+//! straight line and a still root give 0, never NaN; on real captures, a
+//! standing subject's swaying pelvis counts as still and a smoothed path's
+//! ends do not spike.
 #![expect(
     clippy::needless_range_loop,
     reason = "samples are compared by index with the formula"
 )]
 
 use glam::DVec3;
+use mokey_core::extract::{Params, root_geometry};
 use mokey_core::geometry::{Guards, curvature_torsion, derivatives, lowpass_zero_lag};
+use mokey_tests::poses;
 
 /// A polynomial of degree `d` in each coordinate, with its derivatives.
 fn poly(d: usize, t: f64) -> [DVec3; 4] {
@@ -147,4 +151,45 @@ fn the_low_pass_keeps_slow_motion_and_removes_fast_noise() {
             slow[i]
         );
     }
+}
+
+#[test]
+fn a_standing_subjects_swaying_pelvis_has_no_curvature() {
+    // bmc/static_run: a 10 s static trial; the pelvis sways at 1–7 mm/s,
+    // under the 5 cm/s guard. With the old 1 mm/s guard κ reached
+    // 2.6·10⁴ 1/m here (sway and noise over a vanishing speed).
+    let (_, p) = poses("bmc/static_run.trc");
+    let (kappa, tau) = root_geometry(&p, &Params::default());
+    assert_eq!(kappa.len(), 1500);
+    assert!(
+        kappa.iter().chain(&tau).all(|v| *v == 0.0),
+        "largest κ {}",
+        kappa.iter().fold(0.0f64, |m, v| m.max(*v))
+    );
+    // A walk is well above the guard: κ is there.
+    let (_, walk) = poses("bmc/walk.trc");
+    let (kappa, _) = root_geometry(&walk, &Params::default());
+    assert!(kappa[1..kappa.len() - 1].iter().all(|v| *v > 0.0));
+}
+
+#[test]
+fn a_smoothed_root_paths_ends_do_not_spike() {
+    // walk_free_01 (73 frames at 60 Hz, the pelvis at 0.10–0.26 m/s): the
+    // low-pass' odd reflection makes each end an inflection, where τ was
+    // 1 098 and −7 552 1/m against at most 43 inside.
+    let (_, p) = poses("opensim-core/walk_free_01.trc");
+    let (kappa, tau) = root_geometry(&p, &Params::default());
+    let n = tau.len();
+    assert_eq!(n, 73);
+    assert_eq!([kappa[0], tau[0], kappa[n - 1], tau[n - 1]], [0.0; 4]);
+    let inner = tau[1..n - 1].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    assert!(inner > 10.0 && inner < 100.0, "largest inner |τ| {inner}");
+    // Without the low-pass nothing is reflected, and the ends keep their
+    // one-sided differences.
+    let raw = Params {
+        smoothing_hz: None,
+        ..Params::default()
+    };
+    let (kappa, _) = root_geometry(&p, &raw);
+    assert!(kappa[0] > 0.0 && kappa[n - 1] > 0.0);
 }
