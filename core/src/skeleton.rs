@@ -566,11 +566,14 @@ fn pair_costs(motion: &Motion, frames: &[usize]) -> Vec<f64> {
         }
     }
     // The coordinates of a frame apart (x, y, z), so that a frame with
-    // every marker runs one loop over pairs without branches.
+    // every marker runs one loop over pairs without branches; such frames
+    // count for every pair at once, after the loop.
     let (mut xs, mut ys, mut zs) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    let mut full_frames = 0u32;
     for &f in frames {
         let pose = motion.frame(f);
         if pose.iter().all(|p| is_present(*p)) {
+            full_frames += 1;
             for (m, p) in pose.iter().enumerate() {
                 (xs[m], ys[m], zs[m]) = (p.x, p.y, p.z);
             }
@@ -584,15 +587,13 @@ fn pair_costs(motion: &Motion, frames: &[usize]) -> Vec<f64> {
                     .zip(&zs[a + 1..])
                     .zip(&first[span.clone()])
                     .zip(&mut sum[span.clone()])
-                    .zip(&mut sum2[span.clone()])
-                    .zip(&mut count[span]);
-                for ((((((x, y), z), f0), s), s2), c) in pairs {
+                    .zip(&mut sum2[span]);
+                for (((((x, y), z), f0), s), s2) in pairs {
                     // DVec3::distance, term for term.
                     let (dx, dy, dz) = (xa - x, ya - y, za - z);
                     let e = (dx * dx + dy * dy + dz * dz).sqrt() - f0;
                     *s += e;
                     *s2 += e * e;
-                    *c += 1;
                 }
             }
             continue;
@@ -612,6 +613,11 @@ fn pair_costs(motion: &Motion, frames: &[usize]) -> Vec<f64> {
                 sum[k] += e;
                 sum2[k] += e * e;
             }
+        }
+    }
+    for a in 0..n {
+        for c in &mut count[a * n + a + 1..(a + 1) * n] {
+            *c += full_frames;
         }
     }
     let mut mean = vec![0.0f64; n * n];
