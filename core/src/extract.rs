@@ -222,7 +222,7 @@ impl Default for Params {
 /// The root path's curvature and torsion (1/m), per frame, after the
 /// optional low-pass.
 ///
-/// With the low-pass, the first and last frames' values are 0: the
+/// Where the low-pass filters, the first and last frames' values are 0: the
 /// filter's odd reflection makes each end of the path an inflection
 /// (r″ → 0), where κ drops and τ = (r′ × r″)·r‴ / |r′ × r″|² swells
 /// (−7 552 1/m on walk_free_01's last frame, beside ±40 inside). Both ends
@@ -232,13 +232,16 @@ impl Default for Params {
 pub fn root_geometry(poses: &Poses, params: &Params) -> (Vec<f64>, Vec<f64>) {
     let scale = poses.metres_per_unit();
     let path: Vec<DVec3> = poses.root_path().iter().map(|p| *p * scale).collect();
+    let filtered = params
+        .smoothing_hz
+        .is_some_and(|hz| geometry::lowpass_filters(path.len(), poses.rate_hz(), hz));
     let path = match params.smoothing_hz {
-        Some(hz) => geometry::lowpass_zero_lag(&path, poses.rate_hz(), hz),
-        None => path,
+        Some(hz) if filtered => geometry::lowpass_zero_lag(&path, poses.rate_hz(), hz),
+        _ => path,
     };
     let (mut kappa, mut tau) =
         geometry::curvature_torsion(&path, 1.0 / poses.rate_hz(), params.guards);
-    if params.smoothing_hz.is_some() {
+    if filtered {
         for end in [0, path.len().saturating_sub(1)] {
             if let (Some(k), Some(t)) = (kappa.get_mut(end), tau.get_mut(end)) {
                 (*k, *t) = (0.0, 0.0);

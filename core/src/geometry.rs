@@ -126,6 +126,14 @@ pub fn curvature_torsion(r: &[DVec3], h: f64, guards: Guards) -> (Vec<f64>, Vec<
     (kappa, tau)
 }
 
+/// Whether [`lowpass_zero_lag`] filters `n` samples at these rates (a
+/// cutoff below Nyquist, 4 samples at least) rather than returning them as
+/// they are.
+#[must_use]
+pub fn lowpass_filters(n: usize, rate_hz: f64, cutoff_hz: f64) -> bool {
+    n >= 4 && cutoff_hz > 0.0 && cutoff_hz < 0.5 * rate_hz
+}
+
 /// A zero-lag low-pass: a second-order Butterworth run forward and backward
 /// (fourth order in effect, as biomechanics does), its cutoff corrected for
 /// the double pass so the −3 dB point is at `cutoff_hz` (Winter's 0.802).
@@ -135,7 +143,7 @@ pub fn curvature_torsion(r: &[DVec3], h: f64, guards: Guards) -> (Vec<f64>, Vec<
 #[must_use]
 pub fn lowpass_zero_lag(x: &[DVec3], rate_hz: f64, cutoff_hz: f64) -> Vec<DVec3> {
     let n = x.len();
-    if n < 4 || cutoff_hz.is_nan() || cutoff_hz <= 0.0 || cutoff_hz >= 0.5 * rate_hz {
+    if !lowpass_filters(n, rate_hz, cutoff_hz) {
         return x.to_vec();
     }
     // Double-pass correction: C = (2^(1/2) − 1)^(−1/4) for two passes.

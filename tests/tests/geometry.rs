@@ -184,12 +184,15 @@ fn a_smoothed_root_paths_ends_do_not_spike() {
     assert_eq!([kappa[0], tau[0], kappa[n - 1], tau[n - 1]], [0.0; 4]);
     let inner = tau[1..n - 1].iter().fold(0.0f64, |m, v| m.max(v.abs()));
     assert!(inner > 10.0 && inner < 100.0, "largest inner |τ| {inner}");
-    // Without the low-pass nothing is reflected, and the ends keep their
-    // one-sided differences.
-    let raw = Params {
-        smoothing_hz: None,
-        ..Params::default()
-    };
-    let (kappa, _) = root_geometry(&p, &raw);
-    assert!(kappa[0] > 0.0 && kappa[n - 1] > 0.0);
+    // Without the low-pass, or with a cutoff past Nyquist (30 Hz here) that
+    // leaves the path as it is, nothing is reflected, and the ends keep
+    // their one-sided differences.
+    for smoothing_hz in [None, Some(40.0)] {
+        let raw = Params {
+            smoothing_hz,
+            ..Params::default()
+        };
+        let (kappa, _) = root_geometry(&p, &raw);
+        assert!(kappa[0] > 0.0 && kappa[n - 1] > 0.0, "{smoothing_hz:?}");
+    }
 }

@@ -65,22 +65,22 @@ fn main() {
         args.remove(0);
     }
     let unit = if lowpass { "Hz" } else { "m/s" };
-    let mut speeds: Vec<f64> = args.iter().map(|s| s.parse().expect("a number")).collect();
-    if speeds.is_empty() {
-        speeds = if lowpass {
+    let mut values: Vec<f64> = args.iter().map(|s| s.parse().expect("a number")).collect();
+    if values.is_empty() {
+        values = if lowpass {
             vec![2.0, 0.0, 4.0, 6.0]
         } else {
             vec![0.001, 0.02, 0.05, 0.1]
         };
     }
     print!("| motion |");
-    for v in &speeds {
+    for v in &values {
         print!(" {v} {unit} 5 % | {v} {unit} 10 % |");
     }
     println!();
-    println!("|---|{}", "---|---|".repeat(speeds.len()));
+    println!("|---|{}", "---|---|".repeat(values.len()));
     // ln(error / the first value's error), per value.
-    let mut logs = vec![Vec::new(); speeds.len()];
+    let mut logs = vec![Vec::new(); values.len()];
     for (name, path, zeros_are_missing) in MOTIONS {
         let bytes = mokey_tests::fixture(path);
         let options = LoadOptions {
@@ -90,7 +90,7 @@ fn main() {
         let (poses, _, _) = loaded.poses(None).expect("the fixture has poses");
         print!("| {name} |");
         let mut first = [0.0; 2];
-        for (j, &v) in speeds.iter().enumerate() {
+        for (j, &v) in values.iter().enumerate() {
             for (r, rate) in [0.05, 0.1].into_iter().enumerate() {
                 let mut request = Request {
                     algorithm: Algorithm::Cluster4,
@@ -114,7 +114,7 @@ fn main() {
         }
         println!();
     }
-    print!("| geometric mean of the ratios to {} {unit} |", speeds[0]);
+    print!("| geometric mean of the ratios to {} {unit} |", values[0]);
     for l in &logs {
         let g = (l.iter().sum::<f64>() / l.len() as f64).exp();
         print!(" {g:.4} | |");
