@@ -31,6 +31,13 @@ fn bench(c: &mut Criterion) {
                 .map(|f| f.motion.frame_count())
         })
     });
+    // What `mokey info` does: the rows checked and counted, no positions.
+    g.bench_function("summarize", |b| {
+        b.iter(|| {
+            trc::summarize(black_box(text.as_bytes()), &ReadOptions::default())
+                .map(|s| s.frame_count())
+        })
+    });
     g.bench_function("write", |b| {
         b.iter(|| trc::write(black_box(&motion), &WriteOptions::default()).len())
     });

@@ -272,6 +272,7 @@ struct ReadArgs {
     #[arg(long)]
     zeros_missing: bool,
     /// Threads that read a long TRC (default: one per core, at most 8).
+    /// `info` reads on one thread: it keeps no positions, which is quicker.
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..=64))]
     threads: Option<u64>,
 }
@@ -670,10 +671,70 @@ fn warnings_json(warnings: &[Warning]) -> Value {
     serde_json::to_value(list).unwrap_or(Value::Null)
 }
 
+/// The info of a file. A TRC is read without keeping its positions
+/// ([`mokey_core::trc::SummaryParser`], on one thread: it is several times
+/// quicker than a full read on both), and only the rows tree inference
+/// samples are read again; other formats are loaded whole.
+fn file_info(path: &Path, read: ReadArgs) -> Result<mokey_core::load::Info> {
+    let shown = path.display().to_string();
+    let cannot = |e: std::io::Error| InputError(format!("{shown}: cannot read: {e}"));
+    let fail =
+        |e: mokey_core::LoadError| -> anyhow::Error { InputError(format!("{shown}: {e}")).into() };
+    let name = path
+        .file_name()
+        .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+    let mut file = std::fs::File::open(path).map_err(cannot)?;
+    let size = file
+        .metadata()
+        .ok()
+        .and_then(|m| usize::try_from(m.len()).ok());
+    let mut chunk = vec![0u8; 1 << 20];
+    let first = read_full(&mut file, &mut chunk).map_err(cannot)?;
+    let format = Format::from_name(&name).or_else(|| Format::sniff(&chunk[..first]));
+    if format != Some(Format::Trc) {
+        return Ok(mokey_core::load::Info::of(&load(path, read)?));
+    }
+    let mut parser = mokey_core::trc::SummaryParser::new(read.options().trc, size);
+    let mut filled = first;
+    while filled > 0 {
+        parser.feed(&chunk[..filled]).map_err(|e| fail(e.into()))?;
+        filled = read_full(&mut file, &mut chunk).map_err(cannot)?;
+    }
+    let summary = parser.finish().map_err(|e| fail(e.into()))?;
+    // Each sampled row from its offset to the next row's (or the end).
+    let len = file.metadata().map_err(cannot)?.len();
+    let rows = summary.sampled_rows();
+    let mut lines = Vec::with_capacity(rows.len());
+    for &r in &rows {
+        let start = summary.row_offsets[r];
+        let end = summary.row_offsets.get(r + 1).copied().unwrap_or(len);
+        lines.push(read_range(&mut file, start, end.saturating_sub(start)).map_err(cannot)?);
+    }
+    let lines: Vec<&[u8]> = lines.iter().map(Vec::as_slice).collect();
+    let sidecar_path = sidecar_path(path);
+    let sidecar = std::fs::read(&sidecar_path).ok().map(|b| {
+        (
+            sidecar_path.display().to_string(),
+            String::from_utf8_lossy(&b).into_owned(),
+        )
+    });
+    let sidecar = sidecar.as_ref().map(|(n, t)| (n.as_str(), t.as_str()));
+    mokey_core::load::Info::of_summary(summary, &lines, sidecar).map_err(fail)
+}
+
+/// `len` bytes of `file` from `start` (fewer at its end).
+fn read_range(file: &mut std::fs::File, start: u64, len: u64) -> std::io::Result<Vec<u8>> {
+    use std::io::Seek as _;
+    file.seek(std::io::SeekFrom::Start(start))?;
+    let mut buf = vec![0u8; usize::try_from(len).unwrap_or(usize::MAX).min(64 << 20)];
+    let filled = read_full(file, &mut buf)?;
+    buf.truncate(filled);
+    Ok(buf)
+}
+
 fn info(path: &Path, as_json: bool, read: ReadArgs) -> Result<()> {
-    let loaded = load(path, read)?;
-    let m = &loaded.motion;
-    let s = &loaded.skeleton;
+    let info = file_info(path, read)?;
+    let s = &info.skeleton;
     let mut parents = Map::new();
     for (i, name) in s.names().iter().enumerate() {
         parents.insert(
@@ -685,37 +746,37 @@ fn info(path: &Path, as_json: bool, read: ReadArgs) -> Result<()> {
     let root = s.names()[s.root()].clone();
     if as_json {
         let out = json!({
-            "format": loaded.format.as_str(),
-            "frames": m.frame_count(),
-            "markers": m.marker_count(),
-            "rate": m.frame_rate_hz,
-            "units": m.units.name,
-            "missing": m.missing_count(),
+            "format": info.format.as_str(),
+            "frames": info.frames,
+            "markers": info.markers,
+            "rate": info.frame_rate_hz,
+            "units": info.units.name,
+            "missing": info.missing,
             "root": root,
             "parents": parents,
-            "warnings": warnings_json(&loaded.warnings),
+            "warnings": warnings_json(&info.warnings),
         });
         outln!("{out}");
     } else {
-        let duration = m.frame_count().saturating_sub(1) as f64 / m.frame_rate_hz;
+        let duration = info.frames.saturating_sub(1) as f64 / info.frame_rate_hz;
         outln!("{}", path.display());
         outln!(
             "  {} {} frames at {} Hz ({duration:.3} s), {} markers in {}",
-            loaded.format.as_str().to_uppercase(),
-            m.frame_count(),
-            m.frame_rate_hz,
-            m.marker_count(),
-            m.units.name
+            info.format.as_str().to_uppercase(),
+            info.frames,
+            info.frame_rate_hz,
+            info.markers,
+            info.units.name
         );
-        let samples = m.frame_count() * m.marker_count();
+        let samples = info.frames * info.markers;
         outln!(
             "  missing: {} of {samples} samples ({:.1}%)",
-            m.missing_count(),
-            100.0 * m.missing_count() as f64 / samples.max(1) as f64
+            info.missing,
+            100.0 * info.missing as f64 / samples.max(1) as f64
         );
         outln!("  skeleton ({:?}), root {root}:", s.source);
         print_tree(s);
-        for w in &loaded.warnings {
+        for w in &info.warnings {
             outln!("  warning: {w}");
         }
     }

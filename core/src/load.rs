@@ -228,6 +228,71 @@ fn from_markers(
     })
 }
 
+/// What `mokey info` reports of a file: its counts, its tree and every
+/// warning.
+#[derive(Clone, Debug)]
+pub struct Info {
+    pub format: Format,
+    pub frames: usize,
+    pub markers: usize,
+    pub frame_rate_hz: f64,
+    pub units: crate::motion::Units,
+    /// Samples with no position.
+    pub missing: usize,
+    pub skeleton: Skeleton,
+    pub warnings: Vec<Warning>,
+}
+
+impl Info {
+    /// The info of a loaded file.
+    #[must_use]
+    pub fn of(loaded: &Loaded) -> Self {
+        let m = &loaded.motion;
+        Self {
+            format: loaded.format,
+            frames: m.frame_count(),
+            markers: m.marker_count(),
+            frame_rate_hz: m.frame_rate_hz,
+            units: m.units.clone(),
+            missing: m.missing_count(),
+            skeleton: loaded.skeleton.clone(),
+            warnings: loaded.warnings.clone(),
+        }
+    }
+
+    /// The info of a TRC from its [summary](trc::TrcSummary) and the lines
+    /// of its [sampled rows](trc::TrcSummary::sampled_rows) (each from the
+    /// row's offset on): the same as [`Info::of`] the file loaded whole,
+    /// without holding its positions.
+    ///
+    /// # Errors
+    /// As [`from_trc`], or `lines` that are not the sampled rows.
+    pub fn of_summary(
+        summary: trc::TrcSummary,
+        lines: &[&[u8]],
+        sidecar: Option<(&str, &str)>,
+    ) -> Result<Self, LoadError> {
+        let sampled = summary.sampled_motion(lines)?;
+        let loaded = from_markers(
+            Format::Trc,
+            sampled,
+            &summary.hierarchy,
+            summary.warnings,
+            sidecar,
+        )?;
+        Ok(Self {
+            format: Format::Trc,
+            frames: summary.frame_numbers.len(),
+            markers: summary.marker_names.len(),
+            frame_rate_hz: summary.frame_rate_hz,
+            missing: summary.missing_per_marker.iter().sum(),
+            units: summary.units,
+            skeleton: loaded.skeleton,
+            warnings: loaded.warnings,
+        })
+    }
+}
+
 /// What a frame is made of for extraction and recovery (SPEC §3).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Mode {

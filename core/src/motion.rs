@@ -222,13 +222,25 @@ pub fn is_present(p: DVec3) -> bool {
 /// The warnings about gaps every marker reader gives: how many samples have
 /// no position and in which markers most, and the markers never seen.
 pub(crate) fn missing_warnings(motion: &Motion) -> Vec<Warning> {
+    missing_warnings_of(
+        &motion.marker_names,
+        motion.frame_count(),
+        motion.missing_per_marker(),
+    )
+}
+
+/// [`missing_warnings`] from the counts alone: the names, the frames and the
+/// missing samples per marker.
+pub(crate) fn missing_warnings_of(
+    names: &[String],
+    frames: usize,
+    per_marker: &[usize],
+) -> Vec<Warning> {
     let mut out = Vec::new();
-    let markers = motion.marker_count();
-    let frames = motion.frame_count();
+    let markers = names.len();
     if markers == 0 || frames == 0 {
         return out;
     }
-    let per_marker = motion.missing_per_marker();
     let total: usize = per_marker.iter().sum();
     if total == 0 {
         return out;
@@ -237,7 +249,7 @@ pub(crate) fn missing_warnings(motion: &Motion) -> Vec<Warning> {
         .iter()
         .enumerate()
         .filter(|(_, c)| **c == frames)
-        .map(|(m, _)| motion.marker_names[m].as_str())
+        .map(|(m, _)| names[m].as_str())
         .collect();
     let mut worst: Vec<(usize, usize)> = per_marker
         .iter()
@@ -249,13 +261,7 @@ pub(crate) fn missing_warnings(motion: &Motion) -> Vec<Warning> {
     let listed: Vec<String> = worst
         .iter()
         .take(5)
-        .map(|(m, c)| {
-            format!(
-                "{} {:.1}%",
-                motion.marker_names[*m],
-                100.0 * *c as f64 / frames as f64
-            )
-        })
+        .map(|(m, c)| format!("{} {:.1}%", names[*m], 100.0 * *c as f64 / frames as f64))
         .collect();
     out.push(Warning::new(
         WarningCode::MissingSamples,

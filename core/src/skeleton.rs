@@ -412,7 +412,7 @@ fn infer(motion: &Motion) -> (Skeleton, Vec<Warning>) {
         ));
         return (unreachable_tree(n, root, &names), warnings);
     }
-    let frames = sample_frames(motion.frame_count(), INFER_FRAMES);
+    let frames = sample_frames(motion.frame_count());
     let cost = pair_costs(motion, &frames);
     let edges = spanning_forest(n, &cost);
 
@@ -522,8 +522,14 @@ fn unreachable_tree(n: usize, root: usize, names: &[String]) -> Skeleton {
     }
 }
 
+/// The frames inference looks at in a motion of `count` frames: every
+/// frame, or [`INFER_FRAMES`] spread evenly.
+pub(crate) fn sample_frames(count: usize) -> Vec<usize> {
+    spread_frames(count, INFER_FRAMES)
+}
+
 /// Up to `max` frame indices spread evenly over `count` frames.
-fn sample_frames(count: usize, max: usize) -> Vec<usize> {
+fn spread_frames(count: usize, max: usize) -> Vec<usize> {
     if count <= max {
         return (0..count).collect();
     }
@@ -830,7 +836,7 @@ mod tests {
             .map(|f| f.motion)
             .unwrap_or_else(|e| panic!("{e}"));
         assert!(motion.missing_count() > 0);
-        let sample = sample_frames(motion.frame_count(), INFER_FRAMES);
+        let sample = sample_frames(motion.frame_count());
         assert_costs_are_the_plain_sums(&motion, &sample);
     }
 

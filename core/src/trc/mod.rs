@@ -8,7 +8,8 @@
 //! OpenSim reads, tab-separated, with blank fields for missing samples.
 
 mod read;
+mod scan;
 mod write;
 
-pub use read::{Parser, ReadOptions, TrcFile, read};
+pub use read::{Parser, ReadOptions, SummaryParser, TrcFile, TrcSummary, read, summarize};
 pub use write::{WriteOptions, write};

@@ -177,6 +177,176 @@ enum State {
     Data,
 }
 
+/// What `mokey info` needs of a TRC file, read without keeping its
+/// positions: the names, rate, units, counts, the hierarchy and every
+/// warning a full [`read`] gives, and where each data row starts, so the
+/// few rows tree inference looks at can be read again
+/// ([`TrcSummary::sampled_motion`]).
+#[derive(Clone, Debug)]
+pub struct TrcSummary {
+    pub marker_names: Vec<String>,
+    pub frame_rate_hz: f64,
+    pub units: Units,
+    pub frame_numbers: Vec<i64>,
+    pub times_secs: Vec<f64>,
+    pub missing_per_marker: Vec<usize>,
+    pub trc_header: TrcHeaderInfo,
+    pub hierarchy: Vec<HierarchyEntry>,
+    pub warnings: Vec<Warning>,
+    /// The byte offset of each data row's line in the input.
+    pub row_offsets: Vec<u64>,
+    options: ReadOptions,
+}
+
+impl TrcSummary {
+    #[must_use]
+    pub fn frame_count(&self) -> usize {
+        self.frame_numbers.len()
+    }
+
+    #[must_use]
+    pub fn missing_count(&self) -> usize {
+        self.missing_per_marker.iter().sum()
+    }
+
+    /// The rows tree inference looks at, in order: the frames
+    /// [`crate::Skeleton::infer`] samples of the whole motion.
+    #[must_use]
+    pub fn sampled_rows(&self) -> Vec<usize> {
+        crate::skeleton::sample_frames(self.frame_count())
+    }
+
+    /// The lines of `rows` in `bytes`, the whole input the summary was read
+    /// from (for a file in memory; the command line reads them from disk).
+    #[must_use]
+    pub fn row_lines<'a>(&self, bytes: &'a [u8], rows: &[usize]) -> Vec<&'a [u8]> {
+        rows.iter()
+            .map(|&r| {
+                let at = self
+                    .row_offsets
+                    .get(r)
+                    .and_then(|&o| usize::try_from(o).ok())
+                    .unwrap_or(bytes.len());
+                bytes.get(at..).unwrap_or_default()
+            })
+            .collect()
+    }
+
+    /// The motion made of the rows [`sampled_rows`](Self::sampled_rows)
+    /// names, read again from `lines` (each the input from that row's
+    /// offset on; it is cut at its newline): the same positions a full read
+    /// has in those frames, so the tree inferred from it is the full read's.
+    ///
+    /// # Errors
+    /// `lines` are not those rows (their count differs, or one no longer
+    /// reads as it did).
+    pub fn sampled_motion(&self, lines: &[&[u8]]) -> Result<Motion, ParseError> {
+        let rows = self.sampled_rows();
+        if lines.len() != rows.len() {
+            return Err(ParseError::in_file(format!(
+                "{} rows given for the {} sampled",
+                lines.len(),
+                rows.len()
+            )));
+        }
+        let mut parser = Parser::new(self.options, None);
+        parser.state = State::Data;
+        parser.names.clone_from(&self.marker_names);
+        parser.is_part = true;
+        for (k, (&row, line)) in rows.iter().zip(lines).enumerate() {
+            let line = memchr::memchr(b'\n', line).map_or(*line, |e| &line[..e]);
+            parser.line(line)?;
+            if parser.rows.frames.len() != k + 1 || parser.rows.frames[k] != self.frame_numbers[row]
+            {
+                return Err(ParseError::in_file(format!(
+                    "row {row} (frame {}) does not read again as the same row",
+                    self.frame_numbers[row]
+                )));
+            }
+        }
+        let times = rows.iter().map(|&r| self.times_secs[r]).collect();
+        let mut missing = std::mem::take(&mut parser.rows.missing);
+        missing.resize(self.marker_names.len(), 0);
+        let mut motion = Motion::counted(
+            self.marker_names.clone(),
+            self.frame_rate_hz,
+            self.units.clone(),
+            parser.rows.frames,
+            times,
+            parser.rows.positions,
+            missing,
+        );
+        motion.trc_header = self.trc_header.clone();
+        Ok(motion)
+    }
+}
+
+/// A [`Parser`] that keeps no positions, for [`TrcSummary`]: each row is
+/// checked and counted (missing and zero samples, every warning) and its
+/// byte offset kept. Rows of blank fields and plain decimals are checked on
+/// byte masks without converting a number, the rest as [`read`] reads them.
+#[derive(Debug)]
+pub struct SummaryParser(Parser);
+
+impl SummaryParser {
+    /// A summary reader; `size_hint` is the whole input's length when known.
+    #[must_use]
+    pub fn new(options: ReadOptions, size_hint: Option<usize>) -> Self {
+        let mut parser = Parser::new(options, size_hint);
+        parser.summary = true;
+        Self(parser)
+    }
+
+    /// Reads every complete line of `chunk`, as [`Parser::feed`].
+    ///
+    /// # Errors
+    /// The first line that cannot be read: the same error [`read`] gives.
+    pub fn feed(&mut self, chunk: &[u8]) -> Result<(), ParseError> {
+        self.0.feed(chunk)
+    }
+
+    /// Reads the last line and returns the summary.
+    ///
+    /// # Errors
+    /// As [`Parser::finish`].
+    pub fn finish(self) -> Result<TrcSummary, ParseError> {
+        let mut parser = self.0;
+        parser.finish_lines()?;
+        let done = parser.finish_counts()?;
+        parser.finish_warnings(
+            &done.names,
+            &done.rows.frames,
+            &done.rows.times,
+            done.frame_rate_hz,
+            &done.rows.lines,
+            &done.rows.missing,
+        );
+        Ok(TrcSummary {
+            marker_names: done.names,
+            frame_rate_hz: done.frame_rate_hz,
+            units: done.units,
+            frame_numbers: done.rows.frames,
+            times_secs: done.rows.times,
+            missing_per_marker: done.rows.missing,
+            trc_header: done.header,
+            hierarchy: parser.hierarchy,
+            warnings: parser.warnings,
+            row_offsets: parser.offsets,
+            options: parser.options,
+        })
+    }
+}
+
+/// Summarises a TRC file from its bytes ([`SummaryParser`]).
+///
+/// # Errors
+/// The error [`read`] gives for the same bytes.
+pub fn summarize(bytes: &[u8], options: &ReadOptions) -> Result<TrcSummary, ParseError> {
+    let mut parser = SummaryParser::new(*options, Some(bytes.len()));
+    parser.feed(bytes)?;
+    parser.finish()
+}
+
 /// A TRC reader fed with bytes in any chunks; [`read`] feeds it one.
 #[derive(Debug)]
 pub struct Parser {
@@ -206,6 +376,14 @@ pub struct Parser {
     /// `leading_blank` for [`Parser::append`] to join to the run before.
     is_part: bool,
     leading_blank: Option<usize>,
+    /// Keep no positions: rows are checked and counted, and each row's
+    /// byte offset is kept instead ([`SummaryParser`]).
+    summary: bool,
+    /// The byte offset in the input of the line being read.
+    line_start: u64,
+    /// The offset of each data row, when `summary`.
+    offsets: Vec<u64>,
+    scan: super::scan::RowScan,
 }
 
 impl Parser {
@@ -232,6 +410,10 @@ impl Parser {
             reserved: false,
             is_part: false,
             leading_blank: None,
+            summary: false,
+            line_start: 0,
+            offsets: Vec::new(),
+            scan: super::scan::RowScan::default(),
         }
     }
 
@@ -354,6 +536,8 @@ impl Parser {
     /// # Errors
     /// The first line that cannot be read.
     pub fn feed(&mut self, mut chunk: &[u8]) -> Result<(), ParseError> {
+        // The input's offset of `chunk`'s next byte.
+        let mut at = self.fed as u64;
         self.fed += chunk.len();
         if !self.carry.is_empty() {
             let Some(end) = memchr::memchr(b'\n', chunk) else {
@@ -361,15 +545,19 @@ impl Parser {
                 return Ok(());
             };
             let mut line = std::mem::take(&mut self.carry);
+            self.line_start = at - line.len() as u64;
             line.extend_from_slice(&chunk[..end]);
             self.line(&line)?;
             line.clear();
             self.carry = line;
             chunk = &chunk[end + 1..];
+            at += end as u64 + 1;
         }
         while let Some(end) = memchr::memchr(b'\n', chunk) {
+            self.line_start = at;
             self.line(&chunk[..end])?;
             chunk = &chunk[end + 1..];
+            at += end as u64 + 1;
         }
         self.carry.extend_from_slice(chunk);
         Ok(())
@@ -381,8 +569,15 @@ impl Parser {
     /// # Errors
     /// A last line that cannot be read, or a file that ends in its header.
     pub fn finish(mut self) -> Result<TrcFile, ParseError> {
+        self.finish_lines()?;
+        self.finish_motion()
+    }
+
+    /// Reads the last line and checks the header was read whole.
+    fn finish_lines(&mut self) -> Result<(), ParseError> {
         if !self.carry.is_empty() {
             let line = std::mem::take(&mut self.carry);
+            self.line_start = (self.fed - line.len()) as u64;
             self.line(&line)?;
         }
         let next = self.line + 1;
@@ -399,7 +594,7 @@ impl Parser {
             State::BeforeNames => {
                 "the file ends in the header; expected the marker-names row starting with `Frame#`"
             }
-            State::AfterNames | State::Data => return self.finish_motion(),
+            State::AfterNames | State::Data => return Ok(()),
         };
         Err(ParseError::at_line(next, message))
     }
@@ -674,7 +869,11 @@ impl Parser {
         self.rows.frames.reserve(rows);
         self.rows.times.reserve(rows);
         self.rows.lines.reserve(rows);
-        self.rows.positions.reserve(rows.saturating_mul(markers));
+        if self.summary {
+            self.offsets.reserve(rows);
+        } else {
+            self.rows.positions.reserve(rows.saturating_mul(markers));
+        }
     }
 
     /// One data row: frame number, time, then X Y Z per named marker.
@@ -745,6 +944,19 @@ impl Parser {
             if self.rows.missing.len() != markers {
                 self.rows.missing.resize(markers, 0);
             }
+            if self.summary
+                && super::scan::scan_row(
+                    line.get(fields.pos..).unwrap_or_default(),
+                    &mut self.rows.missing,
+                    &mut self.tallies.zeros,
+                    n,
+                    options.zeros_are_missing,
+                    &mut self.scan,
+                )
+            {
+                self.push_row(frame, time, n);
+                return Ok(());
+            }
             if fast_row(
                 line,
                 fields.pos,
@@ -755,9 +967,7 @@ impl Parser {
                 n,
                 options,
             ) {
-                self.rows.frames.push(frame);
-                self.rows.times.push(time);
-                self.rows.lines.push(n);
+                self.push_row(frame, time, n);
                 return Ok(());
             }
             // Undo what the fast path counted before it gave up.
@@ -808,13 +1018,53 @@ impl Parser {
             self.tallies.extra.add(n);
             self.tallies.extra_values += extra_values;
         }
-        self.rows.frames.push(frame);
-        self.rows.times.push(time);
-        self.rows.lines.push(n);
+        self.push_row(frame, time, n);
         Ok(())
     }
 
+    /// Ends a data row whose samples are pushed (and counted): a summary
+    /// keeps its offset instead of its positions.
+    #[inline]
+    fn push_row(&mut self, frame: i64, time: f64, n: usize) {
+        self.rows.frames.push(frame);
+        self.rows.times.push(time);
+        self.rows.lines.push(n);
+        if self.summary {
+            self.offsets.push(self.line_start);
+            self.rows.positions.clear();
+        }
+    }
+
     fn finish_motion(mut self) -> Result<TrcFile, ParseError> {
+        let done = self.finish_counts()?;
+        let mut motion = Motion::counted(
+            done.names,
+            done.frame_rate_hz,
+            done.units,
+            done.rows.frames,
+            done.rows.times,
+            done.rows.positions,
+            done.rows.missing,
+        );
+        motion.trc_header = done.header;
+        self.finish_warnings(
+            &motion.marker_names,
+            &motion.frame_numbers,
+            &motion.times_secs,
+            motion.frame_rate_hz,
+            &done.rows.lines,
+            motion.missing_per_marker(),
+        );
+        Ok(TrcFile {
+            motion,
+            hierarchy: self.hierarchy,
+            warnings: self.warnings,
+        })
+    }
+
+    /// The header's values, the rate and units, the rows, and the warnings
+    /// about them (tallies, rate, units, counts), in that order.
+    fn finish_counts(&mut self) -> Result<Finished, ParseError> {
         let values = std::mem::take(&mut self.values);
         let mut header = std::mem::take(&mut self.header);
         let header_rate = values.get("DataRate").and_then(|v| v.parse::<f64>().ok());
@@ -829,7 +1079,7 @@ impl Parser {
 
         let tallies = std::mem::take(&mut self.tallies);
         self.report_tallies(&tallies, self.names.len());
-        let rows = std::mem::take(&mut self.rows);
+        let mut rows = std::mem::take(&mut self.rows);
         let names = std::mem::take(&mut self.names);
 
         let frame_rate_hz = self.frame_rate(header_rate, values.get("DataRate"), &rows.times)?;
@@ -856,21 +1106,33 @@ impl Parser {
             );
         }
         self.check_counts(&values, rows.frames.len(), names.len());
-        let mut missing = rows.missing;
-        missing.resize(names.len(), 0);
-        let mut motion = Motion::counted(
+        rows.missing.resize(names.len(), 0);
+        Ok(Finished {
+            header,
             names,
             frame_rate_hz,
             units,
-            rows.frames,
-            rows.times,
-            rows.positions,
+            rows,
+        })
+    }
+
+    /// The warnings that come after the motion is built: timing, gaps,
+    /// encoding.
+    fn finish_warnings(
+        &mut self,
+        names: &[String],
+        frames: &[i64],
+        times: &[f64],
+        rate: f64,
+        lines: &[usize],
+        missing: &[usize],
+    ) {
+        self.check_timing(frames, times, rate, lines);
+        self.warnings.extend(crate::motion::missing_warnings_of(
+            names,
+            frames.len(),
             missing,
-        );
-        motion.trc_header = header;
-        self.check_timing(&motion, &rows.lines);
-        self.warnings
-            .extend(crate::motion::missing_warnings(&motion));
+        ));
         if self.latin1_seen {
             self.warn(
                 WarningCode::Encoding,
@@ -878,11 +1140,6 @@ impl Parser {
                 "the header is not UTF-8; it was read as Latin-1".to_owned(),
             );
         }
-        Ok(TrcFile {
-            motion,
-            hierarchy: self.hierarchy,
-            warnings: self.warnings,
-        })
     }
 
     fn report_tallies(&mut self, t: &Tallies, markers: usize) {
@@ -1026,9 +1283,9 @@ impl Parser {
         }
     }
 
-    fn check_timing(&mut self, motion: &Motion, lines: &[usize]) {
+    fn check_timing(&mut self, frames: &[i64], times: &[f64], rate: f64, lines: &[usize]) {
         let mut breaks = LineTally::default();
-        for (k, w) in motion.frame_numbers.windows(2).enumerate() {
+        for (k, w) in frames.windows(2).enumerate() {
             if w[1] != w[0].wrapping_add(1) {
                 breaks.add(lines[k + 1]);
             }
@@ -1044,13 +1301,13 @@ impl Parser {
                 ),
             );
         }
-        let dt = 1.0 / motion.frame_rate_hz;
+        let dt = 1.0 / rate;
         // Times are often written with few decimals (0.008, 0.009 for 120 Hz):
         // a step may be off by one unit of the last written digit.
-        let tolerance = 0.05 * dt + time_resolution(&motion.times_secs);
+        let tolerance = 0.05 * dt + time_resolution(times);
         let mut off = LineTally::default();
         let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-        for (k, w) in motion.times_secs.windows(2).enumerate() {
+        for (k, w) in times.windows(2).enumerate() {
             let step = w[1] - w[0];
             if (step - dt).abs() > tolerance {
                 off.add(lines[k + 1]);
@@ -1253,6 +1510,15 @@ struct Rows {
     positions: Vec<DVec3>,
     /// The line each row came from.
     lines: Vec<usize>,
+}
+
+/// What [`Parser::finish_counts`] gathers for a motion or a summary.
+struct Finished {
+    header: TrcHeaderInfo,
+    names: Vec<String>,
+    frame_rate_hz: f64,
+    units: Units,
+    rows: Rows,
 }
 
 #[derive(Debug, Default)]
