@@ -684,10 +684,12 @@ fn file_info(path: &Path, read: ReadArgs) -> Result<mokey_core::load::Info> {
         .file_name()
         .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
     let mut file = std::fs::File::open(path).map_err(cannot)?;
-    let size = file
-        .metadata()
-        .ok()
-        .and_then(|m| usize::try_from(m.len()).ok());
+    let metadata = file.metadata().map_err(cannot)?;
+    if !metadata.is_file() {
+        // A pipe (`<(gunzip -c take.trc.gz)`) cannot be read twice: loaded whole.
+        return Ok(mokey_core::load::Info::of(&load(path, read)?));
+    }
+    let size = usize::try_from(metadata.len()).ok();
     let mut chunk = vec![0u8; 1 << 20];
     let first = read_full(&mut file, &mut chunk).map_err(cannot)?;
     let format = Format::from_name(&name).or_else(|| Format::sniff(&chunk[..first]));

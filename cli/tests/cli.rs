@@ -373,11 +373,31 @@ fn a_long_take_read_on_threads_gives_what_one_pass_gives() {
     let path = scratch("long_take.trc");
     std::fs::write(&path, &text).unwrap();
     let v = info_json(&path.display().to_string(), &[]);
-    // However many threads read it, the answer is the same.
+    // However many threads read it, the motion is the same: `convert`
+    // loads it whole (`info` keeps no positions, on one thread).
+    let mut written = Vec::new();
     for threads in ["1", "3"] {
+        let out_path = scratch(&format!("long_take_{threads}.trc"));
+        let out = mokey(&[
+            "convert",
+            &path.display().to_string(),
+            &out_path.display().to_string(),
+            "--threads",
+            threads,
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        written.push(std::fs::read(&out_path).unwrap());
         let w = info_json(&path.display().to_string(), &["--threads", threads]);
         assert_eq!(v, w, "--threads {threads}");
     }
+    assert!(
+        written[0] == written[1],
+        "converted on 1 and 3 threads differ"
+    );
     let one =
         mokey_core::trc::read(text.as_bytes(), &mokey_core::trc::ReadOptions::default()).unwrap();
     assert_eq!(v["frames"], one.motion.frame_count());
@@ -403,15 +423,52 @@ fn a_long_take_read_on_threads_gives_what_one_pass_gives() {
     broken.push_str(&lines[bad_line..].concat());
     let bad = scratch("long_take_bad.trc");
     std::fs::write(&bad, &broken).unwrap();
-    let out = mokey(&["info", &bad.display().to_string(), "--json"]);
-    assert_eq!(out.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&out.stderr);
     let one = mokey_core::trc::read(broken.as_bytes(), &mokey_core::trc::ReadOptions::default())
         .unwrap_err();
-    assert!(
-        err.contains(&format!("line {bad_line}, field 3")) && err.contains(&one.to_string()),
-        "{err}"
-    );
+    let converted = scratch("long_take_bad_out.trc").display().to_string();
+    for args in [
+        vec!["info", &bad.to_str().unwrap(), "--json"],
+        vec![
+            "convert",
+            &bad.to_str().unwrap(),
+            &converted,
+            "--threads",
+            "3",
+        ],
+    ] {
+        let out = mokey(&args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.contains(&format!("line {bad_line}, field 3")) && err.contains(&one.to_string()),
+            "{args:?}: {err}"
+        );
+    }
+}
+
+#[cfg(unix)]
+#[test]
+fn info_reads_a_pipe_as_it_reads_the_file() {
+    // A pipe cannot be read twice (info re-reads the rows tree inference
+    // samples from a file): it is loaded whole, to the same answer.
+    use std::io::Write as _;
+    let text = long_take("opensim-core/test_walking.trc", 3);
+    let path = scratch("pipe_take.trc");
+    std::fs::write(&path, &text).unwrap();
+    let from_file = info_json(&path.display().to_string(), &[]);
+    let mut child = Command::new(env!("CARGO_BIN_EXE_mokey"))
+        .args(["info", "/dev/stdin", "--json"])
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stdin = child.stdin.take().unwrap();
+    let writer = std::thread::spawn(move || stdin.write_all(text.as_bytes()));
+    let out = child.wait_with_output().unwrap();
+    writer.join().unwrap().unwrap();
+    assert!(out.status.success());
+    let from_pipe: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(from_pipe, from_file);
 }
 
 #[test]
