@@ -12,7 +12,8 @@ cd "$(dirname "$0")/.."
 
 need=()
 command -v chromium >/dev/null || need+=(chromium)
-command -v convert >/dev/null || need+=(imagemagick)
+# A real ImageMagick: some machines have a `convert` that only stands in.
+convert -version 2>/dev/null | grep -q ImageMagick || need+=(imagemagick)
 command -v node >/dev/null || need+=(nodejs npm)
 if [ ${#need[@]} -gt 0 ]; then
   apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${need[@]}" >/dev/null
