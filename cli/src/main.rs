@@ -391,14 +391,7 @@ fn load(path: &Path, read: ReadArgs) -> Result<Loaded> {
 
     let shown = path.display().to_string();
     let cannot = |e: std::io::Error| InputError(format!("{shown}: cannot read: {e}"));
-    let sidecar_path = sidecar_path(path);
-    let sidecar = match std::fs::read(&sidecar_path) {
-        Ok(b) => Some((
-            sidecar_path.display().to_string(),
-            String::from_utf8_lossy(&b).into_owned(),
-        )),
-        Err(_) => None,
-    };
+    let sidecar = read_sidecar(path);
     let sidecar = sidecar.as_ref().map(|(n, t)| (n.as_str(), t.as_str()));
     let name = path
         .file_name()
@@ -636,6 +629,16 @@ fn read_full(file: &mut std::fs::File, buf: &mut [u8]) -> std::io::Result<usize>
 }
 
 /// `walk.trc` → `walk.trc.hierarchy`.
+/// The `.hierarchy` sidecar's name and text, when there is one.
+fn read_sidecar(path: &Path) -> Option<(String, String)> {
+    let sidecar_path = sidecar_path(path);
+    let bytes = std::fs::read(&sidecar_path).ok()?;
+    Some((
+        sidecar_path.display().to_string(),
+        String::from_utf8_lossy(&bytes).into_owned(),
+    ))
+}
+
 fn sidecar_path(path: &Path) -> PathBuf {
     let mut s = path.as_os_str().to_owned();
     s.push(".hierarchy");
@@ -683,6 +686,10 @@ fn file_info(path: &Path, read: ReadArgs) -> Result<mokey_core::load::Info> {
     let name = path
         .file_name()
         .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+    let by_name = Format::from_name(&name);
+    if by_name.is_some_and(|f| f != Format::Trc) {
+        return Ok(mokey_core::load::Info::of(&load(path, read)?));
+    }
     let mut file = std::fs::File::open(path).map_err(cannot)?;
     let metadata = file.metadata().map_err(cannot)?;
     if !metadata.is_file() {
@@ -692,8 +699,8 @@ fn file_info(path: &Path, read: ReadArgs) -> Result<mokey_core::load::Info> {
     let size = usize::try_from(metadata.len()).ok();
     let mut chunk = vec![0u8; 1 << 20];
     let first = read_full(&mut file, &mut chunk).map_err(cannot)?;
-    let format = Format::from_name(&name).or_else(|| Format::sniff(&chunk[..first]));
-    if format != Some(Format::Trc) {
+    if by_name.or_else(|| Format::sniff(&chunk[..first])) != Some(Format::Trc) {
+        // Named oddly and not a TRC inside: loaded as whatever it is.
         return Ok(mokey_core::load::Info::of(&load(path, read)?));
     }
     let mut parser = mokey_core::trc::SummaryParser::new(read.options().trc, size);
@@ -713,13 +720,7 @@ fn file_info(path: &Path, read: ReadArgs) -> Result<mokey_core::load::Info> {
         lines.push(read_range(&mut file, start, end.saturating_sub(start)).map_err(cannot)?);
     }
     let lines: Vec<&[u8]> = lines.iter().map(Vec::as_slice).collect();
-    let sidecar_path = sidecar_path(path);
-    let sidecar = std::fs::read(&sidecar_path).ok().map(|b| {
-        (
-            sidecar_path.display().to_string(),
-            String::from_utf8_lossy(&b).into_owned(),
-        )
-    });
+    let sidecar = read_sidecar(path);
     let sidecar = sidecar.as_ref().map(|(n, t)| (n.as_str(), t.as_str()));
     mokey_core::load::Info::of_summary(summary, &lines, sidecar).map_err(fail)
 }

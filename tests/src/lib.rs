@@ -2,7 +2,7 @@
 //! known about each (`fixtures/expectations.json`, written by an independent
 //! Python reading of the files: `scripts/fixture-expectations.py`).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// `tests/fixtures`.
 #[must_use]
@@ -121,4 +121,26 @@ pub fn tiled_motion_with(
     tiled.trc_header = m.trc_header;
     tiled.trc_header.orig_num_frames = None;
     tiled
+}
+
+/// Every input of the fuzz corpus `fuzz/corpus/TARGET`, with its path.
+///
+/// # Panics
+/// If the corpus is missing: the tests that use it cannot run without it.
+#[must_use]
+pub fn fuzz_corpus(target: &str) -> Vec<(PathBuf, Vec<u8>)> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../fuzz/corpus")
+        .join(target);
+    let mut inputs: Vec<(PathBuf, Vec<u8>)> = std::fs::read_dir(&dir)
+        .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
+        .flatten()
+        .map(|entry| {
+            let path = entry.path();
+            let bytes = std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            (path, bytes)
+        })
+        .collect();
+    inputs.sort();
+    inputs
 }

@@ -230,10 +230,8 @@ Frame#\tTime\tA\n\
 
 #[test]
 fn the_fuzz_corpus_reads_the_same_in_parts() {
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../fuzz/corpus/trc");
     let mut checked = 0;
-    for entry in std::fs::read_dir(&dir).unwrap().flatten() {
-        let bytes = std::fs::read(entry.path()).unwrap();
+    for (path, bytes) in mokey_tests::fuzz_corpus("trc") {
         let options = ReadOptions {
             zeros_are_missing: bytes.first().is_some_and(|b| b & 1 == 1),
         };
@@ -241,7 +239,7 @@ fn the_fuzz_corpus_reads_the_same_in_parts() {
             continue;
         };
         let whole = trc::read(&bytes, &options);
-        let label = entry.path().display().to_string();
+        let label = path.display().to_string();
         for cut in [starts.first(), starts.get(starts.len() / 2), starts.last()]
             .into_iter()
             .flatten()

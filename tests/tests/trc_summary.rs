@@ -183,14 +183,12 @@ fn long_takes_summarise_as_they_read() {
 
 #[test]
 fn the_fuzz_corpus_summarises_as_it_reads() {
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../fuzz/corpus/trc");
     let mut checked = 0;
-    for entry in std::fs::read_dir(&dir).unwrap().flatten() {
-        let bytes = std::fs::read(entry.path()).unwrap();
+    for (path, bytes) in mokey_tests::fuzz_corpus("trc") {
         let options = ReadOptions {
             zeros_are_missing: bytes.first().is_some_and(|b| b & 1 == 1),
         };
-        compare(&bytes, options).unwrap_or_else(|e| panic!("{}: {e}", entry.path().display()));
+        compare(&bytes, options).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
         checked += 1;
     }
     assert!(checked >= 100, "only {checked} corpus inputs");

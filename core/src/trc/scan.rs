@@ -33,7 +33,7 @@ pub(super) struct RowScan {
 const MAX_FIELD: u8 = 20;
 
 /// Tab, digit, `0`, `.` and `-` masks of 64 bytes.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 struct Classes {
     tab: u64,
     digit: u64,
@@ -58,13 +58,7 @@ fn classify(b: &[u8; 64]) -> Classes {
         splat(b'-'),
         splat(9),
     );
-    let mut c = Classes {
-        tab: 0,
-        digit: 0,
-        zero: 0,
-        dot: 0,
-        minus: 0,
-    };
+    let mut c = Classes::default();
     for (k, lane) in b.chunks_exact(16).enumerate() {
         let mut bytes = [0u8; 16];
         bytes.copy_from_slice(lane);
@@ -99,13 +93,7 @@ fn classify(b: &[u8; 64]) -> Classes {
 )]
 #[inline(always)]
 fn classify_bytes(b: &[u8; 64]) -> Classes {
-    let mut c = Classes {
-        tab: 0,
-        digit: 0,
-        zero: 0,
-        dot: 0,
-        minus: 0,
-    };
+    let mut c = Classes::default();
     for (i, &x) in b.iter().enumerate() {
         c.tab |= u64::from(x == b'\t') << i;
         c.digit |= u64::from(x.is_ascii_digit()) << i;
