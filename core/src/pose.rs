@@ -75,9 +75,6 @@ pub struct Poses {
     lengths: Vec<f64>,
     /// Whether a bone sample had both ends in the file (frame-major).
     valid: Vec<bool>,
-    /// The gap-filled positions (frame-major, marker-minor): the file's
-    /// own, shared, when it has no gap.
-    filled: Arc<Vec<DVec3>>,
     /// The file's positions: what errors are measured against.
     original: Arc<Vec<DVec3>>,
     mm_per_unit: f64,
@@ -100,55 +97,114 @@ impl Poses {
             "the skeleton must be over the motion's markers"
         );
         let frames = motion.frame_count();
-        let filled = fill_gaps(motion, skeleton);
+        let positions = motion.positions();
+        let parent_of: Vec<Option<usize>> = (0..n).map(|node| skeleton.parent(node)).collect();
+        // A bone sample is valid where the file has both its ends.
+        let valid_at = |f: usize, node: usize| {
+            is_present(positions[f * n + node])
+                && parent_of[node].is_none_or(|p| is_present(positions[f * n + p]))
+        };
+        // Each bone's reference direction: its first real, non-degenerate
+        // sample (the file's own positions, both ends being there); else
+        // its first non-degenerate gap-filled one; else none (length 0
+        // always).
         let mut reference = vec![DVec3::ZERO; n];
-        // Frame-major, in memory order: a bone sample is valid where the
-        // file has both its ends.
-        let present: Vec<bool> = motion.positions().iter().map(|p| is_present(*p)).collect();
-        let mut valid = vec![false; frames * n];
-        for (valid, present) in valid
-            .chunks_exact_mut(n.max(1))
-            .zip(present.chunks_exact(n.max(1)))
-        {
-            for node in 0..n {
-                valid[node] = present[node] && skeleton.parent(node).is_none_or(|p| present[p]);
-            }
-        }
+        let mut unplaced = Vec::new();
         for node in 0..n {
-            if let Some(parent) = skeleton.parent(node) {
-                // First frame with a real, non-degenerate bone; else any
-                // non-degenerate one; else no direction (length 0 always).
-                let bone = |f: usize| filled[f * n + node] - filled[f * n + parent];
-                let pick = (0..frames)
-                    .find(|&f| valid[f * n + node] && bone(f).length() > MIN_BONE)
-                    .or_else(|| (0..frames).find(|&f| bone(f).length() > MIN_BONE));
-                reference[node] = pick
-                    .and_then(|f| bone(f).try_normalize())
-                    .unwrap_or(DVec3::X);
+            let Some(parent) = parent_of[node] else {
+                continue;
+            };
+            let bone = |f: usize| positions[f * n + node] - positions[f * n + parent];
+            match (0..frames).find(|&f| valid_at(f, node) && bone(f).length() > MIN_BONE) {
+                Some(f) => reference[node] = bone(f).try_normalize().unwrap_or(DVec3::X),
+                None => unplaced.push(node),
             }
         }
+        if !unplaced.is_empty() {
+            let mut filler = GapFiller::new(motion, skeleton);
+            let mut row = vec![DVec3::ZERO; n];
+            let mut found = vec![false; n];
+            for f in 0..frames {
+                filler.fill(f, &mut row);
+                for &node in &unplaced {
+                    let Some(parent) = parent_of[node] else {
+                        continue;
+                    };
+                    let b = row[node] - row[parent];
+                    if !found[node] && b.length() > MIN_BONE {
+                        reference[node] = b.try_normalize().unwrap_or(DVec3::X);
+                        found[node] = true;
+                    }
+                }
+                if unplaced.iter().all(|&node| found[node]) {
+                    break;
+                }
+            }
+            for &node in &unplaced {
+                if !found[node] {
+                    reference[node] = DVec3::X;
+                }
+            }
+        }
+        let root = skeleton.root();
+        let mut root_positions = Vec::with_capacity(frames);
+        let mut valid = Vec::with_capacity(frames * n);
+        let mut filler = GapFiller::new(motion, skeleton);
+        let mut row = vec![DVec3::ZERO; n];
+        // The root's own "parent" is itself: a zero bone, overwritten below.
+        let parents: Vec<usize> = (0..n)
+            .map(|node| skeleton.parent(node).unwrap_or(node))
+            .collect();
         let mut rotations = Vec::with_capacity(frames * n);
         let mut lengths = Vec::with_capacity(frames * n);
-        let mut root_positions = Vec::with_capacity(frames);
-        let root = skeleton.root();
+        // The reference directions and each frame's bones as columns
+        // (x, y, z apart), so the arithmetic below runs on whole vectors of
+        // bones at a time.
+        let columns = |v: &[DVec3]| -> [Vec<f64>; 3] {
+            [
+                v.iter().map(|p| p.x).collect(),
+                v.iter().map(|p| p.y).collect(),
+                v.iter().map(|p| p.z).collect(),
+            ]
+        };
+        let [ax, ay, az] = columns(&reference);
+        let [mut bx, mut by, mut bz] = [vec![0.0; n], vec![0.0; n], vec![0.0; n]];
+        let mut q = [vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]];
+        let mut odd = vec![false; n];
         for f in 0..frames {
-            root_positions.push(filled[f * n + root]);
+            // One row at a time, so each is written while in cache.
+            rotations.resize((f + 1) * n, DQuat::IDENTITY);
+            lengths.resize((f + 1) * n, 0.0);
+            // The frame's positions with their gaps filled in time, and
+            // which of its bones are real.
+            filler.fill(f, &mut row);
+            root_positions.push(row[root]);
+            valid.extend((0..n).map(|node| valid_at(f, node)));
+            let (done, rest) = rotations.split_at_mut(f * n);
+            let rot = &mut rest[..n];
+            let len = &mut lengths[f * n..(f + 1) * n];
             for node in 0..n {
-                let Some(parent) = skeleton.parent(node) else {
-                    rotations.push(DQuat::IDENTITY);
-                    lengths.push(0.0);
-                    continue;
-                };
-                let b = filled[f * n + node] - filled[f * n + parent];
-                let l = b.length();
-                lengths.push(l);
-                rotations.push(if l > MIN_BONE {
-                    canonical(quat::swing_to(reference[node], b, l))
-                } else if f > 0 {
-                    rotations[(f - 1) * n + node]
-                } else {
-                    DQuat::IDENTITY
-                });
+                let b = row[node] - row[parents[node]];
+                (bx[node], by[node], bz[node]) = (b.x, b.y, b.z);
+            }
+            let any_odd = swing_columns([&ax, &ay, &az], [&bx, &by, &bz], &mut q, len, &mut odd);
+            let [qx, qy, qz, qw] = &q;
+            for (i, r) in rot.iter_mut().enumerate() {
+                *r = DQuat::from_xyzw(qx[i], qy[i], qz[i], qw[i]);
+            }
+            len[root] = 0.0;
+            rot[root] = DQuat::IDENTITY;
+            if any_odd {
+                let previous = f.checked_sub(1).map(|g| &done[g * n..(g + 1) * n]);
+                for node in (0..n).filter(|&node| odd[node] && node != root) {
+                    let b = row[node] - row[parents[node]];
+                    let l = len[node];
+                    rot[node] = if l > MIN_BONE {
+                        canonical(quat::swing_to(reference[node], b, l))
+                    } else {
+                        previous.map_or(DQuat::IDENTITY, |p| p[node])
+                    };
+                }
             }
         }
         let metres = motion.units.metres_per_unit().unwrap_or(1e-3);
@@ -163,7 +219,6 @@ impl Poses {
             rotations,
             lengths,
             valid,
-            filled,
             original: motion.shared_positions(),
             mm_per_unit: metres * 1e3,
             rate_hz: motion.frame_rate_hz,
@@ -223,7 +278,6 @@ impl Poses {
             rotations,
             lengths,
             valid: vec![true; frames * n],
-            filled: motion.shared_positions(),
             original: motion.shared_positions(),
             mm_per_unit: metres * 1e3,
             rate_hz: figure.rate_hz,
@@ -307,12 +361,6 @@ impl Poses {
         }
     }
 
-    /// Gap-filled positions of a frame (what a full recovery gives back).
-    #[must_use]
-    pub fn filled(&self, frame: usize) -> &[DVec3] {
-        frame_row(&self.filled, frame, self.node_count())
-    }
-
     /// The file's positions of a frame; missing ones are NaN.
     #[must_use]
     pub fn original(&self, frame: usize) -> &[DVec3] {
@@ -386,9 +434,134 @@ pub fn canonical(q: DQuat) -> DQuat {
     if q.w < 0.0 { -q } else { q }
 }
 
-/// Each marker's gaps filled in time: linear between its own samples, held
+/// Every bone of a frame by the usual case of [`quat::swing_to`] (the
+/// same arithmetic in the same order) with no branch, on columns (x, y, z
+/// apart), so the compiler runs it on vectors of bones: from the reference
+/// directions `a` to the bones `b`, the unit quaternions into `q` (x, y, z,
+/// w) and the lengths into `len`. Where a bone does not fit that case (too
+/// short, nearly opposite to its reference, a quaternion too short to
+/// normalise) `odd` says so, for the caller to do it again; the return
+/// value says whether any did.
+#[inline(never)]
+fn swing_columns(
+    a: [&[f64]; 3],
+    b: [&[f64]; 3],
+    q: &mut [Vec<f64>; 4],
+    len: &mut [f64],
+    odd: &mut [bool],
+) -> bool {
+    let n = len.len();
+    // All of length n, so that the loop has no bounds checks.
+    let [ax, ay, az] = a.map(|c| &c[..n]);
+    let [bx, by, bz] = b.map(|c| &c[..n]);
+    let [qx, qy, qz, qw] = q;
+    let (qx, qy, qz, qw) = (&mut qx[..n], &mut qy[..n], &mut qz[..n], &mut qw[..n]);
+    let odd = &mut odd[..n];
+    let mut any_odd = false;
+    for i in 0..n {
+        let (bx, by, bz) = (bx[i], by[i], bz[i]);
+        let (ax, ay, az) = (ax[i], ay[i], az[i]);
+        let l = (bx * bx + by * by + bz * bz).sqrt();
+        let cos_l = ax * bx + ay * by + az * bz;
+        let (cx, cy, cz) = (ay * bz - by * az, az * bx - bz * ax, ax * by - bx * ay);
+        let w = l + cos_l;
+        let q_len = (cx * cx + cy * cy + cz * cz + w * w).sqrt();
+        // Negated comparisons, so that NaN (an infinite position) counts
+        // as odd too.
+        #[allow(clippy::neg_cmp_op_on_partial_ord)]
+        let bad = !(l > MIN_BONE)
+            | (cos_l < (-1.0 + 1e-6) * l)
+            | !((q_len > 1e-12) & (q_len < f64::INFINITY));
+        odd[i] = bad;
+        any_odd |= bad;
+        len[i] = l;
+        let inv = 1.0 / q_len;
+        // w > 0 here, so the quaternion is already canonical.
+        (qx[i], qy[i], qz[i], qw[i]) = (cx * inv, cy * inv, cz * inv, w * inv);
+    }
+    any_odd
+}
+
+/// Each marker's gaps filled in time, one frame at a time: linear between
+/// its own samples, held before the first and after the last; a marker
+/// with no sample at all sits on its parent (or at the origin if it is the
+/// root). The same values as filling the whole motion at once, without a
+/// copy of it: a marker's next sample is looked for when a gap begins.
+struct GapFiller<'a> {
+    positions: &'a [DVec3],
+    n: usize,
+    frames: usize,
+    /// Per marker: its last sample's frame so far.
+    last: Vec<Option<usize>>,
+    /// Per marker: its next sample's frame at or after the current one
+    /// (`frames` when it has none), valid while it is at least that frame.
+    next: Vec<usize>,
+    /// Markers with no sample at all, parents first, with their parents.
+    empty: Vec<(usize, Option<usize>)>,
+}
+
+impl<'a> GapFiller<'a> {
+    fn new(motion: &'a Motion, skeleton: &Skeleton) -> Self {
+        let n = motion.marker_count();
+        let frames = motion.frame_count();
+        let positions = motion.positions();
+        let seen: Vec<bool> = (0..n)
+            .map(|m| (0..frames).any(|f| is_present(positions[f * n + m])))
+            .collect();
+        let empty = skeleton
+            .order()
+            .iter()
+            .filter(|&&node| !seen[node])
+            .map(|&node| (node, skeleton.parent(node)))
+            .collect();
+        Self {
+            positions,
+            n,
+            frames,
+            last: vec![None; n],
+            next: vec![0; n],
+            empty,
+        }
+    }
+
+    /// Frame `f`'s filled positions into `out`; frames go in increasing
+    /// order.
+    fn fill(&mut self, f: usize, out: &mut [DVec3]) {
+        let n = self.n;
+        let row = &self.positions[f * n..(f + 1) * n];
+        for (m, (o, p)) in out.iter_mut().zip(row).enumerate() {
+            if is_present(*p) {
+                *o = *p;
+                self.last[m] = Some(f);
+                continue;
+            }
+            if self.next[m] <= f {
+                self.next[m] = (f + 1..self.frames)
+                    .find(|&g| is_present(self.positions[g * n + m]))
+                    .unwrap_or(self.frames);
+            }
+            let next = (self.next[m] < self.frames).then_some(self.next[m]);
+            *o = match (self.last[m], next) {
+                (Some(l), Some(r)) => {
+                    let (a, b) = (self.positions[l * n + m], self.positions[r * n + m]);
+                    a.lerp(b, (f - l) as f64 / (r - l) as f64)
+                }
+                (Some(l), None) => self.positions[l * n + m],
+                (None, Some(r)) => self.positions[r * n + m],
+                (None, None) => DVec3::ZERO,
+            };
+        }
+        for &(node, parent) in &self.empty {
+            out[node] = parent.map_or(DVec3::ZERO, |p| out[p]);
+        }
+    }
+}
+
+/// Each marker's gaps filled in time (the whole motion at once; what
+/// [`GapFiller`] must give frame by frame): linear between its own samples, held
 /// before the first and after the last. A marker with no sample at all sits
 /// on its parent (or at the origin if it is the root).
+#[cfg(test)]
 fn fill_gaps(motion: &Motion, skeleton: &Skeleton) -> Arc<Vec<DVec3>> {
     if motion.missing_count() == 0 {
         return motion.shared_positions();
@@ -445,4 +618,198 @@ fn fill_gaps(motion: &Motion, skeleton: &Skeleton) -> Arc<Vec<DVec3>> {
         }
     }
     Arc::new(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::trc::{self, ReadOptions};
+
+    /// Root path, rotations, lengths, valid samples, reference directions.
+    type Reference = (Vec<DVec3>, Vec<DQuat>, Vec<f64>, Vec<bool>, Vec<DVec3>);
+
+    /// The representation as it was computed before it streamed: the whole
+    /// motion gap-filled first, then bone by bone. What
+    /// [`Poses::from_markers`] must give, bit for bit.
+    fn reference_poses(motion: &Motion, skeleton: &Skeleton) -> Reference {
+        let n = motion.marker_count();
+        let frames = motion.frame_count();
+        let filled = fill_gaps(motion, skeleton);
+        let mut reference = vec![DVec3::ZERO; n];
+        let present: Vec<bool> = motion.positions().iter().map(|p| is_present(*p)).collect();
+        let mut valid = vec![false; frames * n];
+        for f in 0..frames {
+            for node in 0..n {
+                valid[f * n + node] = present[f * n + node]
+                    && skeleton.parent(node).is_none_or(|p| present[f * n + p]);
+            }
+        }
+        for node in 0..n {
+            if let Some(parent) = skeleton.parent(node) {
+                let bone = |f: usize| filled[f * n + node] - filled[f * n + parent];
+                let pick = (0..frames)
+                    .find(|&f| valid[f * n + node] && bone(f).length() > MIN_BONE)
+                    .or_else(|| (0..frames).find(|&f| bone(f).length() > MIN_BONE));
+                reference[node] = pick
+                    .and_then(|f| bone(f).try_normalize())
+                    .unwrap_or(DVec3::X);
+            }
+        }
+        let mut rotations = Vec::new();
+        let mut lengths = Vec::new();
+        let mut roots = Vec::new();
+        for f in 0..frames {
+            roots.push(filled[f * n + skeleton.root()]);
+            for node in 0..n {
+                let Some(parent) = skeleton.parent(node) else {
+                    rotations.push(DQuat::IDENTITY);
+                    lengths.push(0.0);
+                    continue;
+                };
+                let b = filled[f * n + node] - filled[f * n + parent];
+                let l = b.length();
+                lengths.push(l);
+                rotations.push(if l > MIN_BONE {
+                    canonical(quat::swing_to(reference[node], b, l))
+                } else if f > 0 {
+                    rotations[(f - 1) * n + node]
+                } else {
+                    DQuat::IDENTITY
+                });
+            }
+        }
+        (roots, rotations, lengths, valid, reference)
+    }
+
+    fn assert_same(motion: &Motion, skeleton: &Skeleton, what: &str) {
+        let poses = Poses::from_markers(motion, skeleton);
+        let (roots, rotations, lengths, valid, reference) = reference_poses(motion, skeleton);
+        // The first entry that differs, bit for bit.
+        fn first_difference<T: PartialEq>(a: &[T], b: &[T]) -> Option<usize> {
+            (a.len() != b.len())
+                .then_some(a.len().min(b.len()))
+                .or_else(|| a.iter().zip(b).position(|(x, y)| x != y))
+        }
+        let v3 = |v: &[DVec3]| {
+            v.iter()
+                .map(|p| p.to_array().map(f64::to_bits))
+                .collect::<Vec<_>>()
+        };
+        let q4 = |v: &[DQuat]| {
+            v.iter()
+                .map(|q| q.to_array().map(f64::to_bits))
+                .collect::<Vec<_>>()
+        };
+        let l1 = |v: &[f64]| v.iter().map(|l| l.to_bits()).collect::<Vec<_>>();
+        for (part, at) in [
+            (
+                "root path",
+                first_difference(&v3(&poses.root_positions), &v3(&roots)),
+            ),
+            (
+                "reference directions",
+                first_difference(&v3(&poses.rig.reference), &v3(&reference)),
+            ),
+            (
+                "rotations",
+                first_difference(&q4(&poses.rotations), &q4(&rotations)),
+            ),
+            (
+                "lengths",
+                first_difference(&l1(&poses.lengths), &l1(&lengths)),
+            ),
+        ] {
+            assert!(at.is_none(), "{what}: {part} differ first at entry {at:?}");
+        }
+        assert_eq!(poses.valid, valid, "{what}: valid");
+    }
+
+    #[test]
+    fn the_streamed_representation_is_the_whole_motion_one_bit_for_bit() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/fixtures");
+        let mut files = Vec::new();
+        for group in std::fs::read_dir(&dir).expect("fixtures") {
+            let group = group.expect("entry").path();
+            if group.is_dir() {
+                for file in std::fs::read_dir(&group).expect("group") {
+                    let file = file.expect("entry").path();
+                    if file.extension().is_some_and(|e| e == "trc") {
+                        files.push(file);
+                    }
+                }
+            }
+        }
+        assert!(files.len() >= 10, "{} TRC fixtures", files.len());
+        for file in files {
+            let bytes = std::fs::read(&file).expect("fixture");
+            for zeros_are_missing in [false, true] {
+                let Ok(read) = trc::read(&bytes, &ReadOptions { zeros_are_missing }) else {
+                    continue;
+                };
+                let motion = read.motion;
+                let (skeleton, _) = Skeleton::infer(&motion);
+                assert_same(
+                    &motion,
+                    &skeleton,
+                    &format!("{} zeros {zeros_are_missing}", file.display()),
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn gaps_of_every_kind_stream_as_they_fill() {
+        // A synthetic chain of six markers over 40 frames: a leading gap, a
+        // trailing gap, gaps inside, one marker never seen (it sits on its
+        // parent, a zero bone), one on top of its parent for a while (no
+        // direction: held), one turning past opposite its reference.
+        let n = 6;
+        let frames = 40;
+        let mut positions = Vec::new();
+        for f in 0..frames {
+            let t = f as f64 * 0.1;
+            for m in 0..n {
+                let mut p = DVec3::new(
+                    m as f64 * 100.0,
+                    (t * (m + 1) as f64).sin() * 30.0,
+                    t * 10.0,
+                );
+                if m == 5 {
+                    // Turns about the z axis past a half turn from its start.
+                    p = DVec3::new(
+                        400.0 + 100.0 * (t * 1.2).cos(),
+                        100.0 * (t * 1.2).sin(),
+                        t * 10.0,
+                    );
+                }
+                let missing = match m {
+                    1 => f < 5,
+                    2 => f >= 33 || (10..14).contains(&f),
+                    3 => true,
+                    4 => (20..25).contains(&f) || f % 7 == 3,
+                    _ => false,
+                };
+                positions.push(if missing { DVec3::NAN } else { p });
+            }
+        }
+        // Marker 4 on its parent (3, never seen, so on 2) for frames 26–28.
+        for f in 26..29 {
+            positions[f * n + 4] = positions[f * n + 2];
+        }
+        let motion = Motion::new(
+            (0..n).map(|m| format!("M{m}")).collect(),
+            100.0,
+            crate::motion::Units::new("mm"),
+            (1..=frames as i64).collect(),
+            (0..frames).map(|f| f as f64 / 100.0).collect(),
+            positions,
+        );
+        let skeleton = Skeleton::from_parents(
+            (0..n).map(|m| format!("M{m}")).collect(),
+            vec![None, Some(0), Some(1), Some(2), Some(3), Some(4)],
+            crate::skeleton::SkeletonSource::Inferred,
+        )
+        .expect("a chain");
+        assert_same(&motion, &skeleton, "synthetic gaps");
+    }
 }
