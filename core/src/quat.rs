@@ -15,33 +15,56 @@ const SLERP_EPSILON: f64 = 1e-6;
 #[must_use]
 #[inline]
 pub fn distance_deg(q1: DQuat, q2: DQuat) -> f64 {
-    distance_rad(q1, q2).to_degrees()
+    let x2 = half_chord_sq(q1, q2);
+    if x2 < NEAR_X2 {
+        DEG_4 * x2.sqrt() * asin_series(x2)
+    } else {
+        (4.0 * x2.sqrt().min(1.0).asin()).to_degrees()
+    }
 }
 
 /// [`distance_deg`] in radians, in [0, π].
 #[must_use]
 #[inline]
 pub fn distance_rad(q1: DQuat, q2: DQuat) -> f64 {
-    // 2·acos(|⟨q1,q2⟩|) loses half its digits near 0 (acos(1 − ε) ≈ √2ε).
-    // Instead: the chord c = |q1 − q2| between the unit 4-vectors (q2
-    // sign-aligned, so q and −q are one rotation) is 2·sin(φ/2) for their
-    // angle φ, and the rotation's angle is 2φ = 4·asin(c/2) — full precision
-    // everywhere, and for the small angles clustering mostly sees, a short
-    // series instead of a transcendental call.
-    let q2 = if q1.dot(q2) < 0.0 { -q2 } else { q2 };
-    let x = 0.5 * (q1 - q2).length();
-    if x < 0.125 {
-        // asin x = x + x³/6 + 3x⁵/40 + 5x⁷/112 + 35x⁹/1152 + 63x¹¹/2816 + …;
-        // the first omitted term is below 3e-13 of x here.
-        let x2 = x * x;
-        let series = 1.0
-            + x2 * (1.0 / 6.0
-                + x2 * (3.0 / 40.0
-                    + x2 * (5.0 / 112.0 + x2 * (35.0 / 1152.0 + x2 * (63.0 / 2816.0)))));
-        4.0 * x * series
+    let x2 = half_chord_sq(q1, q2);
+    if x2 < NEAR_X2 {
+        4.0 * x2.sqrt() * asin_series(x2)
     } else {
-        4.0 * x.min(1.0).asin()
+        4.0 * x2.sqrt().min(1.0).asin()
     }
+}
+
+/// 4 · 180 / π: radians of `4·asin` to degrees in one product.
+const DEG_4: f64 = 4.0 * (180.0 / std::f64::consts::PI);
+
+/// Below this x², `asin x` is its series ([`asin_series`]): x < 0.125.
+const NEAR_X2: f64 = 0.125 * 0.125;
+
+/// x² for the half chord x = |q1 ∓ q2| / 2 between two unit quaternions,
+/// q2's sign the nearer one: `2·acos(|⟨q1,q2⟩|)` loses half its digits near
+/// 0 (acos(1 − ε) ≈ √2ε). The chord c = |q1 − q2| (q2 sign-aligned, so q
+/// and −q are one rotation) is 2·sin(φ/2) for their angle φ, and the
+/// rotation's angle is 2φ = 4·asin(c/2): full precision everywhere. The
+/// sign is the one with the shorter chord, so no branch picks it.
+#[inline(always)]
+fn half_chord_sq(p: DQuat, q: DQuat) -> f64 {
+    let (dx, dy, dz, dw) = (p.x - q.x, p.y - q.y, p.z - q.z, p.w - q.w);
+    let (sx, sy, sz, sw) = (p.x + q.x, p.y + q.y, p.z + q.z, p.w + q.w);
+    let minus = (dx * dx + dy * dy) + (dz * dz + dw * dw);
+    let plus = (sx * sx + sy * sy) + (sz * sz + sw * sw);
+    0.25 * minus.min(plus)
+}
+
+/// `asin(x) / x` for x² < [`NEAR_X2`]: x + x³/6 + 3x⁵/40 + 5x⁷/112 +
+/// 35x⁹/1152 + 63x¹¹/2816 + …, over x; the first omitted term is below
+/// 3e-13 of x there. For the small angles clustering mostly sees, a short
+/// polynomial instead of a transcendental call.
+#[inline(always)]
+fn asin_series(x2: f64) -> f64 {
+    1.0 + x2
+        * (1.0 / 6.0
+            + x2 * (3.0 / 40.0 + x2 * (5.0 / 112.0 + x2 * (35.0 / 1152.0 + x2 * (63.0 / 2816.0)))))
 }
 
 /// Spherical linear interpolation on the short arc: `t = 0` gives `q1`,
@@ -198,6 +221,53 @@ pub fn swing_to(a: DVec3, b: DVec3, l: f64) -> DQuat {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_distance_in_degrees_is_the_one_in_radians_on_both_branches() {
+        let mut seed = 11u64;
+        let mut next = || {
+            seed = seed.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        let (mut near, mut far) = (0, 0);
+        for k in 0..3000 {
+            let p = normalize_or(
+                DQuat::from_xyzw(next(), next(), next(), next()),
+                DQuat::IDENTITY,
+            );
+            // Near pairs (the series), far ones (asin), both signs, equal
+            // and opposite ones.
+            let scale = [1e-9, 1e-3, 0.05, 0.2, 1.0, 3.0][k % 6];
+            let axis = DVec3::new(next(), next(), next()) * scale;
+            let step = DQuat::from_scaled_axis(axis);
+            // The step's angle, folded into [0, π].
+            let turn = axis.length() % std::f64::consts::TAU;
+            let exact = turn.min(std::f64::consts::TAU - turn).to_degrees();
+            let q = match k % 7 {
+                0 => p,
+                1 => -p,
+                2 => -(step * p),
+                _ => step * p,
+            };
+            let d = distance_deg(p, q);
+            if k % 7 > 1 {
+                assert!((d - exact).abs() < 1e-9 * exact + 1e-12, "{d} vs {exact}");
+            } else {
+                assert_eq!(d, 0.0);
+            }
+            assert!((distance_rad(p, q).to_degrees() - d).abs() < 1e-9);
+            assert_eq!(d.to_bits(), distance_deg(q, p).to_bits(), "symmetric");
+            if d > 28.96 {
+                far += 1;
+            } else {
+                near += 1;
+            }
+        }
+        assert!(
+            far > 100 && near > 100,
+            "both branches: {near} near, {far} far"
+        );
+    }
 
     #[test]
     fn swing_to_a_long_vector_is_the_swing_to_its_direction() {
