@@ -375,6 +375,18 @@ pub(crate) fn cluster_with(
     let mut counted_alpha: Vec<f64> = alpha.clone();
     let weighted = |row: &[f64], counted_alpha: &[f64]| -> f64 { dot(row, counted_alpha) };
     let mut pivot_sums: Vec<f64> = Vec::new();
+    // An earlier centre that frames keep joining (as reference frames, in
+    // a repeated motion) moves with each, and its row of `to_pivot` would
+    // be refreshed each time (n angles). Instead the refresh waits: while
+    // the next frame joins it again (it is most often that frame's nearest)
+    // the centre is compared in full, its row standing in as the frame's
+    // own angles, which no bound can prune; once a frame does not, the row
+    // is refreshed before the next search. One centre at most. A run of
+    // frames joining one centre refreshes its row once, not once a frame:
+    // Cluster 4 at 3° on 10 478 frames of a repeated walk took 17–19 %
+    // less time (`docs/benchmarks.md`).
+    let mut deferred: Option<usize> = None;
+    let mut just_joined: Option<usize> = None;
     let mut open = |clusters: &mut Vec<ClusterState>,
                     pivot: &mut Vec<DQuat>,
                     to_pivot: &mut Vec<f64>,
@@ -427,9 +439,12 @@ pub(crate) fn cluster_with(
         let rotations = poses.rotations(f);
         let valid = poses.valid(f);
         // Weights over the bones this frame really has.
+        for ((w, a), v) in weights.iter_mut().zip(&alpha).zip(valid) {
+            *w = if *v { *a } else { 0.0 };
+        }
         let total: f64 = (0..n).filter(|&i| valid[i]).map(|i| alpha[i]).sum();
         let distance = |c: &ClusterState, bound: f64| {
-            frame_distance(rotations, &c.rotations, &alpha, Some(valid), total, bound)
+            frame_distance(rotations, &c.rotations, &weights, total, bound)
         };
         let latest = clusters.len() - 1;
         // Beyond θ its exact value does not matter (+∞ then).
@@ -449,9 +464,7 @@ pub(crate) fn cluster_with(
         let mut to_p_sum = 0.0;
         if !skip_search {
             for i in 0..n {
-                let w = if valid[i] { alpha[i] } else { 0.0 };
-                weights[i] = w;
-                to_p[i] = if w > 0.0 {
+                to_p[i] = if weights[i] > 0.0 {
                     quat::distance_deg(rotations[i], pivot[i])
                 } else {
                     0.0
@@ -465,6 +478,18 @@ pub(crate) fn cluster_with(
                 }
             }
             to_p_sum = weighted(&to_p, &counted_alpha);
+            if let Some(k) = deferred {
+                let row = &mut to_pivot[k * n..(k + 1) * n];
+                if just_joined == Some(k) {
+                    // Bounds of 0: compared in full.
+                    row.copy_from_slice(&to_p);
+                    pivot_sums[k] = to_p_sum;
+                } else {
+                    per_bone(&pivot, &clusters[k].rotations, row);
+                    pivot_sums[k] = weighted(row, &counted_alpha);
+                    deferred = None;
+                }
+            }
         }
         for (k, c) in clusters
             .iter()
@@ -527,15 +552,29 @@ pub(crate) fn cluster_with(
                 update(&mut clusters[c], rotations, poses.lengths(f), params.centre);
                 // The latest centre's distance to the pivot is refreshed
                 // when it stops being the latest (the search never prunes
-                // the latest).
-                if c != latest {
-                    let row = &mut to_pivot[c * n..(c + 1) * n];
-                    per_bone(&pivot, &clusters[c].rotations, row);
-                    pivot_sums[c] = weighted(row, &counted_alpha);
+                // the latest); another's once frames stop joining it.
+                if c == latest {
+                    just_joined = None;
+                } else {
+                    just_joined = Some(c);
+                    if let Some(k) = deferred.filter(|&k| k != c) {
+                        let row = &mut to_pivot[k * n..(k + 1) * n];
+                        per_bone(&pivot, &clusters[k].rotations, row);
+                        pivot_sums[k] = weighted(row, &counted_alpha);
+                    }
+                    if prune {
+                        deferred = Some(c);
+                    } else {
+                        let row = &mut to_pivot[c * n..(c + 1) * n];
+                        per_bone(&pivot, &clusters[c].rotations, row);
+                        pivot_sums[c] = weighted(row, &counted_alpha);
+                        deferred = None;
+                    }
                 }
                 kinds.push(kind);
             }
             None => {
+                just_joined = None;
                 // With the last frame still to come.
                 if clusters.len() + 2 > cap {
                     let pace = (clusters.len() + 2) as f64 / (f + 1) as f64;
@@ -563,26 +602,22 @@ pub(crate) fn cluster_with(
     Ok(Selection { kinds, centres })
 }
 
-/// d(F1, F2) = Σ α_i · dist(q_i¹, q_i²) / Σ α_i over the bones that count
-/// (`valid`, or all), in degrees (SPEC §5); `total` is that Σ α_i. Partial
-/// sums only grow, so once past `bound` it stops and returns +∞.
+/// d(F1, F2) = Σ α_i · dist(q_i¹, q_i²) / Σ α_i over the bones that count,
+/// in degrees (SPEC §5): `weights` holds α_i where the frame has bone i and
+/// 0 elsewhere, and `total` is their sum. Partial sums only grow, so once
+/// past `bound` it stops and returns +∞. One bone at a time: most far
+/// centres are settled by their first bones, where a batch of angles
+/// ([`quat::distances_deg`]) would take longer.
 #[inline]
-fn frame_distance(
-    a: &[DQuat],
-    b: &[DQuat],
-    alpha: &[f64],
-    valid: Option<&[bool]>,
-    total: f64,
-    bound: f64,
-) -> f64 {
+fn frame_distance(a: &[DQuat], b: &[DQuat], weights: &[f64], total: f64, bound: f64) -> f64 {
     if total <= 0.0 {
         return 0.0;
     }
     let limit = bound * total;
     let mut d = 0.0;
-    for i in 0..a.len() {
-        if alpha[i] > 0.0 && valid.is_none_or(|v| v[i]) {
-            d += alpha[i] * quat::distance_deg(a[i], b[i]);
+    for ((a, b), w) in a.iter().zip(b).zip(weights) {
+        if *w > 0.0 {
+            d += w * quat::distance_deg(*a, *b);
             if d >= limit {
                 return f64::INFINITY;
             }

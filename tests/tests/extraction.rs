@@ -356,6 +356,41 @@ fn pruning_never_changes_a_clustering() {
 }
 
 #[test]
+fn pruning_never_changes_a_clustering_of_repeats() {
+    // A take that repeats itself, with gaps: most frames join an earlier
+    // cycle's centre as reference frames, which is where the search defers
+    // refreshing a moved centre's bounds (and compares the centre the last
+    // frame joined in full).
+    let motion = mokey_tests::tiled_motion_with(
+        "opensim-core/test_walking.trc",
+        2400,
+        mokey_core::trc::ReadOptions {
+            zeros_are_missing: true,
+        },
+    );
+    let (skeleton, _) = mokey_core::Skeleton::infer(&motion);
+    let p = Poses::from_markers(&motion, &skeleton);
+    let mut references = 0;
+    for algorithm in [
+        Algorithm::Cluster1,
+        Algorithm::Cluster3,
+        Algorithm::Cluster4,
+    ] {
+        for theta in [1.0, 3.0, 8.0] {
+            let params = Params {
+                threshold_deg: theta,
+                ..Params::default()
+            };
+            let pruned = extract::cluster(&p, algorithm, &params);
+            let exhaustive = extract::cluster_exhaustive(&p, algorithm, &params);
+            assert_eq!(pruned, exhaustive, "{algorithm:?} θ = {theta}");
+            references += pruned.reference_count();
+        }
+    }
+    assert!(references > 5000, "{references} reference frames");
+}
+
+#[test]
 fn a_repeated_cycle_collapses_keeps_or_references() {
     let m = motions::repeated_cycle(5, 3);
     let s = motions::chain();
