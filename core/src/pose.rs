@@ -418,10 +418,16 @@ pub(crate) fn reconstruct(
         }
         return;
     }
+    // Every bone first (they do not depend on one another, so several are
+    // in flight at once), then summed down the tree: the same sums as
+    // `x_π(i) + l_i · q_i b̂_i` one node after another.
+    for (((o, q), l), r) in out.iter_mut().zip(rotations).zip(lengths).zip(reference) {
+        *o = *l * (*q * *r);
+    }
     for &node in skeleton.order() {
         out[node] = match skeleton.parent(node) {
             None => root,
-            Some(p) => out[p] + lengths[node] * (rotations[node] * reference[node]),
+            Some(p) => out[p] + out[node],
         };
     }
 }
