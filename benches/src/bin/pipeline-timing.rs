@@ -92,6 +92,30 @@ fn main() {
             pipeline::run(&poses, &motion, &request).map_or(f64::NAN, |o| o.measures.mean_error_mm)
         });
     }
+    // Cluster 4's pipeline in its parts, on poses computed once: the root
+    // geometry, the clustering alone, and the rest (key-frame file,
+    // recovery, measures).
+    let poses = Poses::from_markers(&motion, &skeleton);
+    let request4 = Request {
+        algorithm: Algorithm::Cluster4,
+        target: Target::Threshold(3.0),
+        params: Params::default(),
+        recovery: Recovery::Linear,
+        refine: false,
+    };
+    time("cluster4_geometry", &|| {
+        extract::root_geometry(&poses, &request4.params).0.len() as f64
+    });
+    time("cluster4_select", &|| {
+        pipeline::select(&poses, &request4, &mut None)
+            .map_or(f64::NAN, |(s, _)| s.keyframe_count() as f64)
+    });
+    let (selection4, theta4) = pipeline::select(&poses, &request4, &mut None).expect("selects");
+    time("cluster4_finish", &|| {
+        pipeline::finish(&poses, &motion, &request4, selection4.clone(), theta4)
+            .measures
+            .mean_error_mm
+    });
     // The app's precompute for its default (the optimum at 5 %, linear) on
     // the bundled 806-frame walk, and the window at 5 % on the long take.
     let walk_poses = Poses::from_markers(&one, &Skeleton::infer(&one).0);
