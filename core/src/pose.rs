@@ -393,9 +393,23 @@ fn frame_row<T>(data: &[T], frame: usize, nodes: usize) -> &[T] {
 
 /// `x_root = p`, `x_i = x_π(i) + l_i · q_i b̂_i`, parents first; in the
 /// skeletal mode `x_i = x_π(i) + l_i · W_π(i) b̂_i` with `W_i = W_π(i) q_i`.
+/// Summed from the root at the origin, then moved to `root`
+/// ([`reconstruct_relative`]), so a pose recovered at several roots (a
+/// centre at each of its reference frames) is summed down the tree once.
 pub(crate) fn reconstruct(
     rig: &Rig,
     root: DVec3,
+    rotations: &[DQuat],
+    lengths: &[f64],
+    out: &mut [DVec3],
+) {
+    reconstruct_relative(rig, rotations, lengths, out);
+    place(out, root);
+}
+
+/// [`reconstruct`] with the root at the origin.
+pub(crate) fn reconstruct_relative(
+    rig: &Rig,
     rotations: &[DQuat],
     lengths: &[f64],
     out: &mut [DVec3],
@@ -407,7 +421,7 @@ pub(crate) fn reconstruct(
         for &node in skeleton.order() {
             match skeleton.parent(node) {
                 None => {
-                    out[node] = root;
+                    out[node] = DVec3::ZERO;
                     world[node] = rotations[node];
                 }
                 Some(p) => {
@@ -426,9 +440,18 @@ pub(crate) fn reconstruct(
     }
     for &node in skeleton.order() {
         out[node] = match skeleton.parent(node) {
-            None => root,
+            None => DVec3::ZERO,
             Some(p) => out[p] + out[node],
         };
+    }
+}
+
+/// Positions relative to the root, moved to `root`: what [`reconstruct`]
+/// gives from [`reconstruct_relative`]'s.
+#[inline]
+pub(crate) fn place(relative: &mut [DVec3], root: DVec3) {
+    for x in relative {
+        *x += root;
     }
 }
 

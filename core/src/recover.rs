@@ -7,7 +7,9 @@
 
 use glam::{DQuat, DVec3};
 
-use crate::pose::{Pose, Rig, reconstruct};
+use std::collections::HashMap;
+
+use crate::pose::{Pose, Rig, place, reconstruct, reconstruct_relative};
 
 /// How frames between anchors are filled in.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -269,10 +271,30 @@ pub fn recover_views(
         frames - 1,
         "the last frame is an anchor"
     );
-    // Anchors themselves exactly as their pose says.
+    // Anchors themselves exactly as their pose says. A pose several
+    // anchors share (a centre, at each of its reference frames) is summed
+    // down the tree once and moved to each root: what `reconstruct` does
+    // for each, to the bit.
+    let pose_of = |a: &AnchorRef<'_>| (a.rotations.as_ptr(), a.lengths.as_ptr());
+    let mut uses: HashMap<(*const DQuat, *const f64), usize> = HashMap::new();
+    for a in anchors {
+        *uses.entry(pose_of(a)).or_default() += 1;
+    }
+    let mut shared: HashMap<(*const DQuat, *const f64), Vec<DVec3>> = HashMap::new();
     for a in anchors {
         let row = &mut out[a.frame * n..(a.frame + 1) * n];
-        reconstruct(rig, a.root, a.rotations, a.lengths, row);
+        let key = pose_of(a);
+        if uses[&key] > 1 {
+            let relative = shared.entry(key).or_insert_with(|| {
+                let mut relative = vec![DVec3::ZERO; n];
+                reconstruct_relative(rig, a.rotations, a.lengths, &mut relative);
+                relative
+            });
+            row.copy_from_slice(relative);
+            place(row, a.root);
+        } else {
+            reconstruct(rig, a.root, a.rotations, a.lengths, row);
+        }
     }
     for w in anchors.windows(2) {
         let (fa, fb) = (w[0].frame, w[1].frame);
