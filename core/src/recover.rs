@@ -251,10 +251,10 @@ pub fn recover(rig: &Rig, frames: usize, anchors: &[Anchor], mode: Recovery) -> 
 
 /// [`recover`] on borrowed anchors. Each anchor is reconstructed once, into
 /// its own frame; linear recovery then blends those rows, which is what
-/// [`Segment`] gives, to the bit.
+/// [`Segment`] gives, to the bit. Frames are written once each, in order.
 ///
 /// # Panics
-/// As [`recover`].
+/// As [`recover`], and if the anchors' frames do not increase.
 #[must_use]
 pub fn recover_views(
     rig: &Rig,
@@ -263,13 +263,16 @@ pub fn recover_views(
     mode: Recovery,
 ) -> Vec<DVec3> {
     let n = rig.node_count();
-    let mut out = vec![DVec3::ZERO; frames * n];
     assert!(!anchors.is_empty(), "recovery needs anchors");
     assert_eq!(anchors[0].frame, 0, "the first frame is an anchor");
     assert_eq!(
         anchors[anchors.len() - 1].frame,
         frames - 1,
         "the last frame is an anchor"
+    );
+    assert!(
+        anchors.windows(2).all(|w| w[0].frame < w[1].frame),
+        "anchors are in frame order, one per frame"
     );
     // Anchors themselves exactly as their pose says. A pose several
     // anchors share (a centre, at each of its reference frames) is summed
@@ -281,8 +284,7 @@ pub fn recover_views(
         *uses.entry(pose_of(a)).or_default() += 1;
     }
     let mut shared: HashMap<(*const DQuat, *const f64), Vec<DVec3>> = HashMap::new();
-    for a in anchors {
-        let row = &mut out[a.frame * n..(a.frame + 1) * n];
+    let mut anchor_row = |a: &AnchorRef<'_>, row: &mut [DVec3]| {
         let key = pose_of(a);
         if uses[&key] > 1 {
             let relative = shared.entry(key).or_insert_with(|| {
@@ -295,33 +297,34 @@ pub fn recover_views(
         } else {
             reconstruct(rig, a.root, a.rotations, a.lengths, row);
         }
-    }
+    };
+    let mut out = Vec::with_capacity(frames * n);
+    let (mut xa, mut xb) = (vec![DVec3::ZERO; n], vec![DVec3::ZERO; n]);
+    let mut between = vec![DVec3::ZERO; n];
+    anchor_row(&anchors[0], &mut xa);
+    out.extend_from_slice(&xa);
     for w in anchors.windows(2) {
         let (fa, fb) = (w[0].frame, w[1].frame);
-        if fb <= fa + 1 {
-            continue;
-        }
+        anchor_row(&w[1], &mut xb);
         match mode {
             Recovery::Linear => {
                 let steps = (fb - fa) as f64;
-                let (head, tail) = out.split_at_mut(fb * n);
-                let (before, between) = head.split_at_mut((fa + 1) * n);
-                let xa = &before[fa * n..];
-                let xb = &tail[..n];
-                for (k, row) in between.chunks_exact_mut(n).enumerate() {
-                    let u = (k + 1) as f64 / steps;
-                    for ((o, p), q) in row.iter_mut().zip(xa).zip(xb) {
-                        *o = p.lerp(*q, u);
-                    }
+                for t in fa + 1..fb {
+                    let u = (t - fa) as f64 / steps;
+                    out.extend(xa.iter().zip(&xb).map(|(p, q)| p.lerp(*q, u)));
                 }
             }
-            Recovery::Slerp => {
+            Recovery::Slerp if fb > fa + 1 => {
                 let mut seg = Segment::between(rig, w[0], w[1], mode);
                 for t in fa + 1..fb {
-                    seg.frame_into(t, &mut out[t * n..(t + 1) * n]);
+                    seg.frame_into(t, &mut between);
+                    out.extend_from_slice(&between);
                 }
             }
+            Recovery::Slerp => {}
         }
+        out.extend_from_slice(&xb);
+        std::mem::swap(&mut xa, &mut xb);
     }
     out
 }
