@@ -25,8 +25,9 @@ native=$("target/release/$bin" "${args[@]}")
 # printed them), so a crash takes nothing with it.
 out=$(mktemp)
 run_wasm() {
-  # In a subshell that does not exec node (the `; true`), so the crash is
-  # reported by the subshell, whose stderr is silenced, and not by this one.
+  # In a subshell, so the crash is reported by the subshell, whose stderr
+  # is silenced, and not by this one; `|| true`, because the subshell
+  # inherits `set -e` and would otherwise stop the script with node's 139.
   (node --no-warnings -e '
 const fs = require("fs"); const { WASI } = require("node:wasi");
 const fd = fs.openSync(process.argv[1], "a");
@@ -34,7 +35,7 @@ const wasi = new WASI({ version: "preview1", args: ["x", ...process.argv.slice(3
 const m = new WebAssembly.Module(fs.readFileSync(process.argv[2]));
 const i = new WebAssembly.Instance(m, wasi.getImportObject());
 wasi.start(i);
-fs.closeSync(fd);' "$out" "target/wasm32-wasip1/release/$bin.wasm" "$@" 2>/dev/null; true) 2>/dev/null
+fs.closeSync(fd);' "$out" "target/wasm32-wasip1/release/$bin.wasm" "$@" 2>/dev/null || true) 2>/dev/null
 }
 if [ "$bin" = near-timing ]; then
   run_wasm "${args[@]}"
