@@ -374,6 +374,11 @@ pub(crate) fn cluster_with(
     // one subtraction, tried first.
     let mut counted_alpha: Vec<f64> = alpha.clone();
     let weighted = |row: &[f64], counted_alpha: &[f64]| -> f64 { dot(row, counted_alpha) };
+    // A centre's row of `to_pivot` and its sum, computed afresh.
+    let refresh = |pivot: &[DQuat], centre: &[DQuat], row: &mut [f64], counted: &[f64]| {
+        per_bone(pivot, centre, row);
+        weighted(row, counted)
+    };
     let mut pivot_sums: Vec<f64> = Vec::new();
     // An earlier centre that frames keep joining (as reference frames, in
     // a repeated motion) moves with each, and its row of `to_pivot` would
@@ -403,7 +408,7 @@ pub(crate) fn cluster_with(
         let k = clusters.len();
         to_pivot.resize(k * n, 0.0);
         pivot_sums.resize(k, 0.0);
-        let refresh = if since_pivot >= 64usize.max(8 * k.isqrt()) {
+        let rows = if since_pivot >= 64usize.max(8 * k.isqrt()) {
             *pivot = r;
             since_pivot = 0;
             0..k
@@ -413,10 +418,9 @@ pub(crate) fn cluster_with(
             since_pivot += 1;
             k.saturating_sub(2)..k
         };
-        for c in refresh {
+        for c in rows {
             let row = &mut to_pivot[c * n..(c + 1) * n];
-            per_bone(pivot, &clusters[c].rotations, row);
-            pivot_sums[c] = weighted(row, counted_alpha);
+            pivot_sums[c] = refresh(pivot, &clusters[c].rotations, row, counted_alpha);
         }
         k - 1
     };
@@ -442,7 +446,7 @@ pub(crate) fn cluster_with(
         for ((w, a), v) in weights.iter_mut().zip(&alpha).zip(valid) {
             *w = if *v { *a } else { 0.0 };
         }
-        let total: f64 = (0..n).filter(|&i| valid[i]).map(|i| alpha[i]).sum();
+        let total: f64 = weights.iter().sum();
         let distance = |c: &ClusterState, bound: f64| {
             frame_distance(rotations, &c.rotations, &weights, total, bound)
         };
@@ -485,8 +489,7 @@ pub(crate) fn cluster_with(
                     row.copy_from_slice(&to_p);
                     pivot_sums[k] = to_p_sum;
                 } else {
-                    per_bone(&pivot, &clusters[k].rotations, row);
-                    pivot_sums[k] = weighted(row, &counted_alpha);
+                    pivot_sums[k] = refresh(&pivot, &clusters[k].rotations, row, &counted_alpha);
                     deferred = None;
                 }
             }
@@ -557,18 +560,16 @@ pub(crate) fn cluster_with(
                     just_joined = None;
                 } else {
                     just_joined = Some(c);
-                    if let Some(k) = deferred.filter(|&k| k != c) {
-                        let row = &mut to_pivot[k * n..(k + 1) * n];
-                        per_bone(&pivot, &clusters[k].rotations, row);
-                        pivot_sums[k] = weighted(row, &counted_alpha);
-                    }
-                    if prune {
-                        deferred = Some(c);
+                    // Without pruning nothing is deferred, ever.
+                    let fresh = if prune {
+                        deferred.replace(c).filter(|&k| k != c)
                     } else {
-                        let row = &mut to_pivot[c * n..(c + 1) * n];
-                        per_bone(&pivot, &clusters[c].rotations, row);
-                        pivot_sums[c] = weighted(row, &counted_alpha);
-                        deferred = None;
+                        Some(c)
+                    };
+                    if let Some(k) = fresh {
+                        let row = &mut to_pivot[k * n..(k + 1) * n];
+                        pivot_sums[k] =
+                            refresh(&pivot, &clusters[k].rotations, row, &counted_alpha);
                     }
                 }
                 kinds.push(kind);

@@ -117,7 +117,7 @@ impl Poses {
             let bone = |f: usize| positions[f * n + node] - positions[f * n + parent];
             match (0..frames).find(|&f| valid_at(f, node) && bone(f).length() > MIN_BONE) {
                 Some(f) => reference[node] = bone(f).try_normalize().unwrap_or(DVec3::X),
-                None => unplaced.push(node),
+                None => unplaced.push((node, parent)),
             }
         }
         if !unplaced.is_empty() {
@@ -126,21 +126,18 @@ impl Poses {
             let mut found = vec![false; n];
             for f in 0..frames {
                 filler.fill(f, &mut row);
-                for &node in &unplaced {
-                    let Some(parent) = parent_of[node] else {
-                        continue;
-                    };
+                for &(node, parent) in &unplaced {
                     let b = row[node] - row[parent];
                     if !found[node] && b.length() > MIN_BONE {
                         reference[node] = b.try_normalize().unwrap_or(DVec3::X);
                         found[node] = true;
                     }
                 }
-                if unplaced.iter().all(|&node| found[node]) {
+                if unplaced.iter().all(|&(node, _)| found[node]) {
                     break;
                 }
             }
-            for &node in &unplaced {
+            for &(node, _) in &unplaced {
                 if !found[node] {
                     reference[node] = DVec3::X;
                 }
@@ -152,9 +149,7 @@ impl Poses {
         let mut filler = GapFiller::new(motion, skeleton);
         let mut row = vec![DVec3::ZERO; n];
         // The root's own "parent" is itself: a zero bone, overwritten below.
-        let parents: Vec<usize> = (0..n)
-            .map(|node| skeleton.parent(node).unwrap_or(node))
-            .collect();
+        let parents: Vec<usize> = (0..n).map(|node| parent_of[node].unwrap_or(node)).collect();
         let mut rotations = Vec::with_capacity(frames * n);
         let mut lengths = Vec::with_capacity(frames * n);
         // The reference directions and each frame's bones as columns
@@ -187,24 +182,23 @@ impl Poses {
                 let b = row[node] - row[parents[node]];
                 (bx[node], by[node], bz[node]) = (b.x, b.y, b.z);
             }
-            let any_odd = swing_columns([&ax, &ay, &az], [&bx, &by, &bz], &mut q, len, &mut odd);
+            swing_columns([&ax, &ay, &az], [&bx, &by, &bz], &mut q, len, &mut odd);
             let [qx, qy, qz, qw] = &q;
             for (i, r) in rot.iter_mut().enumerate() {
                 *r = DQuat::from_xyzw(qx[i], qy[i], qz[i], qw[i]);
             }
             len[root] = 0.0;
             rot[root] = DQuat::IDENTITY;
-            if any_odd {
-                let previous = f.checked_sub(1).map(|g| &done[g * n..(g + 1) * n]);
-                for node in (0..n).filter(|&node| odd[node] && node != root) {
-                    let b = row[node] - row[parents[node]];
-                    let l = len[node];
-                    rot[node] = if l > MIN_BONE {
-                        canonical(quat::swing_to(reference[node], b, l))
-                    } else {
-                        previous.map_or(DQuat::IDENTITY, |p| p[node])
-                    };
-                }
+            // The root's zero bone is always odd; the others rarely.
+            let previous = f.checked_sub(1).map(|g| &done[g * n..(g + 1) * n]);
+            for node in (0..n).filter(|&node| odd[node] && node != root) {
+                let b = row[node] - row[parents[node]];
+                let l = len[node];
+                rot[node] = if l > MIN_BONE {
+                    canonical(quat::swing_to(reference[node], b, l))
+                } else {
+                    previous.map_or(DQuat::IDENTITY, |p| p[node])
+                };
             }
         }
         let metres = motion.units.metres_per_unit().unwrap_or(1e-3);
@@ -469,8 +463,7 @@ pub fn canonical(q: DQuat) -> DQuat {
 /// directions `a` to the bones `b`, the unit quaternions into `q` (x, y, z,
 /// w) and the lengths into `len`. Where a bone does not fit that case (too
 /// short, nearly opposite to its reference, a quaternion too short to
-/// normalise) `odd` says so, for the caller to do it again; the return
-/// value says whether any did.
+/// normalise) `odd` says so, for the caller to do it again.
 #[inline(never)]
 fn swing_columns(
     a: [&[f64]; 3],
@@ -478,7 +471,7 @@ fn swing_columns(
     q: &mut [Vec<f64>; 4],
     len: &mut [f64],
     odd: &mut [bool],
-) -> bool {
+) {
     let n = len.len();
     // All of length n, so that the loop has no bounds checks.
     let [ax, ay, az] = a.map(|c| &c[..n]);
@@ -486,7 +479,6 @@ fn swing_columns(
     let [qx, qy, qz, qw] = q;
     let (qx, qy, qz, qw) = (&mut qx[..n], &mut qy[..n], &mut qz[..n], &mut qw[..n]);
     let odd = &mut odd[..n];
-    let mut any_odd = false;
     for i in 0..n {
         let (bx, by, bz) = (bx[i], by[i], bz[i]);
         let (ax, ay, az) = (ax[i], ay[i], az[i]);
@@ -502,13 +494,11 @@ fn swing_columns(
             | (cos_l < (-1.0 + 1e-6) * l)
             | !((q_len > 1e-12) & (q_len < f64::INFINITY));
         odd[i] = bad;
-        any_odd |= bad;
         len[i] = l;
         let inv = 1.0 / q_len;
         // w > 0 here, so the quaternion is already canonical.
         (qx[i], qy[i], qz[i], qw[i]) = (cx * inv, cy * inv, cz * inv, w * inv);
     }
-    any_odd
 }
 
 /// Each marker's gaps filled in time, one frame at a time: linear between
@@ -768,7 +758,7 @@ mod tests {
                 }
             }
         }
-        assert!(files.len() >= 10, "{} TRC fixtures", files.len());
+        let mut compared = 0;
         for file in files {
             let bytes = std::fs::read(&file).expect("fixture");
             for zeros_are_missing in [false, true] {
@@ -782,8 +772,10 @@ mod tests {
                     &skeleton,
                     &format!("{} zeros {zeros_are_missing}", file.display()),
                 );
+                compared += 1;
             }
         }
+        assert!(compared >= 20, "{compared} fixture readings compared");
     }
 
     #[test]
@@ -825,6 +817,10 @@ mod tests {
         for f in 26..29 {
             positions[f * n + 4] = positions[f * n + 2];
         }
+        // Bone 5 exactly opposite its reference (+x, from frame 0) at frame
+        // 29 and nearly opposite at 30: the swing's other branch.
+        positions[29 * n + 5] = positions[29 * n + 4] - DVec3::new(100.0, 0.0, 0.0);
+        positions[30 * n + 5] = positions[30 * n + 4] - DVec3::new(100.0, 1e-5, 0.0);
         let motion = Motion::new(
             (0..n).map(|m| format!("M{m}")).collect(),
             100.0,

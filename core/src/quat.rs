@@ -222,13 +222,18 @@ pub fn swing_to(a: DVec3, b: DVec3, l: f64) -> DQuat {
 mod tests {
     use super::*;
 
-    #[test]
-    fn the_distance_in_degrees_is_the_one_in_radians_on_both_branches() {
-        let mut seed = 11u64;
-        let mut next = || {
+    /// Numbers in [−1, 1) from a fixed seed (a linear congruential
+    /// generator, so the tests need no dependency).
+    fn uniform(mut seed: u64) -> impl FnMut() -> f64 {
+        move || {
             seed = seed.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1);
             (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        };
+        }
+    }
+
+    #[test]
+    fn the_distance_in_degrees_is_the_one_in_radians_on_both_branches() {
+        let mut next = uniform(11);
         let (mut near, mut far) = (0, 0);
         for k in 0..3000 {
             let p = normalize_or(
@@ -271,11 +276,7 @@ mod tests {
 
     #[test]
     fn swing_to_a_long_vector_is_the_swing_to_its_direction() {
-        let mut seed = 7u64;
-        let mut next = || {
-            seed = seed.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1);
-            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        };
+        let mut next = uniform(7);
         for k in 0..2000 {
             let Some(a) = DVec3::new(next(), next(), next()).try_normalize() else {
                 continue;

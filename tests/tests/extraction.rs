@@ -330,6 +330,18 @@ fn the_threshold_search_from_a_hint_lands_as_near() {
     }
 }
 
+/// The clustering at θ, asserted equal to the exhaustive search's.
+fn pruned_is_exhaustive(p: &Poses, algorithm: Algorithm, theta: f64, what: &str) -> Selection {
+    let params = Params {
+        threshold_deg: theta,
+        ..Params::default()
+    };
+    let pruned = extract::cluster(p, algorithm, &params);
+    let exhaustive = extract::cluster_exhaustive(p, algorithm, &params);
+    assert_eq!(pruned, exhaustive, "{what} {algorithm:?} θ = {theta}");
+    pruned
+}
+
 #[test]
 fn pruning_never_changes_a_clustering() {
     // The nearest-centre search skips centres by partial sums and by two
@@ -341,13 +353,7 @@ fn pruning_never_changes_a_clustering() {
         let (_, p) = poses(name);
         for algorithm in CLUSTERINGS {
             for theta in [0.5, 2.0, 8.0] {
-                let params = Params {
-                    threshold_deg: theta,
-                    ..Params::default()
-                };
-                let pruned = extract::cluster(&p, algorithm, &params);
-                let exhaustive = extract::cluster_exhaustive(&p, algorithm, &params);
-                assert_eq!(pruned, exhaustive, "{name} {algorithm:?} θ = {theta}");
+                let pruned = pruned_is_exhaustive(&p, algorithm, theta, name);
                 compared += usize::from(pruned.centres.len() > 10);
             }
         }
@@ -377,13 +383,7 @@ fn pruning_never_changes_a_clustering_of_repeats() {
         Algorithm::Cluster4,
     ] {
         for theta in [1.0, 3.0, 8.0] {
-            let params = Params {
-                threshold_deg: theta,
-                ..Params::default()
-            };
-            let pruned = extract::cluster(&p, algorithm, &params);
-            let exhaustive = extract::cluster_exhaustive(&p, algorithm, &params);
-            assert_eq!(pruned, exhaustive, "{algorithm:?} θ = {theta}");
+            let pruned = pruned_is_exhaustive(&p, algorithm, theta, "tiled test_walking");
             references += pruned.reference_count();
         }
     }
