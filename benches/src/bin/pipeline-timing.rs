@@ -45,13 +45,19 @@ fn main() {
     let (skeleton, _) = Skeleton::infer(&motion);
     // Arguments pick steps by name (all when none), for profiling one.
     let only: Vec<String> = std::env::args().skip(1).collect();
+    let wanted = |name: &str| only.is_empty() || only.iter().any(|o| o == name);
+    // Runs per step (best of them is printed); more for a profiler.
+    let runs: usize = std::env::var("PIPELINE_TIMING_RUNS")
+        .ok()
+        .and_then(|r| r.parse().ok())
+        .unwrap_or(5);
     let time = |name: &str, f: &dyn Fn() -> f64| {
-        if !only.is_empty() && !only.iter().any(|o| o == name) {
+        if !wanted(name) {
             return;
         }
         let mut best = f64::INFINITY;
         let mut check = 0.0;
-        for _ in 0..5 {
+        for _ in 0..runs {
             let t = Instant::now();
             check = f();
             best = best.min(t.elapsed().as_secs_f64());
@@ -110,12 +116,14 @@ fn main() {
         pipeline::select(&poses, &request4, &mut None)
             .map_or(f64::NAN, |(s, _)| s.keyframe_count() as f64)
     });
-    let (selection4, theta4) = pipeline::select(&poses, &request4, &mut None).expect("selects");
-    time("cluster4_finish", &|| {
-        pipeline::finish(&poses, &motion, &request4, selection4.clone(), theta4)
-            .measures
-            .mean_error_mm
-    });
+    if wanted("cluster4_finish") {
+        let (selection4, theta4) = pipeline::select(&poses, &request4, &mut None).expect("selects");
+        time("cluster4_finish", &|| {
+            pipeline::finish(&poses, &motion, &request4, selection4.clone(), theta4)
+                .measures
+                .mean_error_mm
+        });
+    }
     // The app's precompute for its default (the optimum at 5 %, linear) on
     // the bundled 806-frame walk, and the window at 5 % on the long take.
     let walk_poses = Poses::from_markers(&one, &Skeleton::infer(&one).0);
