@@ -213,6 +213,18 @@ impl KeyFile {
         crate::recover::recover_views(&self.rig, self.frames, &self.anchor_views(), self.recovery)
     }
 
+    /// [`KeyFile::recover`], handing `each(frame, positions)` every frame
+    /// as it is written, in order.
+    pub fn recover_each(&self, each: impl FnMut(usize, &[DVec3])) -> Vec<DVec3> {
+        crate::recover::recover_views_each(
+            &self.rig,
+            self.frames,
+            &self.anchor_views(),
+            self.recovery,
+            each,
+        )
+    }
+
     /// The file's bytes.
     #[must_use]
     pub fn to_bytes(&self) -> Vec<u8> {

@@ -78,19 +78,53 @@ pub fn measure(
     reference_frames: usize,
 ) -> Measures {
     let n = poses.node_count();
-    let frames = poses.frame_count();
-    let mut per_frame = Vec::with_capacity(frames);
-    let mut total = 0.0;
-    let mut counted = 0usize;
-    let (mut max, mut max_frame) = (0.0f64, 0usize);
-    let mut worst: Option<WorstSample> = None;
-    let unit = poses.mm_per_unit();
-    for f in 0..frames {
-        let rec = &recovered[f * n..(f + 1) * n];
-        let e = frame_error_with(poses, f, rec, |m, d| {
+    let mut tally = Tally::new(poses);
+    for f in 0..poses.frame_count() {
+        tally.push(f, &recovered[f * n..(f + 1) * n]);
+    }
+    tally.finish(keyframes, reference_frames)
+}
+
+/// [`measure`] a frame at a time, as recovery writes them (frames in
+/// order, from the first): the same sums in the same order.
+#[derive(Debug)]
+pub struct Tally<'a> {
+    poses: &'a Poses,
+    per_frame: Vec<f64>,
+    total: f64,
+    counted: usize,
+    max: f64,
+    max_frame: usize,
+    worst: Option<WorstSample>,
+}
+
+impl<'a> Tally<'a> {
+    #[must_use]
+    pub fn new(poses: &'a Poses) -> Self {
+        Self {
+            poses,
+            per_frame: Vec::with_capacity(poses.frame_count()),
+            total: 0.0,
+            counted: 0,
+            max: 0.0,
+            max_frame: 0,
+            worst: None,
+        }
+    }
+
+    /// Frame `f`'s recovered positions (its first `node_count` values);
+    /// `f` is the number of frames pushed so far.
+    ///
+    /// # Panics
+    /// If frames come out of order.
+    pub fn push(&mut self, f: usize, recovered: &[DVec3]) {
+        assert_eq!(f, self.per_frame.len(), "frames are measured in order");
+        let unit = self.poses.mm_per_unit();
+        let worst = &mut self.worst;
+        let e = frame_error_with(self.poses, f, recovered, |m, d| {
             let d = d * unit;
             if worst.is_none_or(|w| d > w.error_mm) {
-                worst = Some(WorstSample {
+                *worst = Some(WorstSample {
                     frame: f,
                     marker: m,
                     error_mm: d,
@@ -99,32 +133,42 @@ pub fn measure(
         });
         match e {
             Some(e) => {
-                total += e;
-                counted += 1;
-                if e > max {
-                    max = e;
-                    max_frame = f;
+                self.total += e;
+                self.counted += 1;
+                if e > self.max {
+                    self.max = e;
+                    self.max_frame = f;
                 }
-                per_frame.push(e);
+                self.per_frame.push(e);
             }
-            None => per_frame.push(f64::NAN),
+            None => self.per_frame.push(f64::NAN),
         }
     }
-    Measures {
-        frames,
-        keyframes,
-        reference_frames,
-        keyframe_rate: keyframes as f64 / frames.max(1) as f64,
-        mean_error_mm: if counted > 0 {
-            total / counted as f64
-        } else {
-            0.0
-        },
-        max_error_mm: max,
-        max_error_frame: max_frame,
-        worst,
-        per_frame_mm: per_frame,
-        frames_without_markers: frames - counted,
-        total_error_mm: total,
+
+    /// The measures of the frames pushed, with the selection's counts.
+    ///
+    /// # Panics
+    /// If not every frame was pushed.
+    #[must_use]
+    pub fn finish(self, keyframes: usize, reference_frames: usize) -> Measures {
+        let frames = self.poses.frame_count();
+        assert_eq!(self.per_frame.len(), frames, "every frame is measured");
+        Measures {
+            frames,
+            keyframes,
+            reference_frames,
+            keyframe_rate: keyframes as f64 / frames.max(1) as f64,
+            mean_error_mm: if self.counted > 0 {
+                self.total / self.counted as f64
+            } else {
+                0.0
+            },
+            max_error_mm: self.max,
+            max_error_frame: self.max_frame,
+            worst: self.worst,
+            per_frame_mm: self.per_frame,
+            frames_without_markers: frames - self.counted,
+            total_error_mm: self.total,
+        }
     }
 }

@@ -5,7 +5,7 @@ use glam::DVec3;
 
 use crate::extract::{self, Algorithm, Params, Selection};
 use crate::keyfile::KeyFile;
-use crate::measure::{Measures, measure};
+use crate::measure::{Measures, Tally};
 use crate::motion::Motion;
 use crate::pose::Poses;
 use crate::recover::Recovery;
@@ -371,13 +371,10 @@ pub fn finish_with(
         request.recovery,
         &params,
     );
-    let recovered = keyfile.recover();
-    let measures = measure(
-        poses,
-        &recovered,
-        selection.keyframe_count(),
-        selection.reference_count(),
-    );
+    // Each frame measured as it is recovered, while it is in cache.
+    let mut tally = Tally::new(poses);
+    let recovered = keyfile.recover_each(|f, row| tally.push(f, row));
+    let measures = tally.finish(selection.keyframe_count(), selection.reference_count());
     let keyfile_bytes = keyfile.to_bytes();
     let payload_bytes = keyfile_bytes.len();
     Outcome {

@@ -8,6 +8,7 @@
 use glam::{DQuat, DVec3};
 
 use std::collections::HashMap;
+use std::hash::{BuildHasherDefault, Hasher};
 
 use crate::pose::{Pose, Rig, place, reconstruct, reconstruct_relative};
 
@@ -262,6 +263,22 @@ pub fn recover_views(
     anchors: &[AnchorRef<'_>],
     mode: Recovery,
 ) -> Vec<DVec3> {
+    recover_views_each(rig, frames, anchors, mode, |_, _| {})
+}
+
+/// [`recover_views`], handing `each(frame, positions)` every frame as soon
+/// as it is written, in frame order, while it is still in cache (the
+/// measures read it there rather than in a second pass over the motion).
+///
+/// # Panics
+/// As [`recover_views`].
+pub fn recover_views_each(
+    rig: &Rig,
+    frames: usize,
+    anchors: &[AnchorRef<'_>],
+    mode: Recovery,
+    mut each: impl FnMut(usize, &[DVec3]),
+) -> Vec<DVec3> {
     let n = rig.node_count();
     assert!(!anchors.is_empty(), "recovery needs anchors");
     assert_eq!(anchors[0].frame, 0, "the first frame is an anchor");
@@ -277,32 +294,31 @@ pub fn recover_views(
     // Anchors themselves exactly as their pose says. A pose several
     // anchors share (a centre, at each of its reference frames) is summed
     // down the tree once and moved to each root: what `reconstruct` does
-    // for each, to the bit.
+    // for each, to the bit. Per pose: how many anchors use it, and its
+    // positions relative to the root once summed.
     let pose_of = |a: &AnchorRef<'_>| (a.rotations.as_ptr(), a.lengths.as_ptr());
-    let mut uses: HashMap<(*const DQuat, *const f64), usize> = HashMap::new();
+    let mut poses: HashMap<PoseKey, (usize, Vec<DVec3>), BuildHasherDefault<AddressHasher>> =
+        HashMap::default();
     for a in anchors {
-        *uses.entry(pose_of(a)).or_default() += 1;
+        poses.entry(pose_of(a)).or_default().0 += 1;
     }
-    let mut shared: HashMap<(*const DQuat, *const f64), Vec<DVec3>> = HashMap::new();
-    let mut anchor_row = |a: &AnchorRef<'_>, row: &mut [DVec3]| {
-        let key = pose_of(a);
-        if uses[&key] > 1 {
-            let relative = shared.entry(key).or_insert_with(|| {
-                let mut relative = vec![DVec3::ZERO; n];
-                reconstruct_relative(rig, a.rotations, a.lengths, &mut relative);
-                relative
-            });
+    let mut anchor_row = |a: &AnchorRef<'_>, row: &mut [DVec3]| match poses.get_mut(&pose_of(a)) {
+        Some((uses, relative)) if *uses > 1 => {
+            if relative.is_empty() {
+                relative.resize(n, DVec3::ZERO);
+                reconstruct_relative(rig, a.rotations, a.lengths, relative);
+            }
             row.copy_from_slice(relative);
             place(row, a.root);
-        } else {
-            reconstruct(rig, a.root, a.rotations, a.lengths, row);
         }
+        _ => reconstruct(rig, a.root, a.rotations, a.lengths, row),
     };
     let mut out = Vec::with_capacity(frames * n);
     let (mut xa, mut xb) = (vec![DVec3::ZERO; n], vec![DVec3::ZERO; n]);
     let mut between = vec![DVec3::ZERO; n];
     anchor_row(&anchors[0], &mut xa);
     out.extend_from_slice(&xa);
+    each(0, &xa);
     for w in anchors.windows(2) {
         let (fa, fb) = (w[0].frame, w[1].frame);
         anchor_row(&w[1], &mut xb);
@@ -312,6 +328,7 @@ pub fn recover_views(
                 for t in fa + 1..fb {
                     let u = (t - fa) as f64 / steps;
                     out.extend(xa.iter().zip(&xb).map(|(p, q)| p.lerp(*q, u)));
+                    each(t, &out[t * n..]);
                 }
             }
             Recovery::Slerp if fb > fa + 1 => {
@@ -319,12 +336,44 @@ pub fn recover_views(
                 for t in fa + 1..fb {
                     seg.frame_into(t, &mut between);
                     out.extend_from_slice(&between);
+                    each(t, &between);
                 }
             }
             Recovery::Slerp => {}
         }
         out.extend_from_slice(&xb);
+        each(fb, &xb);
         std::mem::swap(&mut xa, &mut xb);
     }
     out
+}
+
+/// Where a pose's rotations and lengths are: the same two addresses, the
+/// same pose.
+type PoseKey = (*const DQuat, *const f64);
+
+/// Hashes [`PoseKey`]s with a multiply per word (after FxHash): the keys
+/// are addresses, not input an attacker chooses, and SipHash took 0.5 ms
+/// of Cluster 4's 8 ms of recovery and measures on 10 478 frames.
+#[derive(Default)]
+struct AddressHasher(u64);
+
+impl Hasher for AddressHasher {
+    fn write(&mut self, bytes: &[u8]) {
+        for b in bytes {
+            self.write_u64(u64::from(*b));
+        }
+    }
+
+    fn write_u64(&mut self, x: u64) {
+        self.0 = (self.0.rotate_left(5) ^ x).wrapping_mul(0x517c_c1b7_2722_0a95);
+    }
+
+    fn write_usize(&mut self, x: usize) {
+        self.write_u64(x as u64);
+    }
+
+    fn finish(&self) -> u64 {
+        self.0
+    }
 }

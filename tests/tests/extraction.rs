@@ -499,6 +499,21 @@ fn the_key_frame_file_recovers_bit_for_bit() {
                         "{name} {algorithm:?} {recovery:?}"
                     );
                 }
+                // The pipeline measures each frame as it is recovered: the
+                // same measures as measuring the recovered motion after
+                // (compared as printed, to the last digit: NaN marks the
+                // frames without markers, and NaN is not equal to itself).
+                let after = measure(
+                    &p,
+                    &again,
+                    o.selection.keyframe_count(),
+                    o.selection.reference_count(),
+                );
+                assert_eq!(
+                    format!("{after:?}"),
+                    format!("{:?}", o.measures),
+                    "{name} {algorithm:?} {recovery:?}"
+                );
             }
         }
     }
