@@ -2,22 +2,40 @@
 //! else — the rig (names, tree, reference directions), the timing, the
 //! algorithm and its parameters, the anchors and the cluster centres.
 //!
-//! Layout (version 2; version 1 files, from before the skeletal mode, still
-//! read): the 8 bytes `MOKEYKF2`, then a DEFLATE stream (RFC 1951, raw) of
-//! a little-endian body:
+//! Layout (version 3; versions 1 and 2 still read): the 8 bytes
+//! `MOKEYKF3`, then a DEFLATE stream (RFC 1951, raw, level 1) of a
+//! little-endian body:
 //!
 //! ```text
 //! u32 frames · f64 rate_hz · i64 first_frame_number · f64 first_time_secs
 //! str units · str algorithm · str recovery · str params ("key=value;…")
 //! u32 nodes · u8 rig (0 markers: world swings; 1 skeletal: local
-//!     rotations; absent in version 1) ·
-//!     nodes × (str name · i32 parent (−1 root) · 3×f64 reference)
-//! u32 centres · centres × nodes × (3×f64 rotation xyz · f64 length)
-//! u32 anchors · anchors × (u32 frame · u8 kind · 3×f64 root ·
-//!     kind 0 (key): nodes × (3×f64 rotation xyz · f64 length)
-//!     kind 1 (reference): u32 centre)
-//! str = u32 byte length · UTF-8
+//!     rotations) · nodes × (str name · i32 parent (−1 root) · 3×f64 reference)
+//! u32 centres · u32 anchors · u32 key anchors
+//! anchors × uvar (frame − previous anchor's frame − 1; the first: its frame)
+//! anchors × u8 kind (0 key, 1 reference)
+//! reference anchors × uvar centre
+//! f64 columns, each as 8 byte planes (byte 0 of every value, then byte 1,
+//!     …, byte 7, each value little-endian), one column after another:
+//!     anchors' roots: x, y, z over the anchors;
+//!     centres: per node, rotation x, y, z and length, over the centres;
+//!     key anchors: per node, rotation x, y, z and length, over the keys.
+//! str = u32 byte length · UTF-8;  uvar = unsigned LEB128
 //! ```
+//!
+//! Version 2 stored each anchor whole, one after another: `u32 centres ·
+//! centres × nodes × (3×f64 rotation xyz · f64 length) · u32 anchors ·
+//! anchors × (u32 frame · u8 kind · 3×f64 root · kind 0: nodes × (3×f64
+//! rotation xyz · f64 length); kind 1: u32 centre)`. Version 1 is version 2
+//! without the rig byte (marker rigs only).
+//!
+//! Why columns of byte planes: an f64's sign, exponent and top mantissa
+//! bytes barely change from one root (or centre, or key frame) to the next,
+//! and its low bytes are noise. Interleaved, DEFLATE sees noise everywhere;
+//! in planes, the slow bytes are long runs it squeezes to nearly nothing.
+//! On Cluster 4 at 3° over 10 478 frames of a repeated walk the file is
+//! 301 KB in version 2 and 201 KB in version 3, and it is written faster
+//! (less for DEFLATE to search), see `docs/benchmarks.md`.
 //!
 //! Rotations are stored with w ≥ 0 and w left out (w = √(1 − x² − y² − z²)).
 //! Values are f64, not quantised: recovery from the file equals recovery in
@@ -35,7 +53,7 @@ use crate::recover::{Anchor, AnchorRef, Recovery};
 use crate::report::ParseError;
 use crate::skeleton::{Skeleton, SkeletonSource};
 
-const MAGIC: &[u8; 8] = b"MOKEYKF2";
+const MAGIC: &[u8; 8] = b"MOKEYKF3";
 
 /// An anchor as stored.
 #[derive(Clone, Debug, PartialEq)]
@@ -248,37 +266,56 @@ impl KeyFile {
             w.0.extend_from_slice(&parent.to_le_bytes());
             w.vec3(self.rig.reference[i]);
         }
+        let keys: Vec<&Pose> = self
+            .anchors
+            .iter()
+            .filter_map(|a| match a {
+                StoredAnchor::Key { pose, .. } => Some(pose),
+                StoredAnchor::Reference { .. } => None,
+            })
+            .collect();
         w.u32(self.centres.len());
-        for (rotations, lengths) in &self.centres {
-            for (q, l) in rotations.iter().zip(lengths) {
-                w.rotation(*q);
-                w.f64(*l);
-            }
-        }
         w.u32(self.anchors.len());
+        w.u32(keys.len());
+        let mut previous: Option<usize> = None;
         for a in &self.anchors {
-            match a {
-                StoredAnchor::Key { frame, pose } => {
-                    w.u32(*frame);
-                    w.0.push(0);
-                    w.vec3(pose.root);
-                    for (q, l) in pose.rotations.iter().zip(&pose.lengths) {
-                        w.rotation(*q);
-                        w.f64(*l);
-                    }
-                }
-                StoredAnchor::Reference {
-                    frame,
-                    root,
-                    centre,
-                } => {
-                    w.u32(*frame);
-                    w.0.push(1);
-                    w.vec3(*root);
-                    w.u32(*centre);
-                }
+            let frame = anchor_frame(a);
+            w.uvar(previous.map_or(frame, |p| frame.saturating_sub(p + 1)));
+            previous = Some(frame);
+        }
+        for a in &self.anchors {
+            w.0.push(match a {
+                StoredAnchor::Key { .. } => 0,
+                StoredAnchor::Reference { .. } => 1,
+            });
+        }
+        for a in &self.anchors {
+            if let StoredAnchor::Reference { centre, .. } = a {
+                w.uvar(*centre);
             }
         }
+        let roots: Vec<DVec3> = self
+            .anchors
+            .iter()
+            .map(|a| match a {
+                StoredAnchor::Key { pose, .. } => pose.root,
+                StoredAnchor::Reference { root, .. } => *root,
+            })
+            .collect();
+        w.columns(roots.len(), 3, |r, c| roots[r][c]);
+        // Per node: rotation x, y, z (w ≥ 0 left out) and length.
+        let value = |rotations: &[DQuat], lengths: &[f64], column: usize| {
+            let (node, part) = (column / 4, column % 4);
+            let q = canonical(rotations[node]);
+            [q.x, q.y, q.z, lengths[node]][part]
+        };
+        let columns = s.len() * 4;
+        w.columns(self.centres.len(), columns, |r, c| {
+            value(&self.centres[r].0, &self.centres[r].1, c)
+        });
+        w.columns(keys.len(), columns, |r, c| {
+            value(&keys[r].rotations, &keys[r].lengths, c)
+        });
         let mut out = MAGIC.to_vec();
         out.extend_from_slice(&miniz_oxide::deflate::compress_to_vec(&w.0, 1));
         out
@@ -298,15 +335,15 @@ impl KeyFile {
         if bytes.len() < 8 || &bytes[..7] != b"MOKEYKF" {
             return Err(err(
                 0,
-                "not a Mokey key-frame file (expected `MOKEYKF2`)".to_owned(),
+                "not a Mokey key-frame file (expected `MOKEYKF3`)".to_owned(),
             ));
         }
         let version = bytes[7];
-        if !matches!(version, b'1' | b'2') {
+        if !matches!(version, b'1' | b'2' | b'3') {
             return Err(err(
                 7,
                 format!(
-                    "key-frame file version {} is not one this build reads (1, 2)",
+                    "key-frame file version {} is not one this build reads (1, 2, 3)",
                     char::from(version)
                 ),
             ));
@@ -373,68 +410,11 @@ impl KeyFile {
         }
         let skeleton = Skeleton::from_parents(names, parents, SkeletonSource::File)
             .map_err(|e| err(r.pos, format!("the tree is not valid: {e}")))?;
-        let count = r.u32()?;
-        let mut centres = Vec::with_capacity(count.min(1 << 16));
-        for _ in 0..count {
-            let mut rotations = Vec::with_capacity(nodes);
-            let mut lengths = Vec::with_capacity(nodes);
-            for _ in 0..nodes {
-                rotations.push(r.rotation()?);
-                lengths.push(r.f64()?);
-            }
-            centres.push((rotations, lengths));
-        }
-        let count = r.u32()?;
-        let mut anchors = Vec::with_capacity(count.min(1 << 20));
-        let mut last: Option<usize> = None;
-        for _ in 0..count {
-            let at = r.pos;
-            let frame = r.u32()?;
-            if frame >= frames || last.is_some_and(|l| frame <= l) {
-                return Err(err(
-                    at,
-                    format!("anchor frame {frame} is out of order or past {frames} frames"),
-                ));
-            }
-            last = Some(frame);
-            let kind_at = r.pos;
-            let kind = r.take(1)?[0];
-            let root = r.vec3()?;
-            anchors.push(match kind {
-                0 => {
-                    let mut rotations = Vec::with_capacity(nodes);
-                    let mut lengths = Vec::with_capacity(nodes);
-                    for _ in 0..nodes {
-                        rotations.push(r.rotation()?);
-                        lengths.push(r.f64()?);
-                    }
-                    StoredAnchor::Key {
-                        frame,
-                        pose: Pose {
-                            root,
-                            rotations,
-                            lengths,
-                        },
-                    }
-                }
-                1 => {
-                    let c_at = r.pos;
-                    let centre = r.u32()?;
-                    if centre >= centres.len() {
-                        return Err(err(
-                            c_at,
-                            format!("centre {centre} out of range ({} centres)", centres.len()),
-                        ));
-                    }
-                    StoredAnchor::Reference {
-                        frame,
-                        root,
-                        centre,
-                    }
-                }
-                k => return Err(err(kind_at, format!("unknown anchor kind {k}"))),
-            });
-        }
+        let (centres, anchors) = if version == b'3' {
+            columns_v3(&mut r, frames, nodes)?
+        } else {
+            records_v2(&mut r, frames, nodes)?
+        };
         if anchors.first().is_none_or(|a| anchor_frame(a) != 0)
             || anchors.last().is_none_or(|a| anchor_frame(a) + 1 != frames)
         {
@@ -469,6 +449,195 @@ impl KeyFile {
     }
 }
 
+/// Centres and anchors in versions 1 and 2: each whole, one after another.
+fn records_v2(
+    r: &mut Reader<'_>,
+    frames: usize,
+    nodes: usize,
+) -> Result<(Vec<Centre>, Vec<StoredAnchor>), ParseError> {
+    let err = |offset: usize, message: String| ParseError {
+        location: crate::report::Location::Byte(offset as u64),
+        message,
+    };
+    let count = r.u32()?;
+    let mut centres = Vec::with_capacity(count.min(1 << 16));
+    for _ in 0..count {
+        let mut rotations = Vec::with_capacity(nodes);
+        let mut lengths = Vec::with_capacity(nodes);
+        for _ in 0..nodes {
+            rotations.push(r.rotation()?);
+            lengths.push(r.f64()?);
+        }
+        centres.push((rotations, lengths));
+    }
+    let count = r.u32()?;
+    let mut anchors = Vec::with_capacity(count.min(1 << 20));
+    let mut last: Option<usize> = None;
+    for _ in 0..count {
+        let at = r.pos;
+        let frame = r.u32()?;
+        if frame >= frames || last.is_some_and(|l| frame <= l) {
+            return Err(err(
+                at,
+                format!("anchor frame {frame} is out of order or past {frames} frames"),
+            ));
+        }
+        last = Some(frame);
+        let kind_at = r.pos;
+        let kind = r.take(1)?[0];
+        let root = r.vec3()?;
+        anchors.push(match kind {
+            0 => {
+                let mut rotations = Vec::with_capacity(nodes);
+                let mut lengths = Vec::with_capacity(nodes);
+                for _ in 0..nodes {
+                    rotations.push(r.rotation()?);
+                    lengths.push(r.f64()?);
+                }
+                StoredAnchor::Key {
+                    frame,
+                    pose: Pose {
+                        root,
+                        rotations,
+                        lengths,
+                    },
+                }
+            }
+            1 => {
+                let c_at = r.pos;
+                let centre = r.u32()?;
+                if centre >= centres.len() {
+                    return Err(err(
+                        c_at,
+                        format!("centre {centre} out of range ({} centres)", centres.len()),
+                    ));
+                }
+                StoredAnchor::Reference {
+                    frame,
+                    root,
+                    centre,
+                }
+            }
+            k => return Err(err(kind_at, format!("unknown anchor kind {k}"))),
+        });
+    }
+    Ok((centres, anchors))
+}
+
+/// Centres and anchors in version 3: the anchors' frames, kinds and
+/// centres, then every f64 in columns of byte planes.
+fn columns_v3(
+    r: &mut Reader<'_>,
+    frames: usize,
+    nodes: usize,
+) -> Result<(Vec<Centre>, Vec<StoredAnchor>), ParseError> {
+    let err = |offset: usize, message: String| ParseError {
+        location: crate::report::Location::Byte(offset as u64),
+        message,
+    };
+    let centre_count = r.u32()?;
+    let anchor_count = r.u32()?;
+    let key_count_at = r.pos;
+    let key_count = r.u32()?;
+    // Every anchor takes a byte at least (its kind): refuse counts the
+    // body cannot hold before allocating for them.
+    if anchor_count > r.bytes.len() - r.pos || centre_count > r.bytes.len() - r.pos {
+        return Err(r.cut());
+    }
+    let mut anchor_frames = Vec::with_capacity(anchor_count);
+    let mut previous: Option<usize> = None;
+    for _ in 0..anchor_count {
+        let at = r.pos;
+        let gap = r.uvar()?;
+        let frame = previous.map_or(Some(gap), |p| p.checked_add(gap)?.checked_add(1));
+        match frame {
+            Some(f) if f < frames => {
+                anchor_frames.push(f);
+                previous = Some(f);
+            }
+            _ => {
+                return Err(err(
+                    at,
+                    format!("an anchor frame past the file's {frames} frames"),
+                ));
+            }
+        }
+    }
+    let kinds_at = r.pos;
+    let kinds = r.take(anchor_count)?;
+    if let Some(i) = kinds.iter().position(|&k| k > 1) {
+        return Err(err(
+            kinds_at + i,
+            format!("unknown anchor kind {}", kinds[i]),
+        ));
+    }
+    let keys = kinds.iter().filter(|&&k| k == 0).count();
+    if keys != key_count {
+        return Err(err(
+            key_count_at,
+            format!("{key_count} key anchors announced, {keys} marked"),
+        ));
+    }
+    let mut centre_of = Vec::with_capacity(anchor_count - keys);
+    for _ in keys..anchor_count {
+        let at = r.pos;
+        let centre = r.uvar()?;
+        if centre >= centre_count {
+            return Err(err(
+                at,
+                format!("centre {centre} out of range ({centre_count} centres)"),
+            ));
+        }
+        centre_of.push(centre);
+    }
+    let roots = r.columns(anchor_count, 3)?;
+    let per_pose = nodes.checked_mul(4).ok_or_else(|| r.cut())?;
+    let centre_values = r.columns(centre_count, per_pose)?;
+    let key_values = r.columns(keys, per_pose)?;
+    // A pose from its row of values: per node, rotation x, y, z and length.
+    let pose = |row: &[f64]| -> Centre {
+        row.chunks_exact(4)
+            .map(|v| (stored(DQuat::from_xyzw(v[0], v[1], v[2], 0.0)), v[3]))
+            .unzip()
+    };
+    let centres: Vec<Centre> = if per_pose == 0 {
+        vec![(Vec::new(), Vec::new()); centre_count]
+    } else {
+        centre_values.chunks_exact(per_pose).map(pose).collect()
+    };
+    let mut key_rows = key_values.chunks_exact(per_pose.max(1));
+    let mut centre_of = centre_of.into_iter();
+    let anchors = anchor_frames
+        .iter()
+        .zip(kinds)
+        .zip(roots.chunks_exact(3))
+        .map(|((&frame, &kind), root)| {
+            let root = DVec3::new(root[0], root[1], root[2]);
+            if kind == 0 {
+                let (rotations, lengths) = key_rows.next().map_or_else(|| (vec![], vec![]), pose);
+                StoredAnchor::Key {
+                    frame,
+                    pose: Pose {
+                        root,
+                        rotations,
+                        lengths,
+                    },
+                }
+            } else {
+                StoredAnchor::Reference {
+                    frame,
+                    root,
+                    centre: centre_of.next().unwrap_or(0),
+                }
+            }
+        })
+        .collect();
+    Ok((centres, anchors))
+}
+
+/// A centre as stored: rotations and lengths per node.
+type Centre = (Vec<DQuat>, Vec<f64>);
+
 fn anchor_frame(a: &StoredAnchor) -> usize {
     match a {
         StoredAnchor::Key { frame, .. } | StoredAnchor::Reference { frame, .. } => *frame,
@@ -490,15 +659,34 @@ impl Writer {
             self.f64(x);
         }
     }
-    fn rotation(&mut self, q: DQuat) {
-        let q = canonical(q);
-        for x in [q.x, q.y, q.z] {
-            self.f64(x);
-        }
-    }
     fn str(&mut self, s: &str) {
         self.u32(s.len());
         self.0.extend_from_slice(s.as_bytes());
+    }
+    /// Unsigned LEB128: seven bits a byte, low first, the top bit set on
+    /// all but the last.
+    fn uvar(&mut self, mut v: usize) {
+        while v >= 0x80 {
+            self.0.push((v as u8 & 0x7f) | 0x80);
+            v >>= 7;
+        }
+        self.0.push(v as u8);
+    }
+    /// A `rows × columns` table of f64, column after column, each column
+    /// as its 8 byte planes (see the module's documentation).
+    fn columns(&mut self, rows: usize, columns: usize, value: impl Fn(usize, usize) -> f64) {
+        if rows == 0 {
+            return;
+        }
+        let start = self.0.len();
+        self.0.resize(start + rows * columns * 8, 0);
+        for (c, column) in self.0[start..].chunks_exact_mut(rows * 8).enumerate() {
+            for r in 0..rows {
+                for (p, byte) in value(r, c).to_le_bytes().into_iter().enumerate() {
+                    column[p * rows + r] = byte;
+                }
+            }
+        }
     }
 }
 
@@ -540,6 +728,47 @@ impl<'a> Reader<'a> {
     fn rotation(&mut self) -> Result<DQuat, ParseError> {
         let (x, y, z) = (self.f64()?, self.f64()?, self.f64()?);
         Ok(stored(DQuat::from_xyzw(x, y, z, 0.0)))
+    }
+    fn uvar(&mut self) -> Result<usize, ParseError> {
+        let at = self.pos;
+        let mut v = 0usize;
+        for shift in (0..64).step_by(7) {
+            let b = self.take(1)?[0];
+            let part = usize::from(b & 0x7f);
+            if shift > 0 && part.leading_zeros() < shift as u32 {
+                break;
+            }
+            v |= part << shift;
+            if b & 0x80 == 0 {
+                return Ok(v);
+            }
+        }
+        Err(ParseError {
+            location: crate::report::Location::Byte(at as u64),
+            message: "a variable-length number does not fit 64 bits".to_owned(),
+        })
+    }
+    /// [`Writer::columns`]' table, row after row.
+    fn columns(&mut self, rows: usize, columns: usize) -> Result<Vec<f64>, ParseError> {
+        let bytes = rows
+            .checked_mul(columns)
+            .and_then(|v| v.checked_mul(8))
+            .ok_or_else(|| self.cut())?;
+        let planes = self.take(bytes)?;
+        let mut out = vec![0.0; rows * columns];
+        if rows == 0 {
+            return Ok(out);
+        }
+        for (c, column) in planes.chunks_exact(rows * 8).enumerate() {
+            for r in 0..rows {
+                let mut b = [0u8; 8];
+                for (p, byte) in b.iter_mut().enumerate() {
+                    *byte = column[p * rows + r];
+                }
+                out[r * columns + c] = f64::from_le_bytes(b);
+            }
+        }
+        Ok(out)
     }
     fn str(&mut self) -> Result<String, ParseError> {
         let n = self.u32()?;

@@ -581,13 +581,49 @@ fn a_broken_key_frame_file_is_an_error_not_a_panic() {
     }
 }
 
+/// A key-frame file written by an earlier build (version 2, `MOKEYKF2`,
+/// `fixtures/keyfiles/`): it reads, recovers what it recovered when it was
+/// written, and converts to version 3 losslessly and smaller.
+#[test]
+fn version_2_key_frame_files_still_read_and_recover_what_they_did() {
+    let old = mokey_tests::fixture("keyfiles/test_walking.cluster4.v2.mkf");
+    assert_eq!(&old[..8], b"MOKEYKF2");
+    let file = KeyFile::from_bytes(&old).unwrap();
+    assert_eq!(file.counts(), (15, 559));
+    assert_eq!(file.recovery, Recovery::Slerp);
+    let name = "opensim-core/test_walking.trc";
+    let options = mokey_core::LoadOptions {
+        trc: mokey_core::trc::ReadOptions {
+            zeros_are_missing: true,
+        },
+    };
+    let loaded = mokey_core::load(name, &mokey_tests::fixture(name), None, &options).unwrap();
+    let p = Poses::from_markers(&loaded.motion, &loaded.skeleton);
+    let m = measure(&p, &file.recover(), 15, 559);
+    // What `mokey extract --json` printed when the file was written.
+    for (now, then) in [
+        (m.mean_error_mm, 69.319_487_166_917_4),
+        (m.max_error_mm, 223.831_269_878_995_36),
+    ] {
+        assert!((now - then).abs() <= 1e-9 * then, "{now} against {then}");
+    }
+    let new = file.to_bytes();
+    assert_eq!(&new[..8], b"MOKEYKF3");
+    assert_eq!(KeyFile::from_bytes(&new).unwrap(), file);
+    assert!(
+        new.len() < old.len(),
+        "version 3 is {} bytes against version 2's {}",
+        new.len(),
+        old.len()
+    );
+}
+
 /// A version-1 file (before the skeletal mode: no rig byte) still reads,
-/// as the marker rig it was.
+/// as the marker rig it was: the version-2 file above without its rig byte.
 #[test]
 fn version_1_key_frame_files_still_read() {
-    let (loaded, p) = poses("opensim-core/walk_free_01.trc");
-    let o = pipeline::run(&p, &loaded.motion, &Request::default()).unwrap();
-    let body = miniz_oxide::inflate::decompress_to_vec(&o.keyfile_bytes[8..]).unwrap();
+    let v2 = mokey_tests::fixture("keyfiles/test_walking.cluster4.v2.mkf");
+    let body = miniz_oxide::inflate::decompress_to_vec(&v2[8..]).unwrap();
     // Walk to the node count: u32 frames, f64 rate, i64 first frame, f64
     // first time, four strings, u32 nodes; the rig byte follows.
     let mut at = 4 + 8 + 8 + 8;
@@ -602,24 +638,70 @@ fn version_1_key_frame_files_still_read() {
     let mut bytes = b"MOKEYKF1".to_vec();
     bytes.extend_from_slice(&miniz_oxide::deflate::compress_to_vec(&old, 1));
     let back = KeyFile::from_bytes(&bytes).unwrap();
-    assert_eq!(back, o.keyfile);
+    assert_eq!(back, KeyFile::from_bytes(&v2).unwrap());
+}
+
+/// Version 3's counts are checked against what follows them, with the
+/// byte they are at.
+#[test]
+fn a_version_3_file_that_contradicts_itself_is_an_error() {
+    let file = KeyFile::from_bytes(&mokey_tests::fixture(
+        "keyfiles/test_walking.cluster4.v2.mkf",
+    ))
+    .unwrap();
+    let (keys, references) = file.counts();
+    assert!(references > 0, "the test wants reference frames");
+    let body = miniz_oxide::inflate::decompress_to_vec(&file.to_bytes()[8..]).unwrap();
+    // The three counts (centres, anchors, key anchors) follow the rig.
+    let anchors = (keys + references) as u32;
+    let mut at = (0..body.len() - 12)
+        .find(|&i| {
+            body[i + 4..i + 8] == anchors.to_le_bytes()
+                && body[i + 8..i + 12] == (keys as u32).to_le_bytes()
+        })
+        .unwrap();
+    at += 8;
+    let wrap = |body: &[u8]| {
+        let mut bytes = b"MOKEYKF3".to_vec();
+        bytes.extend_from_slice(&miniz_oxide::deflate::compress_to_vec(body, 1));
+        KeyFile::from_bytes(&bytes)
+    };
+    assert_eq!(wrap(&body).unwrap(), file);
+    let mut wrong = body.clone();
+    wrong[at..at + 4].copy_from_slice(&(keys as u32 + 1).to_le_bytes());
+    let e = wrap(&wrong).unwrap_err();
+    assert!(e.message.contains("key anchors"), "{}", e.message);
+    assert_eq!(e.location, mokey_core::report::Location::Byte(at as u64));
+    // A reference to a centre past the last one: the first centre index
+    // follows the anchors' frame gaps (a byte each here) and kinds.
+    let mut wrong = body.clone();
+    let kinds = at + 4 + anchors as usize;
+    assert!(body[at + 4..kinds].iter().all(|&b| b < 0x80));
+    wrong[kinds + anchors as usize] = 0x7f;
+    let e = wrap(&wrong).unwrap_err();
+    assert!(e.message.contains("out of range"), "{}", e.message);
 }
 
 mod keyfile_properties {
     use super::*;
     use proptest::prelude::*;
 
-    fn valid_file() -> Vec<u8> {
+    /// A file of this build's version and one of version 2.
+    fn valid_files() -> [Vec<u8>; 2] {
         let (loaded, p) = poses("opensim-core/exampleFormat.trc");
         let request = Request {
             algorithm: Algorithm::Cluster3,
             target: Target::Threshold(1.0),
             ..Request::default()
         };
-        pipeline::run(&p, &loaded.motion, &request)
+        let v3 = pipeline::run(&p, &loaded.motion, &request)
             .expect("the pipeline runs")
             .keyfile
-            .to_bytes()
+            .to_bytes();
+        [
+            v3,
+            mokey_tests::fixture("keyfiles/test_walking.cluster4.v2.mkf"),
+        ]
     }
 
     proptest! {
@@ -627,26 +709,29 @@ mod keyfile_properties {
 
         #[test]
         fn arbitrary_bytes_never_panic_the_key_frame_reader(bytes in proptest::collection::vec(any::<u8>(), 0..512)) {
-            let mut with_magic = b"MOKEYKF2".to_vec();
-            with_magic.extend_from_slice(&bytes);
             let _ = KeyFile::from_bytes(&bytes);
-            let _ = KeyFile::from_bytes(&with_magic);
+            for magic in [b"MOKEYKF2", b"MOKEYKF3"] {
+                let mut with_magic = magic.to_vec();
+                with_magic.extend_from_slice(&bytes);
+                let _ = KeyFile::from_bytes(&with_magic);
+            }
         }
 
         #[test]
         fn edited_bodies_read_or_err_and_recover_without_panicking(edits in proptest::collection::vec((any::<prop::sample::Index>(), any::<u8>()), 1..8)) {
             // Edit the inflated body, deflate it again: the reader must
             // check what it is told, not trust it.
-            let file = valid_file();
-            let mut body = miniz_oxide::inflate::decompress_to_vec(&file[8..]).expect("a valid file inflates");
-            for (at, byte) in edits {
-                let i = at.index(body.len());
-                body[i] = byte;
-            }
-            let mut bytes = b"MOKEYKF2".to_vec();
-            bytes.extend_from_slice(&miniz_oxide::deflate::compress_to_vec(&body, 1));
-            if let Ok(k) = KeyFile::from_bytes(&bytes) {
-                let _ = k.recover();
+            for file in valid_files() {
+                let mut body = miniz_oxide::inflate::decompress_to_vec(&file[8..]).expect("a valid file inflates");
+                for (at, byte) in &edits {
+                    let i = at.index(body.len());
+                    body[i] = *byte;
+                }
+                let mut bytes = file[..8].to_vec();
+                bytes.extend_from_slice(&miniz_oxide::deflate::compress_to_vec(&body, 1));
+                if let Ok(k) = KeyFile::from_bytes(&bytes) {
+                    let _ = k.recover();
+                }
             }
         }
     }
