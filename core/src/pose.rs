@@ -147,10 +147,10 @@ impl Poses {
         let mut root_positions = Vec::with_capacity(frames);
         let mut valid = Vec::with_capacity(frames * n);
         let mut filler = GapFiller::new(motion, skeleton);
-        let mut row = vec![DVec3::ZERO; n];
+        let mut filled = vec![DVec3::ZERO; n];
         // The root's own "parent" is itself: a zero bone, overwritten below.
         let parents: Vec<usize> = (0..n).map(|node| parent_of[node].unwrap_or(node)).collect();
-        let mut rotations = Vec::with_capacity(frames * n);
+        let mut rotations: Vec<DQuat> = Vec::with_capacity(frames * n);
         let mut lengths = Vec::with_capacity(frames * n);
         // The reference directions and each frame's bones as columns
         // (x, y, z apart), so the arithmetic below runs on whole vectors of
@@ -165,39 +165,53 @@ impl Poses {
         let [ax, ay, az] = columns(&reference);
         let [mut bx, mut by, mut bz] = [vec![0.0; n], vec![0.0; n], vec![0.0; n]];
         let mut q = [vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]];
+        let mut len = vec![0.0; n];
         let mut odd = vec![false; n];
+        let mut present = vec![false; n];
         for f in 0..frames {
-            // One row at a time, so each is written while in cache.
-            rotations.resize((f + 1) * n, DQuat::IDENTITY);
-            lengths.resize((f + 1) * n, 0.0);
-            // The frame's positions with their gaps filled in time, and
-            // which of its bones are real.
-            filler.fill(f, &mut row);
+            // The frame's positions: the file's own where it has every
+            // marker, else with its gaps filled in time.
+            let file_row = &positions[f * n..(f + 1) * n];
+            for (h, p) in present.iter_mut().zip(file_row) {
+                *h = is_present(*p);
+            }
+            let complete = present.iter().all(|&h| h) && !filler.has_empty();
+            let row: &[DVec3] = if complete {
+                file_row
+            } else {
+                filler.fill(f, &mut filled);
+                &filled
+            };
             root_positions.push(row[root]);
-            valid.extend((0..n).map(|node| valid_at(f, node)));
-            let (done, rest) = rotations.split_at_mut(f * n);
-            let rot = &mut rest[..n];
-            let len = &mut lengths[f * n..(f + 1) * n];
-            for node in 0..n {
-                let b = row[node] - row[parents[node]];
-                (bx[node], by[node], bz[node]) = (b.x, b.y, b.z);
+            // Which of its bones are real: both ends in the file.
+            valid.extend(parents.iter().zip(&present).map(|(&p, &h)| h & present[p]));
+            for ((((x, y), z), end), &p) in bx
+                .iter_mut()
+                .zip(by.iter_mut())
+                .zip(bz.iter_mut())
+                .zip(row)
+                .zip(&parents)
+            {
+                let b = *end - row[p];
+                (*x, *y, *z) = (b.x, b.y, b.z);
             }
-            swing_columns([&ax, &ay, &az], [&bx, &by, &bz], &mut q, len, &mut odd);
+            swing_columns([&ax, &ay, &az], [&bx, &by, &bz], &mut q, &mut len, &mut odd);
             let [qx, qy, qz, qw] = &q;
-            for (i, r) in rot.iter_mut().enumerate() {
-                *r = DQuat::from_xyzw(qx[i], qy[i], qz[i], qw[i]);
-            }
-            len[root] = 0.0;
-            rot[root] = DQuat::IDENTITY;
+            let start = f * n;
+            rotations.extend((0..n).map(|i| DQuat::from_xyzw(qx[i], qy[i], qz[i], qw[i])));
+            lengths.extend_from_slice(&len);
+            lengths[start + root] = 0.0;
+            rotations[start + root] = DQuat::IDENTITY;
             // The root's zero bone is always odd; the others rarely.
-            let previous = f.checked_sub(1).map(|g| &done[g * n..(g + 1) * n]);
             for node in (0..n).filter(|&node| odd[node] && node != root) {
                 let b = row[node] - row[parents[node]];
                 let l = len[node];
-                rot[node] = if l > MIN_BONE {
+                rotations[start + node] = if l > MIN_BONE {
                     canonical(quat::swing_to(reference[node], b, l))
+                } else if f > 0 {
+                    rotations[start - n + node]
                 } else {
-                    previous.map_or(DQuat::IDENTITY, |p| p[node])
+                    DQuat::IDENTITY
                 };
             }
         }
@@ -510,7 +524,7 @@ struct GapFiller<'a> {
     positions: &'a [DVec3],
     n: usize,
     frames: usize,
-    /// Per marker: its last sample's frame so far.
+    /// Per marker in a gap: its last sample's frame before the gap.
     last: Vec<Option<usize>>,
     /// Per marker: its next sample's frame at or after the current one
     /// (`frames` when it has none), valid while it is at least that frame.
@@ -543,18 +557,27 @@ impl<'a> GapFiller<'a> {
         }
     }
 
-    /// Frame `f`'s filled positions into `out`; frames go in increasing
-    /// order.
+    /// Whether some marker has no sample at all (so no frame is complete).
+    fn has_empty(&self) -> bool {
+        !self.empty.is_empty()
+    }
+
+    /// Frame `f`'s filled positions into `out`. Frames go in increasing
+    /// order, and may be skipped where the file has every marker: a
+    /// marker's state changes only when a gap begins (its last sample is
+    /// then the frame before, if any).
     fn fill(&mut self, f: usize, out: &mut [DVec3]) {
         let n = self.n;
         let row = &self.positions[f * n..(f + 1) * n];
         for (m, (o, p)) in out.iter_mut().zip(row).enumerate() {
             if is_present(*p) {
                 *o = *p;
-                self.last[m] = Some(f);
                 continue;
             }
             if self.next[m] <= f {
+                // A gap begins here: the frame before was a sample, unless
+                // this is the first frame.
+                self.last[m] = f.checked_sub(1);
                 self.next[m] = (f + 1..self.frames)
                     .find(|&g| is_present(self.positions[g * n + m]))
                     .unwrap_or(self.frames);
