@@ -343,17 +343,22 @@ pub(crate) fn cluster_with(
     let theta = params.threshold_deg;
     let mut kinds = Vec::with_capacity(frames);
     let mut clusters: Vec<ClusterState> = Vec::new();
-    // Triangle-inequality pruning, bone by bone. Each bone's angle is a
-    // metric, so for a fixed pivot pose P and any centre c,
-    // dist(x_i, c_i) ≥ |dist(x_i, P_i) − dist(P_i, c_i)|, and
-    // d(x, c) ≥ Σ α_i |dist(x_i, P_i) − dist(P_i, c_i)| / Σ α_i over the
-    // bones x has: n subtractions instead of n angles, and far tighter than
-    // the inequality on d itself, which only bounds it by |Σ …|.
-    // `to_pivot` holds dist(P_i, c_i), n per centre.
+    // Triangle-inequality pruning, bone by bone. Each bone's chord
+    // s(a, b) = (4·180/π)·min(|a − b|, |a + b|)/2 (`quat::chord_deg`) is a
+    // metric (on rotations, q and −q being one) and never exceeds the
+    // bone's angle, so for a fixed pivot pose P and any centre c,
+    // dist(x_i, c_i) ≥ s(x_i, c_i) ≥ |s(x_i, P_i) − s(P_i, c_i)|, and
+    // d(x, c) ≥ Σ α_i |s(x_i, P_i) − s(P_i, c_i)| / Σ α_i over the bones x
+    // has: n subtractions instead of n angles, and far tighter than the
+    // inequality on d itself, which only bounds it by |Σ …|. The chord
+    // costs a square root where the angle also takes a series or an
+    // arcsine, and below 29° it is within 1 % of the angle, so it prunes
+    // nearly as well (2·asin(y)/y ≤ π/2 past that).
+    // `to_pivot` holds s(P_i, c_i), n per centre.
     let per_bone = |a: &[DQuat], b: &[DQuat], out: &mut [f64]| {
         for (i, o) in out.iter_mut().enumerate() {
             *o = if alpha[i] > 0.0 {
-                quat::distance_deg(a[i], b[i])
+                quat::chord_deg(a[i], b[i])
             } else {
                 0.0
             };
@@ -424,7 +429,7 @@ pub(crate) fn cluster_with(
         }
         k - 1
     };
-    // Per frame: the weights of the bones it has, and its angles to the pivot.
+    // Per frame: the weights of the bones it has, and its chords to the pivot.
     let mut weights = vec![0.0; n];
     let mut to_p = vec![0.0; n];
     for f in 0..frames {
@@ -469,7 +474,7 @@ pub(crate) fn cluster_with(
         if !skip_search {
             for i in 0..n {
                 to_p[i] = if weights[i] > 0.0 {
-                    quat::distance_deg(rotations[i], pivot[i])
+                    quat::chord_deg(rotations[i], pivot[i])
                 } else {
                     0.0
                 };

@@ -23,6 +23,18 @@ pub fn distance_deg(q1: DQuat, q2: DQuat) -> f64 {
     }
 }
 
+/// The chord between two rotations in [`distance_deg`]'s units:
+/// `(4·180/π)·x` for the half chord x = min(|q1 − q2|, |q1 + q2|)/2, where
+/// the angle is `(4·180/π)·asin x`. A metric (the chord of the 3-sphere
+/// with q and −q one point) and never above [`distance_deg`] (asin x ≥ x),
+/// within 1 % of it below 29°: what the clustering's triangle-inequality
+/// bounds are taken in, a square root cheaper than the angle.
+#[must_use]
+#[inline]
+pub fn chord_deg(q1: DQuat, q2: DQuat) -> f64 {
+    DEG_4 * half_chord_sq(q1, q2).sqrt()
+}
+
 /// [`distance_deg`] in radians, in [0, π].
 #[must_use]
 #[inline]

@@ -3,7 +3,7 @@
 //! opposite inputs; the distance is symmetric and a metric.
 
 use glam::{DQuat, DVec3};
-use mokey_core::quat::{distance_deg, exp, log, nlerp, pow, slerp, swing};
+use mokey_core::quat::{chord_deg, distance_deg, exp, log, nlerp, pow, slerp, swing};
 use proptest::prelude::*;
 
 fn rotation() -> impl Strategy<Value = DQuat> {
@@ -56,6 +56,22 @@ proptest! {
         prop_assert!((distance_deg(a, b) - distance_deg(b, a)).abs() < 1e-9);
         prop_assert!(distance_deg(a, c) <= distance_deg(a, b) + distance_deg(b, c) + 1e-7);
         prop_assert!(distance_deg(a, a) < 1e-5);
+    }
+
+    /// The clustering's bounds rest on this: the chord is a metric on
+    /// rotations (q and −q one), never above the angle, and close to it
+    /// for small angles.
+    #[test]
+    fn the_chord_is_a_metric_below_the_angle(a in rotation(), b in rotation(), c in rotation(), t in 0.0f64..1.0) {
+        prop_assert_eq!(chord_deg(a, b).to_bits(), chord_deg(b, a).to_bits());
+        prop_assert_eq!(chord_deg(a, -b).to_bits(), chord_deg(a, b).to_bits());
+        prop_assert!(chord_deg(a, c) <= chord_deg(a, b) + chord_deg(b, c) + 1e-9);
+        prop_assert!(chord_deg(a, b) <= distance_deg(a, b));
+        prop_assert!(chord_deg(a, a) < 1e-5);
+        // Below 29°, within 1 % of the angle.
+        let near = slerp(a, b, t * 29.0 / distance_deg(a, b).max(29.0));
+        let (s, d) = (chord_deg(a, near), distance_deg(a, near));
+        prop_assert!(s <= d && s >= 0.99 * d, "{} against {}", s, d);
     }
 
     #[test]
