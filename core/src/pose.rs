@@ -164,7 +164,6 @@ impl Poses {
         };
         let [ax, ay, az] = columns(&reference);
         let [mut bx, mut by, mut bz] = [vec![0.0; n], vec![0.0; n], vec![0.0; n]];
-        let mut q = [vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]];
         let mut len = vec![0.0; n];
         let mut odd = vec![false; n];
         let mut present = vec![false; n];
@@ -195,10 +194,15 @@ impl Poses {
                 let b = *end - row[p];
                 (*x, *y, *z) = (b.x, b.y, b.z);
             }
-            swing_columns([&ax, &ay, &az], [&bx, &by, &bz], &mut q, &mut len, &mut odd);
-            let [qx, qy, qz, qw] = &q;
             let start = f * n;
-            rotations.extend((0..n).map(|i| DQuat::from_xyzw(qx[i], qy[i], qz[i], qw[i])));
+            rotations.resize(start + n, DQuat::IDENTITY);
+            swing_columns(
+                [&ax, &ay, &az],
+                [&bx, &by, &bz],
+                &mut rotations[start..],
+                &mut len,
+                &mut odd,
+            );
             lengths.extend_from_slice(&len);
             lengths[start + root] = 0.0;
             rotations[start + root] = DQuat::IDENTITY;
@@ -482,7 +486,7 @@ pub fn canonical(q: DQuat) -> DQuat {
 fn swing_columns(
     a: [&[f64]; 3],
     b: [&[f64]; 3],
-    q: &mut [Vec<f64>; 4],
+    q: &mut [DQuat],
     len: &mut [f64],
     odd: &mut [bool],
 ) {
@@ -490,8 +494,7 @@ fn swing_columns(
     // All of length n, so that the loop has no bounds checks.
     let [ax, ay, az] = a.map(|c| &c[..n]);
     let [bx, by, bz] = b.map(|c| &c[..n]);
-    let [qx, qy, qz, qw] = q;
-    let (qx, qy, qz, qw) = (&mut qx[..n], &mut qy[..n], &mut qz[..n], &mut qw[..n]);
+    let q = &mut q[..n];
     let odd = &mut odd[..n];
     for i in 0..n {
         let (bx, by, bz) = (bx[i], by[i], bz[i]);
@@ -511,7 +514,7 @@ fn swing_columns(
         len[i] = l;
         let inv = 1.0 / q_len;
         // w > 0 here, so the quaternion is already canonical.
-        (qx[i], qy[i], qz[i], qw[i]) = (cx * inv, cy * inv, cz * inv, w * inv);
+        q[i] = DQuat::from_xyzw(cx * inv, cy * inv, cz * inv, w * inv);
     }
 }
 
@@ -524,13 +527,30 @@ struct GapFiller<'a> {
     positions: &'a [DVec3],
     n: usize,
     frames: usize,
-    /// Per marker in a gap: its last sample's frame before the gap.
-    last: Vec<Option<usize>>,
+    /// Per marker in a gap: how it is filled, set where the gap begins.
+    gap: Vec<Gap>,
     /// Per marker: its next sample's frame at or after the current one
     /// (`frames` when it has none), valid while it is at least that frame.
     next: Vec<usize>,
     /// Markers with no sample at all, parents first, with their parents.
     empty: Vec<(usize, Option<usize>)>,
+}
+
+/// How a marker's gap is filled.
+#[derive(Clone, Copy, Debug)]
+enum Gap {
+    /// Linear from its sample `a` at frame `l` to its next, `b`, `span`
+    /// frames later.
+    Between {
+        a: DVec3,
+        b: DVec3,
+        l: usize,
+        span: f64,
+    },
+    /// Held at its last sample (after it) or its first (before it).
+    Held(DVec3),
+    /// A marker with no sample at all (placed on its parent afterwards).
+    Origin,
 }
 
 impl<'a> GapFiller<'a> {
@@ -551,7 +571,7 @@ impl<'a> GapFiller<'a> {
             positions,
             n,
             frames,
-            last: vec![None; n],
+            gap: vec![Gap::Origin; n],
             next: vec![0; n],
             empty,
         }
@@ -577,20 +597,26 @@ impl<'a> GapFiller<'a> {
             if self.next[m] <= f {
                 // A gap begins here: the frame before was a sample, unless
                 // this is the first frame.
-                self.last[m] = f.checked_sub(1);
                 self.next[m] = (f + 1..self.frames)
                     .find(|&g| is_present(self.positions[g * n + m]))
                     .unwrap_or(self.frames);
+                let next = (self.next[m] < self.frames).then_some(self.next[m]);
+                self.gap[m] = match (f.checked_sub(1), next) {
+                    (Some(l), Some(r)) => Gap::Between {
+                        a: self.positions[l * n + m],
+                        b: self.positions[r * n + m],
+                        l,
+                        span: (r - l) as f64,
+                    },
+                    (Some(l), None) => Gap::Held(self.positions[l * n + m]),
+                    (None, Some(r)) => Gap::Held(self.positions[r * n + m]),
+                    (None, None) => Gap::Origin,
+                };
             }
-            let next = (self.next[m] < self.frames).then_some(self.next[m]);
-            *o = match (self.last[m], next) {
-                (Some(l), Some(r)) => {
-                    let (a, b) = (self.positions[l * n + m], self.positions[r * n + m]);
-                    a.lerp(b, (f - l) as f64 / (r - l) as f64)
-                }
-                (Some(l), None) => self.positions[l * n + m],
-                (None, Some(r)) => self.positions[r * n + m],
-                (None, None) => DVec3::ZERO,
+            *o = match self.gap[m] {
+                Gap::Between { a, b, l, span } => a.lerp(b, (f - l) as f64 / span),
+                Gap::Held(p) => p,
+                Gap::Origin => DVec3::ZERO,
             };
         }
         for &(node, parent) in &self.empty {
