@@ -680,10 +680,15 @@ impl Writer {
         }
         let start = self.0.len();
         self.0.resize(start + rows * columns * 8, 0);
+        let mut bits = vec![0u64; rows];
         for (c, column) in self.0[start..].chunks_exact_mut(rows * 8).enumerate() {
-            for r in 0..rows {
-                for (p, byte) in value(r, c).to_le_bytes().into_iter().enumerate() {
-                    column[p * rows + r] = byte;
+            for (r, b) in bits.iter_mut().enumerate() {
+                *b = value(r, c).to_bits();
+            }
+            // Plane by plane, each written in order.
+            for (p, plane) in column.chunks_exact_mut(rows).enumerate() {
+                for (byte, b) in plane.iter_mut().zip(&bits) {
+                    *byte = (b >> (8 * p)) as u8;
                 }
             }
         }
