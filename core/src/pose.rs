@@ -164,17 +164,12 @@ impl Poses {
         };
         let [ax, ay, az] = columns(&reference);
         let [mut bx, mut by, mut bz] = [vec![0.0; n], vec![0.0; n], vec![0.0; n]];
-        let mut len = vec![0.0; n];
         let mut odd = vec![false; n];
-        let mut present = vec![false; n];
         for f in 0..frames {
             // The frame's positions: the file's own where it has every
             // marker, else with its gaps filled in time.
             let file_row = &positions[f * n..(f + 1) * n];
-            for (h, p) in present.iter_mut().zip(file_row) {
-                *h = is_present(*p);
-            }
-            let complete = present.iter().all(|&h| h) && !filler.has_empty();
+            let complete = file_row.iter().all(|p| is_present(*p)) && !filler.has_empty();
             let row: &[DVec3] = if complete {
                 file_row
             } else {
@@ -183,7 +178,16 @@ impl Poses {
             };
             root_positions.push(row[root]);
             // Which of its bones are real: both ends in the file.
-            valid.extend(parents.iter().zip(&present).map(|(&p, &h)| h & present[p]));
+            if complete {
+                valid.resize(valid.len() + n, true);
+            } else {
+                valid.extend(
+                    parents
+                        .iter()
+                        .zip(file_row)
+                        .map(|(&p, x)| is_present(*x) & is_present(file_row[p])),
+                );
+            }
             for ((((x, y), z), end), &p) in bx
                 .iter_mut()
                 .zip(by.iter_mut())
@@ -196,20 +200,21 @@ impl Poses {
             }
             let start = f * n;
             rotations.resize(start + n, DQuat::IDENTITY);
+            lengths.resize(start + n, 0.0);
+            let len = &mut lengths[start..];
             swing_columns(
                 [&ax, &ay, &az],
                 [&bx, &by, &bz],
                 &mut rotations[start..],
-                &mut len,
+                len,
                 &mut odd,
             );
-            lengths.extend_from_slice(&len);
-            lengths[start + root] = 0.0;
+            len[root] = 0.0;
             rotations[start + root] = DQuat::IDENTITY;
             // The root's zero bone is always odd; the others rarely.
             for node in (0..n).filter(|&node| odd[node] && node != root) {
                 let b = row[node] - row[parents[node]];
-                let l = len[node];
+                let l = lengths[start + node];
                 rotations[start + node] = if l > MIN_BONE {
                     canonical(quat::swing_to(reference[node], b, l))
                 } else if f > 0 {
