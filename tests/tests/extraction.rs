@@ -718,6 +718,19 @@ mod keyfile_properties {
         }
 
         #[test]
+        fn a_body_cut_short_is_an_error(at in any::<prop::sample::Index>()) {
+            // Every count promises what follows it: a body cut anywhere
+            // (and deflated again) must not read.
+            for file in valid_files() {
+                let body = miniz_oxide::inflate::decompress_to_vec(&file[8..]).expect("a valid file inflates");
+                let cut = at.index(body.len());
+                let mut bytes = file[..8].to_vec();
+                bytes.extend_from_slice(&miniz_oxide::deflate::compress_to_vec(&body[..cut], 1));
+                prop_assert!(KeyFile::from_bytes(&bytes).is_err(), "cut at {} of {}", cut, body.len());
+            }
+        }
+
+        #[test]
         fn edited_bodies_read_or_err_and_recover_without_panicking(edits in proptest::collection::vec((any::<prop::sample::Index>(), any::<u8>()), 1..8)) {
             // Edit the inflated body, deflate it again: the reader must
             // check what it is told, not trust it.
