@@ -243,7 +243,12 @@ impl KeyFile {
         )
     }
 
-    /// The file's bytes.
+    /// The file's bytes (version 3).
+    ///
+    /// # Panics
+    /// If a centre or a key frame has fewer rotations or lengths than the
+    /// rig has nodes (a [`KeyFile`] built by hand; [`KeyFile::new`] and
+    /// [`KeyFile::from_bytes`] never make one).
     #[must_use]
     pub fn to_bytes(&self) -> Vec<u8> {
         let mut w = Writer(Vec::new());
