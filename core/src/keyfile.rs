@@ -333,10 +333,6 @@ impl KeyFile {
     /// body cut short or inconsistent, with the byte offset into the
     /// decompressed body.
     pub fn from_bytes(bytes: &[u8]) -> Result<Self, ParseError> {
-        let err = |offset: usize, message: String| ParseError {
-            location: crate::report::Location::Byte(offset as u64),
-            message,
-        };
         if bytes.len() < 8 || &bytes[..7] != b"MOKEYKF" {
             return Err(err(
                 0,
@@ -460,20 +456,10 @@ fn records_v2(
     frames: usize,
     nodes: usize,
 ) -> Result<(Vec<Centre>, Vec<StoredAnchor>), ParseError> {
-    let err = |offset: usize, message: String| ParseError {
-        location: crate::report::Location::Byte(offset as u64),
-        message,
-    };
     let count = r.u32()?;
     let mut centres = Vec::with_capacity(count.min(1 << 16));
     for _ in 0..count {
-        let mut rotations = Vec::with_capacity(nodes);
-        let mut lengths = Vec::with_capacity(nodes);
-        for _ in 0..nodes {
-            rotations.push(r.rotation()?);
-            lengths.push(r.f64()?);
-        }
-        centres.push((rotations, lengths));
+        centres.push(r.pose(nodes)?);
     }
     let count = r.u32()?;
     let mut anchors = Vec::with_capacity(count.min(1 << 20));
@@ -493,12 +479,7 @@ fn records_v2(
         let root = r.vec3()?;
         anchors.push(match kind {
             0 => {
-                let mut rotations = Vec::with_capacity(nodes);
-                let mut lengths = Vec::with_capacity(nodes);
-                for _ in 0..nodes {
-                    rotations.push(r.rotation()?);
-                    lengths.push(r.f64()?);
-                }
+                let (rotations, lengths) = r.pose(nodes)?;
                 StoredAnchor::Key {
                     frame,
                     pose: Pose {
@@ -536,10 +517,6 @@ fn columns_v3(
     frames: usize,
     nodes: usize,
 ) -> Result<(Vec<Centre>, Vec<StoredAnchor>), ParseError> {
-    let err = |offset: usize, message: String| ParseError {
-        location: crate::report::Location::Byte(offset as u64),
-        message,
-    };
     let centre_count = r.u32()?;
     let anchor_count = r.u32()?;
     let key_count_at = r.pos;
@@ -643,6 +620,14 @@ fn columns_v3(
 /// A centre as stored: rotations and lengths per node.
 type Centre = (Vec<DQuat>, Vec<f64>);
 
+/// An error at a byte of the decompressed body.
+fn err(offset: usize, message: String) -> ParseError {
+    ParseError {
+        location: crate::report::Location::Byte(offset as u64),
+        message,
+    }
+}
+
 fn anchor_frame(a: &StoredAnchor) -> usize {
     match a {
         StoredAnchor::Key { frame, .. } | StoredAnchor::Reference { frame, .. } => *frame,
@@ -707,10 +692,7 @@ struct Reader<'a> {
 
 impl<'a> Reader<'a> {
     fn cut(&self) -> ParseError {
-        ParseError {
-            location: crate::report::Location::Byte(self.pos as u64),
-            message: "the key-frame file ends too early".to_owned(),
-        }
+        err(self.pos, "the key-frame file ends too early".to_owned())
     }
     fn take(&mut self, n: usize) -> Result<&'a [u8], ParseError> {
         let end = self
@@ -753,10 +735,10 @@ impl<'a> Reader<'a> {
                 return Ok(v);
             }
         }
-        Err(ParseError {
-            location: crate::report::Location::Byte(at as u64),
-            message: "a variable-length number does not fit 64 bits".to_owned(),
-        })
+        Err(err(
+            at,
+            "a variable-length number does not fit 64 bits".to_owned(),
+        ))
     }
     /// [`Writer::columns`]' table, row after row.
     fn columns(&mut self, rows: usize, columns: usize) -> Result<Vec<f64>, ParseError> {
@@ -780,13 +762,20 @@ impl<'a> Reader<'a> {
         }
         Ok(out)
     }
+    /// Version 2's pose: per node, rotation x, y, z and length.
+    fn pose(&mut self, nodes: usize) -> Result<Centre, ParseError> {
+        let mut rotations = Vec::with_capacity(nodes);
+        let mut lengths = Vec::with_capacity(nodes);
+        for _ in 0..nodes {
+            rotations.push(self.rotation()?);
+            lengths.push(self.f64()?);
+        }
+        Ok((rotations, lengths))
+    }
     fn str(&mut self) -> Result<String, ParseError> {
         let n = self.u32()?;
         let at = self.pos;
         let b = self.take(n)?;
-        String::from_utf8(b.to_vec()).map_err(|_| ParseError {
-            location: crate::report::Location::Byte(at as u64),
-            message: "a name is not UTF-8".to_owned(),
-        })
+        String::from_utf8(b.to_vec()).map_err(|_| err(at, "a name is not UTF-8".to_owned()))
     }
 }
