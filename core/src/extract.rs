@@ -678,9 +678,16 @@ fn bound_reaches(w: &[f64], a: &[f64], b: &[f64], limit: f64) -> bool {
 fn update(c: &mut ClusterState, rotations: &[DQuat], lengths: &[f64], mode: CentreUpdate) {
     c.members += 1;
     for i in 0..rotations.len() {
-        // Sign-align the member with the current centre first: q and −q are
-        // one rotation, and the mean must not cancel them.
-        let x = if rotations[i].dot(c.rotations[i]) < 0.0 {
+        // Sign-align the member with what it is added to first: q and −q
+        // are one rotation, and the mean must not cancel them. In the mean
+        // that is the running sum, not the centre: the centre is kept
+        // canonical (w ≥ 0), so it is the sum's negation once the sum's w
+        // falls below 0 (rotations near half a turn).
+        let to = match mode {
+            CentreUpdate::Mean => c.sums[i],
+            CentreUpdate::LearningRate(_) => c.rotations[i],
+        };
+        let x = if rotations[i].dot(to) < 0.0 {
             -rotations[i]
         } else {
             rotations[i]

@@ -69,3 +69,15 @@ pub fn corner(leg: usize) -> Motion {
     }
     motion(frames, rate)
 }
+
+/// The chain still on its root, bone A–Root turned by each of `angles_deg`
+/// about z in turn (bone B–A by twice that), a frame each: angles near 180°
+/// make swing quaternions with w near 0, where q and −q change sides.
+#[must_use]
+pub fn turns(angles_deg: &[f64]) -> Motion {
+    let frames = angles_deg
+        .iter()
+        .map(|&a| pose(DVec3::new(0.0, 0.0, 1000.0), a))
+        .collect();
+    motion(frames, 100.0)
+}

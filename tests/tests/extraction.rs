@@ -391,6 +391,23 @@ fn pruning_never_changes_a_clustering_of_repeats() {
 }
 
 #[test]
+fn a_centre_is_the_mean_of_its_members_even_across_half_a_turn() {
+    // Bone A at 179°, 181°, 182°, 179° about z: the swings are 179° about
+    // z, then 179° and 178° about −z (the short arc), so their quaternions'
+    // w changes sign within the cluster. Their mean, sign-aligned, is
+    // 180.25° about z: the centre must stay on it however the running sum's
+    // sign falls.
+    let m = motions::turns(&[0.0, 179.0, 181.0, 182.0, 179.0, 0.0]);
+    let p = Poses::from_markers(&m, &motions::chain());
+    let s = extract::cluster(&p, Algorithm::Cluster1, &Params::default());
+    assert_eq!(s.keyframes(), vec![0, 1, 5]);
+    let centre = s.centres[1].rotations[1];
+    let mean = glam::DQuat::from_rotation_z(180.25f64.to_radians());
+    let off = mokey_core::quat::distance_deg(centre, mean);
+    assert!(off < 1e-3, "the centre is {off}° off the mean");
+}
+
+#[test]
 fn a_repeated_cycle_collapses_keeps_or_references() {
     let m = motions::repeated_cycle(5, 3);
     let s = motions::chain();
