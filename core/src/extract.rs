@@ -389,9 +389,9 @@ pub(crate) fn cluster_with(
     // a repeated motion) moves with each, and its row of `to_pivot` would
     // be refreshed each time (n angles). Instead the refresh waits: while
     // the next frame joins it again (it is most often that frame's nearest)
-    // the centre is compared in full, its row standing in as the frame's
-    // own angles, which no bound can prune; once a frame does not, the row
-    // is refreshed before the next search. One centre at most. A run of
+    // the centre is compared first, before any other, and skipped by the
+    // bounds; once a frame does not, the row is refreshed before the next
+    // search. One centre at most. A run of
     // frames joining one centre refreshes its row once, not once a frame:
     // Cluster 4 at 3° on 10 478 frames of a repeated walk took 17–19 %
     // less time (`docs/benchmarks.md`).
@@ -431,6 +431,7 @@ pub(crate) fn cluster_with(
     };
     // Per frame: the weights of the bones it has, and its chords to the pivot.
     let mut weights = vec![0.0; n];
+    let mut total = 0.0;
     let mut to_p = vec![0.0; n];
     for f in 0..frames {
         if f == 0 || f + 1 == frames {
@@ -447,11 +448,20 @@ pub(crate) fn cluster_with(
         }
         let rotations = poses.rotations(f);
         let valid = poses.valid(f);
-        // Weights over the bones this frame really has.
-        for ((w, a), v) in weights.iter_mut().zip(&alpha).zip(valid) {
-            *w = if *v { *a } else { 0.0 };
+        // Weights over the bones this frame really has, and the centres'
+        // sums over them: recomputed where the bones present change.
+        if f == 1 || valid != poses.valid(f - 1) {
+            for ((w, a), v) in weights.iter_mut().zip(&alpha).zip(valid) {
+                *w = if *v { *a } else { 0.0 };
+            }
+            total = weights.iter().sum();
+            if counted_alpha != weights {
+                counted_alpha.copy_from_slice(&weights);
+                for (sum, row) in pivot_sums.iter_mut().zip(to_pivot.chunks_exact(n.max(1))) {
+                    *sum = weighted(row, &counted_alpha);
+                }
+            }
         }
-        let total: f64 = weights.iter().sum();
         let distance = |c: &ClusterState, bound: f64| {
             frame_distance(rotations, &c.rotations, &weights, total, bound)
         };
@@ -470,6 +480,21 @@ pub(crate) fn cluster_with(
         // settles it.
         let first_nearer_only = algorithm == Algorithm::Cluster2;
         let skip_search = (first_nearer_only && d_latest >= theta) || latest == 0;
+        // The earlier centre the last frame joined is most often this
+        // frame's nearest too: compared first, its distance lowers the bar
+        // that prunes the others.
+        let first = just_joined.filter(|&k| k < latest && !skip_search);
+        if let Some(k) = first {
+            let d = distance(
+                &clusters[k],
+                if prune { bar - TIE_DEG } else { f64::INFINITY },
+            );
+            if d < bar - TIE_DEG {
+                j = k;
+                dj = d;
+                bar = d;
+            }
+        }
         let mut to_p_sum = 0.0;
         if !skip_search {
             for i in 0..n {
@@ -479,26 +504,17 @@ pub(crate) fn cluster_with(
                     0.0
                 };
             }
-            // Other bones than the last frame's: the centres' sums again.
-            if counted_alpha != weights {
-                counted_alpha.copy_from_slice(&weights);
-                for (sum, row) in pivot_sums.iter_mut().zip(to_pivot.chunks_exact(n.max(1))) {
-                    *sum = weighted(row, &counted_alpha);
-                }
-            }
             to_p_sum = weighted(&to_p, &counted_alpha);
-            if let Some(k) = deferred {
+            // A centre frames stopped joining: its row afresh.
+            if let Some(k) = deferred.filter(|&k| just_joined != Some(k)) {
                 let row = &mut to_pivot[k * n..(k + 1) * n];
-                if just_joined == Some(k) {
-                    // Bounds of 0: compared in full.
-                    row.copy_from_slice(&to_p);
-                    pivot_sums[k] = to_p_sum;
-                } else {
-                    pivot_sums[k] = refresh(&pivot, &clusters[k].rotations, row, &counted_alpha);
-                    deferred = None;
-                }
+                pivot_sums[k] = refresh(&pivot, &clusters[k].rotations, row, &counted_alpha);
+                deferred = None;
             }
         }
+        // The first centre is done: a sum of +∞ makes its bound exceed any
+        // bar (no test in the loop for it), until after the search.
+        let first_sum = first.map(|k| std::mem::replace(&mut pivot_sums[k], f64::INFINITY));
         for (k, c) in clusters
             .iter()
             .enumerate()
@@ -526,6 +542,9 @@ pub(crate) fn cluster_with(
                     break;
                 }
             }
+        }
+        if let (Some(k), Some(sum)) = (first, first_sum) {
+            pivot_sums[k] = sum;
         }
         let join = match algorithm {
             Algorithm::Cluster1 => (dj < theta).then_some((j, FrameKind::Interpolated)),
