@@ -12,6 +12,10 @@ const SLERP_EPSILON: f64 = 1e-6;
 
 /// The angle of the rotation `q2 q1⁻¹` in degrees, in [0, 180]:
 /// `2·acos(|⟨q1, q2⟩|)`. The absolute value makes q and −q one rotation.
+///
+/// # Preconditions
+/// `q1` and `q2` are unit quaternions (as are [`chord_deg`]'s and
+/// [`distance_rad`]'s).
 #[must_use]
 #[inline]
 pub fn distance_deg(q1: DQuat, q2: DQuat) -> f64 {
@@ -58,12 +62,18 @@ const NEAR_X2: f64 = 0.125 * 0.125;
 /// 0 (acos(1 − ε) ≈ √2ε). The chord c = |q1 − q2| (q2 sign-aligned, so q
 /// and −q are one rotation) is 2·sin(φ/2) for their angle φ, and the
 /// rotation's angle is 2φ = 4·asin(c/2): full precision everywhere. The
-/// sign is the one with the shorter chord, so no branch picks it.
+/// sign is the one with the shorter chord. For unit quaternions
+/// |q1 − q2|² + |q1 + q2|² = 4, so a |q1 − q2|² below 1.99 is the shorter
+/// one, whatever the rounding: the other is then left out (most pairs the
+/// clustering compares are near, and canonical, w ≥ 0).
 #[inline(always)]
 fn half_chord_sq(p: DQuat, q: DQuat) -> f64 {
     let (dx, dy, dz, dw) = (p.x - q.x, p.y - q.y, p.z - q.z, p.w - q.w);
-    let (sx, sy, sz, sw) = (p.x + q.x, p.y + q.y, p.z + q.z, p.w + q.w);
     let minus = (dx * dx + dy * dy) + (dz * dz + dw * dw);
+    if minus < 1.99 {
+        return 0.25 * minus;
+    }
+    let (sx, sy, sz, sw) = (p.x + q.x, p.y + q.y, p.z + q.z, p.w + q.w);
     let plus = (sx * sx + sy * sy) + (sz * sz + sw * sw);
     0.25 * minus.min(plus)
 }
@@ -284,6 +294,42 @@ mod tests {
             far > 100 && near > 100,
             "both branches: {near} near, {far} far"
         );
+    }
+
+    #[test]
+    fn the_half_chord_is_the_shorter_of_both_to_the_bit() {
+        // Leaving out |q1 + q2| below |q1 − q2|² = 1.99 must not change a
+        // bit, above all near ⟨q1, q2⟩ = 0 (a half turn), where the two
+        // chords meet.
+        let both = |p: DQuat, q: DQuat| {
+            let (d, s) = (p - q, p + q);
+            let minus = (d.x * d.x + d.y * d.y) + (d.z * d.z + d.w * d.w);
+            let plus = (s.x * s.x + s.y * s.y) + (s.z * s.z + s.w * s.w);
+            0.25 * minus.min(plus)
+        };
+        let mut next = uniform(5);
+        let mut near_half = 0;
+        for k in 0..20_000 {
+            let p = normalize_or(
+                DQuat::from_xyzw(next(), next(), next(), next()),
+                DQuat::IDENTITY,
+            );
+            let q = normalize_or(
+                DQuat::from_xyzw(next(), next(), next(), next()),
+                DQuat::IDENTITY,
+            );
+            // Every other pair made nearly orthogonal on the 3-sphere.
+            let q = if k % 2 == 0 {
+                normalize_or(q - p * p.dot(q) * (1.0 - 1e-6 * next()), q)
+            } else {
+                q
+            };
+            near_half += usize::from(p.dot(q).abs() < 1e-5);
+            for (a, b) in [(p, q), (p, -q), (-p, q)] {
+                assert_eq!(half_chord_sq(a, b).to_bits(), both(a, b).to_bits());
+            }
+        }
+        assert!(near_half > 5000, "{near_half} pairs near a half turn");
     }
 
     #[test]
