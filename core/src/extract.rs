@@ -696,32 +696,28 @@ fn bound_reaches(w: &[f64], a: &[f64], b: &[f64], limit: f64) -> bool {
 
 fn update(c: &mut ClusterState, rotations: &[DQuat], lengths: &[f64], mode: CentreUpdate) {
     c.members += 1;
-    for i in 0..rotations.len() {
-        // Sign-align the member with what it is added to first: q and −q
-        // are one rotation, and the mean must not cancel them. In the mean
-        // that is the running sum, not the centre: the centre is kept
-        // canonical (w ≥ 0), so it is the sum's negation once the sum's w
-        // falls below 0 (rotations near half a turn).
-        let to = match mode {
-            CentreUpdate::Mean => c.sums[i],
-            CentreUpdate::LearningRate(_) => c.rotations[i],
-        };
-        let x = if rotations[i].dot(to) < 0.0 {
-            -rotations[i]
-        } else {
-            rotations[i]
-        };
-        match mode {
-            CentreUpdate::Mean => {
-                c.sums[i] += x;
-                c.rotations[i] = canonical(quat::normalize_or(c.sums[i], c.rotations[i]));
-            }
-            CentreUpdate::LearningRate(eta) => {
-                c.rotations[i] =
-                    canonical(quat::normalize_or(c.rotations[i] + x * eta, c.rotations[i]));
+    // Sign-align the member with what it is added to first: q and −q are
+    // one rotation, and the mean must not cancel them. In the mean that is
+    // the running sum, not the centre: the centre is kept canonical
+    // (w ≥ 0), so it is the sum's negation once the sum's w falls below 0
+    // (rotations near half a turn).
+    let aligned = |x: DQuat, to: DQuat| if x.dot(to) < 0.0 { -x } else { x };
+    match mode {
+        CentreUpdate::Mean => {
+            for ((sum, centre), x) in c.sums.iter_mut().zip(&mut c.rotations).zip(rotations) {
+                *sum += aligned(*x, *sum);
+                *centre = canonical(quat::normalize_or(*sum, *centre));
             }
         }
-        c.length_sums[i] += lengths[i];
+        CentreUpdate::LearningRate(eta) => {
+            for (centre, x) in c.rotations.iter_mut().zip(rotations) {
+                let x = aligned(*x, *centre);
+                *centre = canonical(quat::normalize_or(*centre + x * eta, *centre));
+            }
+        }
+    }
+    for (sum, l) in c.length_sums.iter_mut().zip(lengths) {
+        *sum += l;
     }
 }
 
