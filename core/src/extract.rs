@@ -433,6 +433,8 @@ pub(crate) fn cluster_with(
     let mut weights = vec![0.0; n];
     let mut total = 0.0;
     let mut to_p = vec![0.0; n];
+    let mut changed: Vec<usize> = Vec::new();
+    let mut since_summed = 0usize;
     for f in 0..frames {
         if f == 0 || f + 1 == frames {
             let c = open(
@@ -456,10 +458,27 @@ pub(crate) fn cluster_with(
             }
             total = weights.iter().sum();
             if counted_alpha != weights {
-                counted_alpha.copy_from_slice(&weights);
-                for (sum, row) in pivot_sums.iter_mut().zip(to_pivot.chunks_exact(n.max(1))) {
-                    *sum = weighted(row, &counted_alpha);
+                // Most often a bone or two come or go: each centre's sum
+                // moves by their terms alone (K·2 products, not K·n),
+                // summed afresh every 256 times so rounding cannot pile
+                // up (it stays far below the bounds' margin, TIE_DEG).
+                changed.clear();
+                changed.extend((0..n).filter(|&i| counted_alpha[i] != weights[i]));
+                let rows = to_pivot.chunks_exact(n.max(1));
+                if 4 * changed.len() <= n && since_summed < 256 {
+                    since_summed += 1;
+                    for (sum, row) in pivot_sums.iter_mut().zip(rows) {
+                        for &i in &changed {
+                            *sum += (weights[i] - counted_alpha[i]) * row[i];
+                        }
+                    }
+                } else {
+                    since_summed = 0;
+                    for (sum, row) in pivot_sums.iter_mut().zip(rows) {
+                        *sum = weighted(row, &weights);
+                    }
                 }
+                counted_alpha.copy_from_slice(&weights);
             }
         }
         let distance = |c: &ClusterState, bound: f64| {
