@@ -287,6 +287,102 @@ struct ClusterState {
     members: usize,
 }
 
+/// Each centre's sum Σ α_i s(P_i, c_i) of chords to the pivot, and the
+/// same sums in value order, so that the centres whose sum lies within
+/// bar·Σα of a frame's (the only ones the sum bound leaves) are found by
+/// two binary searches instead of a test per centre: at small θ, with
+/// hundreds of centres, that test was the θ search's hot loop. Sums are
+/// written through [`PivotSums::set`] or [`PivotSums::all_mut`]; the order
+/// catches up when it is next searched.
+#[derive(Default)]
+struct PivotSums {
+    sums: Vec<f64>,
+    /// (sum, centre) for each centre placed, by value, then centre.
+    order: Vec<(f64, usize)>,
+    /// The value each centre was placed in `order` with.
+    placed: Vec<Option<f64>>,
+    /// Centres set since they were placed.
+    moved: Vec<usize>,
+    /// Every sum rewritten: `order` is built afresh.
+    all_moved: bool,
+}
+
+impl PivotSums {
+    fn resize(&mut self, k: usize) {
+        self.sums.resize(k, 0.0);
+        self.placed.resize(k, None);
+        self.moved.extend(k.saturating_sub(1)..k);
+    }
+
+    fn get(&self, k: usize) -> f64 {
+        self.sums[k]
+    }
+
+    fn set(&mut self, k: usize, sum: f64) {
+        self.sums[k] = sum;
+        self.moved.push(k);
+    }
+
+    fn all_mut(&mut self) -> std::slice::IterMut<'_, f64> {
+        self.all_moved = true;
+        self.sums.iter_mut()
+    }
+
+    fn key(e: &(f64, usize), sum: f64, k: usize) -> std::cmp::Ordering {
+        e.0.total_cmp(&sum).then(e.1.cmp(&k))
+    }
+
+    /// `order` brought up to date: a few moved centres each taken out and
+    /// put back, else sorted afresh.
+    fn sync(&mut self) {
+        if self.all_moved || self.moved.len() > 32 {
+            self.order.clear();
+            self.order.extend(self.sums.iter().copied().zip(0..));
+            self.order
+                .sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+            for (p, s) in self.placed.iter_mut().zip(&self.sums) {
+                *p = Some(*s);
+            }
+        } else {
+            for &k in &self.moved {
+                if let Some(old) = self.placed[k] {
+                    let at = self.order.partition_point(|e| Self::key(e, old, k).is_lt());
+                    debug_assert_eq!(self.order[at].1, k);
+                    self.order.remove(at);
+                }
+                let sum = self.sums[k];
+                let at = self.order.partition_point(|e| Self::key(e, sum, k).is_lt());
+                self.order.insert(at, (sum, k));
+                self.placed[k] = Some(sum);
+            }
+        }
+        self.moved.clear();
+        self.all_moved = false;
+    }
+
+    /// Into `out` (in no order), every centre whose sum s may have
+    /// |a − s| < limit, and a few more: the window is widened far past
+    /// rounding, and the caller tests each again. False, with nothing
+    /// found, where a value is not finite (the caller then takes all).
+    fn within(&mut self, a: f64, limit: f64, out: &mut Vec<usize>) -> bool {
+        self.sync();
+        let finite = |e: Option<&(f64, usize)>| e.is_none_or(|e| e.0.is_finite());
+        let ok = a.is_finite()
+            && limit.is_finite()
+            && finite(self.order.first())
+            && finite(self.order.last());
+        if !ok {
+            return false;
+        }
+        let widen = 1e-12 * (a.abs() + limit);
+        let (low, high) = (a - limit - widen, a + limit + widen);
+        let from = self.order.partition_point(|e| e.0 <= low);
+        let to = self.order.partition_point(|e| e.0 < high);
+        out.extend(self.order[from..to.max(from)].iter().map(|e| e.1));
+        true
+    }
+}
+
 /// Runs one of the thesis' clusterings at a fixed θ.
 ///
 /// # Panics
@@ -384,7 +480,7 @@ pub(crate) fn cluster_with(
         per_bone(pivot, centre, row);
         weighted(row, counted)
     };
-    let mut pivot_sums: Vec<f64> = Vec::new();
+    let mut pivot_sums = PivotSums::default();
     // An earlier centre that frames keep joining (as reference frames, in
     // a repeated motion) moves with each, and its row of `to_pivot` would
     // be refreshed each time (n angles). Instead the refresh waits: while
@@ -400,7 +496,7 @@ pub(crate) fn cluster_with(
     let mut open = |clusters: &mut Vec<ClusterState>,
                     pivot: &mut Vec<DQuat>,
                     to_pivot: &mut Vec<f64>,
-                    pivot_sums: &mut Vec<f64>,
+                    pivot_sums: &mut PivotSums,
                     counted_alpha: &[f64],
                     f: usize| {
         let r = poses.rotations(f).to_vec();
@@ -412,7 +508,7 @@ pub(crate) fn cluster_with(
         });
         let k = clusters.len();
         to_pivot.resize(k * n, 0.0);
-        pivot_sums.resize(k, 0.0);
+        pivot_sums.resize(k);
         let rows = if since_pivot >= 64usize.max(8 * k.isqrt()) {
             *pivot = r;
             since_pivot = 0;
@@ -425,7 +521,10 @@ pub(crate) fn cluster_with(
         };
         for c in rows {
             let row = &mut to_pivot[c * n..(c + 1) * n];
-            pivot_sums[c] = refresh(pivot, &clusters[c].rotations, row, counted_alpha);
+            pivot_sums.set(
+                c,
+                refresh(pivot, &clusters[c].rotations, row, counted_alpha),
+            );
         }
         k - 1
     };
@@ -435,6 +534,7 @@ pub(crate) fn cluster_with(
     let mut to_p = vec![0.0; n];
     let mut changed: Vec<usize> = Vec::new();
     let mut since_summed = 0usize;
+    let mut candidates: Vec<usize> = Vec::new();
     for f in 0..frames {
         if f == 0 || f + 1 == frames {
             let c = open(
@@ -467,14 +567,14 @@ pub(crate) fn cluster_with(
                 let rows = to_pivot.chunks_exact(n.max(1));
                 if 4 * changed.len() <= n && since_summed < 256 {
                     since_summed += 1;
-                    for (sum, row) in pivot_sums.iter_mut().zip(rows) {
+                    for (sum, row) in pivot_sums.all_mut().zip(rows) {
                         for &i in &changed {
                             *sum += (weights[i] - counted_alpha[i]) * row[i];
                         }
                     }
                 } else {
                     since_summed = 0;
-                    for (sum, row) in pivot_sums.iter_mut().zip(rows) {
+                    for (sum, row) in pivot_sums.all_mut().zip(rows) {
                         *sum = weighted(row, &weights);
                     }
                 }
@@ -527,22 +627,30 @@ pub(crate) fn cluster_with(
             // A centre frames stopped joining: its row afresh.
             if let Some(k) = deferred.filter(|&k| just_joined != Some(k)) {
                 let row = &mut to_pivot[k * n..(k + 1) * n];
-                pivot_sums[k] = refresh(&pivot, &clusters[k].rotations, row, &counted_alpha);
+                pivot_sums.set(
+                    k,
+                    refresh(&pivot, &clusters[k].rotations, row, &counted_alpha),
+                );
                 deferred = None;
             }
         }
-        // The first centre is done: a sum of +∞ makes its bound exceed any
-        // bar (no test in the loop for it), until after the search.
-        let first_sum = first.map(|k| std::mem::replace(&mut pivot_sums[k], f64::INFINITY));
-        for (k, c) in clusters
-            .iter()
-            .enumerate()
-            .take(if skip_search { 0 } else { latest })
-        {
+        // The centres to compare, in order: those whose sum bound leaves
+        // them below the bar so far (found by value, `PivotSums`), else
+        // all; the first centre is done.
+        let searched = if skip_search { 0 } else { latest };
+        let bounded = prune && total > 0.0;
+        candidates.clear();
+        if !(bounded && pivot_sums.within(to_p_sum, bar * total, &mut candidates)) {
+            candidates.clear();
+            candidates.extend(0..searched);
+        }
+        candidates.retain(|&k| k < searched && first != Some(k));
+        candidates.sort_unstable();
+        for &k in &candidates {
             // A centre whose bound reaches the bar cannot be accepted (that
             // needs d < bar − TIE_DEG); the margin covers rounding.
-            if prune && total > 0.0 {
-                if (to_p_sum - pivot_sums[k]).abs() >= bar * total {
+            if bounded {
+                if (to_p_sum - pivot_sums.get(k)).abs() >= bar * total {
                     continue;
                 }
                 let row = &to_pivot[k * n..(k + 1) * n];
@@ -550,7 +658,10 @@ pub(crate) fn cluster_with(
                     continue;
                 }
             }
-            let d = distance(c, if prune { bar - TIE_DEG } else { f64::INFINITY });
+            let d = distance(
+                &clusters[k],
+                if prune { bar - TIE_DEG } else { f64::INFINITY },
+            );
             // Nearer by more than rounding: identical poses averaged into a
             // centre differ in the last bits, and must still tie.
             if d < bar - TIE_DEG {
@@ -561,9 +672,6 @@ pub(crate) fn cluster_with(
                     break;
                 }
             }
-        }
-        if let (Some(k), Some(sum)) = (first, first_sum) {
-            pivot_sums[k] = sum;
         }
         let join = match algorithm {
             Algorithm::Cluster1 => (dj < theta).then_some((j, FrameKind::Interpolated)),
@@ -611,8 +719,10 @@ pub(crate) fn cluster_with(
                     };
                     if let Some(k) = fresh {
                         let row = &mut to_pivot[k * n..(k + 1) * n];
-                        pivot_sums[k] =
-                            refresh(&pivot, &clusters[k].rotations, row, &counted_alpha);
+                        pivot_sums.set(
+                            k,
+                            refresh(&pivot, &clusters[k].rotations, row, &counted_alpha),
+                        );
                     }
                 }
                 kinds.push(kind);
