@@ -469,10 +469,10 @@ pub(crate) fn cluster_with(
     let mut pivot: Vec<DQuat> = Vec::new();
     let mut to_pivot: Vec<f64> = Vec::new();
     let mut since_pivot = usize::MAX;
-    // Σ α_i dist(P_i, c_i) per centre over the bones a frame has (weights
-    // `counted_alpha`: α_i where the last frame had bone i, 0 elsewhere,
-    // kept while frames have the same weights): the inequality on d itself,
-    // one subtraction, tried first.
+    // Σ α_i dist(P_i, c_i) per centre over the bones the frame has (weights
+    // `counted_alpha`: α_i where it has bone i, 0 elsewhere, changed only
+    // where the bones present change): the inequality on d itself, one
+    // subtraction, tried first (`PivotSums` finds the centres it leaves).
     let mut counted_alpha: Vec<f64> = alpha.clone();
     let weighted = |row: &[f64], counted_alpha: &[f64]| -> f64 { dot(row, counted_alpha) };
     // A centre's row of `to_pivot` and its sum, computed afresh.
@@ -485,10 +485,10 @@ pub(crate) fn cluster_with(
     // a repeated motion) moves with each, and its row of `to_pivot` would
     // be refreshed each time (n angles). Instead the refresh waits: while
     // the next frame joins it again (it is most often that frame's nearest)
-    // the centre is compared first, before any other, and skipped by the
-    // bounds; once a frame does not, the row is refreshed before the next
-    // search. One centre at most. A run of
-    // frames joining one centre refreshes its row once, not once a frame:
+    // the centre is compared first, before any other, and left out of the
+    // scan; once a frame does not, the row is refreshed before the next
+    // search. One centre at most. A run of frames joining one centre
+    // refreshes its row once, not once a frame:
     // Cluster 4 at 3° on 10 478 frames of a repeated walk took 17–19 %
     // less time (`docs/benchmarks.md`).
     let mut deferred: Option<usize> = None;
