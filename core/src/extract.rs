@@ -287,6 +287,39 @@ struct ClusterState {
     members: usize,
 }
 
+/// The nearest centre found so far for a frame, and the bar another must
+/// pass to replace it.
+struct Nearest {
+    centre: usize,
+    distance: f64,
+    bar: f64,
+}
+
+impl Nearest {
+    /// Where a distance's partial sum can stop: past the bar (with
+    /// pruning; the exhaustive search sums every bone).
+    fn limit(&self, prune: bool) -> f64 {
+        if prune {
+            self.bar - TIE_DEG
+        } else {
+            f64::INFINITY
+        }
+    }
+
+    /// Takes centre `k` at distance `d` if it is nearer by more than
+    /// rounding (identical poses averaged into a centre differ in the last
+    /// bits, and must still tie); whether it did.
+    fn offer(&mut self, k: usize, d: f64) -> bool {
+        let nearer = d < self.bar - TIE_DEG;
+        if nearer {
+            self.centre = k;
+            self.distance = d;
+            self.bar = d;
+        }
+        nearer
+    }
+}
+
 /// Each centre's sum Σ α_i s(P_i, c_i) of chords to the pivot, and the
 /// same sums in value order, so that the centres whose sum lies within
 /// bar·Σα of a frame's (the only ones the sum bound leaves) are found by
@@ -592,8 +625,11 @@ pub(crate) fn cluster_with(
         // clustering opens a cluster), so the search looks below
         // min(d_latest, θ): partial sums stop, and the triangle inequality
         // skips a centre, as soon as that bar is passed.
-        let (mut j, mut dj) = (latest, d_latest);
-        let mut bar = d_latest.min(theta + TIE_DEG);
+        let mut near = Nearest {
+            centre: latest,
+            distance: d_latest,
+            bar: d_latest.min(theta + TIE_DEG),
+        };
         // Cluster 2 only asks whether some earlier centre is nearer than the
         // latest, and only when the latest is within θ: the first one found
         // settles it.
@@ -604,15 +640,7 @@ pub(crate) fn cluster_with(
         // that prunes the others.
         let first = just_joined.filter(|&k| k < latest && !skip_search);
         if let Some(k) = first {
-            let d = distance(
-                &clusters[k],
-                if prune { bar - TIE_DEG } else { f64::INFINITY },
-            );
-            if d < bar - TIE_DEG {
-                j = k;
-                dj = d;
-                bar = d;
-            }
+            near.offer(k, distance(&clusters[k], near.limit(prune)));
         }
         let mut to_p_sum = 0.0;
         if !skip_search {
@@ -640,7 +668,7 @@ pub(crate) fn cluster_with(
         let searched = if skip_search { 0 } else { latest };
         let bounded = prune && total > 0.0;
         candidates.clear();
-        if !(bounded && pivot_sums.within(to_p_sum, bar * total, &mut candidates)) {
+        if !(bounded && pivot_sums.within(to_p_sum, near.bar * total, &mut candidates)) {
             candidates.clear();
             candidates.extend(0..searched);
         }
@@ -650,29 +678,19 @@ pub(crate) fn cluster_with(
             // A centre whose bound reaches the bar cannot be accepted (that
             // needs d < bar − TIE_DEG); the margin covers rounding.
             if bounded {
-                if (to_p_sum - pivot_sums.get(k)).abs() >= bar * total {
+                if (to_p_sum - pivot_sums.get(k)).abs() >= near.bar * total {
                     continue;
                 }
                 let row = &to_pivot[k * n..(k + 1) * n];
-                if bound_reaches(&weights, &to_p, row, bar * total) {
+                if bound_reaches(&weights, &to_p, row, near.bar * total) {
                     continue;
                 }
             }
-            let d = distance(
-                &clusters[k],
-                if prune { bar - TIE_DEG } else { f64::INFINITY },
-            );
-            // Nearer by more than rounding: identical poses averaged into a
-            // centre differ in the last bits, and must still tie.
-            if d < bar - TIE_DEG {
-                j = k;
-                dj = d;
-                bar = d;
-                if first_nearer_only {
-                    break;
-                }
+            if near.offer(k, distance(&clusters[k], near.limit(prune))) && first_nearer_only {
+                break;
             }
         }
+        let (j, dj) = (near.centre, near.distance);
         let join = match algorithm {
             Algorithm::Cluster1 => (dj < theta).then_some((j, FrameKind::Interpolated)),
             Algorithm::Cluster2 => {
