@@ -371,8 +371,7 @@ impl PivotSums {
         if self.all_moved || self.moved.len() > 32 {
             self.order.clear();
             self.order.extend(self.sums.iter().copied().zip(0..));
-            self.order
-                .sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+            self.order.sort_unstable_by(|a, b| Self::key(a, b.0, b.1));
             for (p, s) in self.placed.iter_mut().zip(&self.sums) {
                 *p = Some(*s);
             }
@@ -502,16 +501,13 @@ pub(crate) fn cluster_with(
     let mut pivot: Vec<DQuat> = Vec::new();
     let mut to_pivot: Vec<f64> = Vec::new();
     let mut since_pivot = usize::MAX;
-    // Σ α_i dist(P_i, c_i) per centre over the bones the frame has (weights
-    // `counted_alpha`: α_i where it has bone i, 0 elsewhere, changed only
-    // where the bones present change): the inequality on d itself, one
-    // subtraction, tried first (`PivotSums` finds the centres it leaves).
-    let mut counted_alpha: Vec<f64> = alpha.clone();
-    let weighted = |row: &[f64], counted_alpha: &[f64]| -> f64 { dot(row, counted_alpha) };
+    // Σ α_i dist(P_i, c_i) per centre over the bones the frame has (in
+    // `weights` below): the inequality on d itself, one subtraction, tried
+    // first (`PivotSums` finds the centres it leaves).
     // A centre's row of `to_pivot` and its sum, computed afresh.
-    let refresh = |pivot: &[DQuat], centre: &[DQuat], row: &mut [f64], counted: &[f64]| {
+    let refresh = |pivot: &[DQuat], centre: &[DQuat], row: &mut [f64], weights: &[f64]| {
         per_bone(pivot, centre, row);
-        weighted(row, counted)
+        dot(row, weights)
     };
     let mut pivot_sums = PivotSums::default();
     // An earlier centre that frames keep joining (as reference frames, in
@@ -530,7 +526,7 @@ pub(crate) fn cluster_with(
                     pivot: &mut Vec<DQuat>,
                     to_pivot: &mut Vec<f64>,
                     pivot_sums: &mut PivotSums,
-                    counted_alpha: &[f64],
+                    weights: &[f64],
                     f: usize| {
         let r = poses.rotations(f).to_vec();
         clusters.push(ClusterState {
@@ -554,18 +550,17 @@ pub(crate) fn cluster_with(
         };
         for c in rows {
             let row = &mut to_pivot[c * n..(c + 1) * n];
-            pivot_sums.set(
-                c,
-                refresh(pivot, &clusters[c].rotations, row, counted_alpha),
-            );
+            pivot_sums.set(c, refresh(pivot, &clusters[c].rotations, row, weights));
         }
         k - 1
     };
-    // Per frame: the weights of the bones it has, and its chords to the pivot.
-    let mut weights = vec![0.0; n];
-    let mut total = 0.0;
+    // Per frame: the weights of the bones it has (α_i where it has bone i,
+    // 0 elsewhere; all of α for the first frame), and its chords to the
+    // pivot.
+    let mut weights = alpha.clone();
+    let mut total: f64 = weights.iter().sum();
     let mut to_p = vec![0.0; n];
-    let mut changed: Vec<usize> = Vec::new();
+    let mut changed: Vec<(usize, f64)> = Vec::new();
     let mut since_summed = 0usize;
     let mut candidates: Vec<usize> = Vec::new();
     for f in 0..frames {
@@ -575,7 +570,7 @@ pub(crate) fn cluster_with(
                 &mut pivot,
                 &mut to_pivot,
                 &mut pivot_sums,
-                &counted_alpha,
+                &weights,
                 f,
             );
             kinds.push(FrameKind::Key { cluster: Some(c) });
@@ -583,35 +578,37 @@ pub(crate) fn cluster_with(
         }
         let rotations = poses.rotations(f);
         let valid = poses.valid(f);
-        // Weights over the bones this frame really has, and the centres'
-        // sums over them: recomputed where the bones present change.
+        // The frame's weights, and the centres' sums over them, change
+        // only where the bones present change.
         if f == 1 || valid != poses.valid(f - 1) {
-            for ((w, a), v) in weights.iter_mut().zip(&alpha).zip(valid) {
-                *w = if *v { *a } else { 0.0 };
+            changed.clear();
+            for (i, ((w, a), v)) in weights.iter_mut().zip(&alpha).zip(valid).enumerate() {
+                let new = if *v { *a } else { 0.0 };
+                if new != *w {
+                    changed.push((i, new - *w));
+                    *w = new;
+                }
             }
-            total = weights.iter().sum();
-            if counted_alpha != weights {
+            if !changed.is_empty() {
+                total = weights.iter().sum();
                 // Most often a bone or two come or go: each centre's sum
                 // moves by their terms alone (K·2 products, not K·n),
                 // summed afresh every 256 times so rounding cannot pile
                 // up (it stays far below the bounds' margin, TIE_DEG).
-                changed.clear();
-                changed.extend((0..n).filter(|&i| counted_alpha[i] != weights[i]));
                 let rows = to_pivot.chunks_exact(n.max(1));
                 if 4 * changed.len() <= n && since_summed < 256 {
                     since_summed += 1;
                     for (sum, row) in pivot_sums.all_mut().zip(rows) {
-                        for &i in &changed {
-                            *sum += (weights[i] - counted_alpha[i]) * row[i];
+                        for &(i, change) in &changed {
+                            *sum += change * row[i];
                         }
                     }
                 } else {
                     since_summed = 0;
                     for (sum, row) in pivot_sums.all_mut().zip(rows) {
-                        *sum = weighted(row, &weights);
+                        *sum = dot(row, &weights);
                     }
                 }
-                counted_alpha.copy_from_slice(&weights);
             }
         }
         let distance = |c: &ClusterState, bound: f64| {
@@ -651,14 +648,11 @@ pub(crate) fn cluster_with(
                     0.0
                 };
             }
-            to_p_sum = weighted(&to_p, &counted_alpha);
+            to_p_sum = dot(&to_p, &weights);
             // A centre frames stopped joining: its row afresh.
             if let Some(k) = deferred.filter(|&k| just_joined != Some(k)) {
                 let row = &mut to_pivot[k * n..(k + 1) * n];
-                pivot_sums.set(
-                    k,
-                    refresh(&pivot, &clusters[k].rotations, row, &counted_alpha),
-                );
+                pivot_sums.set(k, refresh(&pivot, &clusters[k].rotations, row, &weights));
                 deferred = None;
             }
         }
@@ -737,10 +731,7 @@ pub(crate) fn cluster_with(
                     };
                     if let Some(k) = fresh {
                         let row = &mut to_pivot[k * n..(k + 1) * n];
-                        pivot_sums.set(
-                            k,
-                            refresh(&pivot, &clusters[k].rotations, row, &counted_alpha),
-                        );
+                        pivot_sums.set(k, refresh(&pivot, &clusters[k].rotations, row, &weights));
                     }
                 }
                 kinds.push(kind);
@@ -757,7 +748,7 @@ pub(crate) fn cluster_with(
                     &mut pivot,
                     &mut to_pivot,
                     &mut pivot_sums,
-                    &counted_alpha,
+                    &weights,
                     f,
                 );
                 kinds.push(FrameKind::Key { cluster: Some(c) });
