@@ -594,19 +594,22 @@ impl<'a> GapFiller<'a> {
     fn fill(&mut self, f: usize, out: &mut [DVec3]) {
         let n = self.n;
         let row = &self.positions[f * n..(f + 1) * n];
-        for (m, (o, p)) in out.iter_mut().zip(row).enumerate() {
-            if is_present(*p) {
-                *o = *p;
+        // The file's row whole, then its gaps over it.
+        let out = &mut out[..n];
+        out.copy_from_slice(row);
+        let (next, gap) = (&mut self.next[..n], &mut self.gap[..n]);
+        for (m, o) in out.iter_mut().enumerate() {
+            if is_present(*o) {
                 continue;
             }
-            if self.next[m] <= f {
+            if next[m] <= f {
                 // A gap begins here: the frame before was a sample, unless
                 // this is the first frame.
-                self.next[m] = (f + 1..self.frames)
+                next[m] = (f + 1..self.frames)
                     .find(|&g| is_present(self.positions[g * n + m]))
                     .unwrap_or(self.frames);
-                let next = (self.next[m] < self.frames).then_some(self.next[m]);
-                self.gap[m] = match (f.checked_sub(1), next) {
+                let found = (next[m] < self.frames).then_some(next[m]);
+                gap[m] = match (f.checked_sub(1), found) {
                     (Some(l), Some(r)) => Gap::Between {
                         a: self.positions[l * n + m],
                         b: self.positions[r * n + m],
@@ -618,7 +621,7 @@ impl<'a> GapFiller<'a> {
                     (None, None) => Gap::Origin,
                 };
             }
-            *o = match self.gap[m] {
+            *o = match gap[m] {
                 Gap::Between { a, b, l, span } => a.lerp(b, (f - l) as f64 / span),
                 Gap::Held(p) => p,
                 Gap::Origin => DVec3::ZERO,
