@@ -18,11 +18,10 @@ fi
 rustup target add wasm32-wasip1 >/dev/null
 cargo build --release --quiet -p mokey-benches --bin "$bin"
 cargo build --release --quiet -p mokey-benches --bin "$bin" --target wasm32-wasip1
-native=$("target/release/$bin" "${args[@]}")
 # node 20's experimental WASI segfaults when the process exits, and after a
 # long run it lost the last lines; the wasm writes its lines to a file, and
-# the pipeline's steps run one process each (by name, as the native run
-# printed them), so a crash takes nothing with it.
+# the pipeline's steps run one process each (by name, as the native binary
+# lists them), so a crash takes nothing with it.
 out=$(mktemp)
 run_wasm() {
   # In a subshell, so the crash is reported by the subshell, whose stderr
@@ -37,12 +36,20 @@ const i = new WebAssembly.Instance(m, wasi.getImportObject());
 wasi.start(i);
 fs.closeSync(fd);' "$out" "target/wasm32-wasip1/release/$bin.wasm" "$@" 2>/dev/null || true) 2>/dev/null
 }
+# The pipeline's steps run natively and as wasm in turn, one step at a
+# time, so that a machine that drifts (a busy neighbour, a slower minute)
+# moves both sides of a ratio alike; the app's default runs as one process
+# each way.
 if [ "$bin" = near-timing ]; then
+  native=$("target/release/$bin" "${args[@]}")
   run_wasm "${args[@]}"
 else
-  for step in $(echo "$native" | awk '{print $1}'); do
+  native=""
+  for step in $(PIPELINE_TIMING_RUNS=0 "target/release/$bin"); do
+    native+="$("target/release/$bin" "$step")"$'\n'
     run_wasm "$step"
   done
+  native=${native%$'\n'}
 fi
 wasm=$(cat "$out")
 rm -f "$out"

@@ -46,13 +46,18 @@ fn main() {
     // Arguments pick steps by name (all when none), for profiling one.
     let only: Vec<String> = std::env::args().skip(1).collect();
     let wanted = |name: &str| only.is_empty() || only.iter().any(|o| o == name);
-    // Runs per step (best of them is printed); more for a profiler.
+    // Runs per step (best of them is printed); more for a profiler; 0
+    // prints the steps' names only.
     let runs: usize = std::env::var("PIPELINE_TIMING_RUNS")
         .ok()
         .and_then(|r| r.parse().ok())
         .unwrap_or(5);
     let time = |name: &str, f: &dyn Fn() -> f64| {
         if !wanted(name) {
+            return;
+        }
+        if runs == 0 {
+            println!("{name}");
             return;
         }
         let mut best = f64::INFINITY;
