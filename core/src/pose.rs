@@ -202,7 +202,7 @@ impl Poses {
             rotations.resize(start + n, DQuat::IDENTITY);
             lengths.resize(start + n, 0.0);
             let len = &mut lengths[start..];
-            swing_columns(
+            let odd_count = swing_columns(
                 [&ax, &ay, &az],
                 [&bx, &by, &bz],
                 &mut rotations[start..],
@@ -211,7 +211,11 @@ impl Poses {
             );
             len[root] = 0.0;
             rotations[start + root] = DQuat::IDENTITY;
-            // The root's zero bone is always odd; the others rarely.
+            // The root's zero bone is always odd; the others rarely, so
+            // most frames have none to look for.
+            if odd_count == usize::from(odd[root]) {
+                continue;
+            }
             for node in (0..n).filter(|&node| odd[node] && node != root) {
                 let b = row[node] - row[parents[node]];
                 let l = lengths[start + node];
@@ -486,7 +490,8 @@ pub fn canonical(q: DQuat) -> DQuat {
 /// directions `a` to the bones `b`, the unit quaternions into `q` (x, y, z,
 /// w) and the lengths into `len`. Where a bone does not fit that case (too
 /// short, nearly opposite to its reference, a quaternion too short to
-/// normalise) `odd` says so, for the caller to do it again.
+/// normalise) `odd` says so, for the caller to do it again; returns how
+/// many are.
 #[inline(never)]
 fn swing_columns(
     a: [&[f64]; 3],
@@ -494,13 +499,14 @@ fn swing_columns(
     q: &mut [DQuat],
     len: &mut [f64],
     odd: &mut [bool],
-) {
+) -> usize {
     let n = len.len();
     // All of length n, so that the loop has no bounds checks.
     let [ax, ay, az] = a.map(|c| &c[..n]);
     let [bx, by, bz] = b.map(|c| &c[..n]);
     let q = &mut q[..n];
     let odd = &mut odd[..n];
+    let mut odd_count = 0;
     for i in 0..n {
         let (bx, by, bz) = (bx[i], by[i], bz[i]);
         let (ax, ay, az) = (ax[i], ay[i], az[i]);
@@ -516,11 +522,13 @@ fn swing_columns(
             | (cos_l < (-1.0 + 1e-6) * l)
             | !((q_len > 1e-12) & (q_len < f64::INFINITY));
         odd[i] = bad;
+        odd_count += usize::from(bad);
         len[i] = l;
         let inv = 1.0 / q_len;
         // w > 0 here, so the quaternion is already canonical.
         q[i] = DQuat::from_xyzw(cx * inv, cy * inv, cz * inv, w * inv);
     }
+    odd_count
 }
 
 /// Each marker's gaps filled in time, one frame at a time: linear between
