@@ -615,8 +615,25 @@ pub(crate) fn cluster_with(
             frame_distance(rotations, &c.rotations, &weights, total, bound)
         };
         let latest = clusters.len() - 1;
-        // Beyond θ its exact value does not matter (+∞ then).
-        let d_latest = distance(&clusters[latest], theta + 2.0 * TIE_DEG);
+        // Cluster 2 only asks whether some earlier centre is nearer than the
+        // latest, and only when the latest is within θ: the first one found
+        // settles it.
+        let first_nearer_only = algorithm == Algorithm::Cluster2;
+        // The earlier centre the last frame joined is most often this
+        // frame's nearest too: compared first, its distance lowers the bar
+        // that prunes the others. With pruning, and but for Cluster 2 (whose
+        // search hangs on the latest's distance), it is summed even before
+        // the latest, whose sum may then stop once it is past it: where the
+        // latest is farther than it by 2·TIE_DEG, the first is taken either
+        // way and the latest's exact distance is never used.
+        let first = just_joined.filter(|&k| k < latest);
+        let early = first
+            .filter(|_| prune && !first_nearer_only)
+            .map(|k| distance(&clusters[k], theta));
+        // Beyond θ (or past the first centre) its exact value does not
+        // matter (+∞ then).
+        let latest_limit = early.map_or(theta, |d| d.min(theta)) + 2.0 * TIE_DEG;
+        let d_latest = distance(&clusters[latest], latest_limit);
         // The nearest centre; ties go to the latest. Only a centre nearer
         // than θ can change what the frame becomes (with none, every
         // clustering opens a cluster), so the search looks below
@@ -627,17 +644,13 @@ pub(crate) fn cluster_with(
             distance: d_latest,
             bar: d_latest.min(theta + TIE_DEG),
         };
-        // Cluster 2 only asks whether some earlier centre is nearer than the
-        // latest, and only when the latest is within θ: the first one found
-        // settles it.
-        let first_nearer_only = algorithm == Algorithm::Cluster2;
         let skip_search = (first_nearer_only && d_latest >= theta) || latest == 0;
-        // The earlier centre the last frame joined is most often this
-        // frame's nearest too: compared first, its distance lowers the bar
-        // that prunes the others.
-        let first = just_joined.filter(|&k| k < latest && !skip_search);
+        let first = first.filter(|_| !skip_search);
         if let Some(k) = first {
-            near.offer(k, distance(&clusters[k], near.limit(prune)));
+            // Summed to θ rather than to the bar, it is the same where it
+            // is below the bar, and not taken either way where it is not.
+            let d = early.unwrap_or_else(|| distance(&clusters[k], near.limit(prune)));
+            near.offer(k, d);
         }
         let mut to_p_sum = 0.0;
         if !skip_search {
