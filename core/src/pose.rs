@@ -553,11 +553,11 @@ struct GapFiller<'a> {
 #[derive(Clone, Copy, Debug)]
 enum Gap {
     /// Linear from its sample `a` at frame `l` to its next, `b`, `span`
-    /// frames later.
+    /// frames later (frame numbers as f64, exact).
     Between {
         a: DVec3,
         b: DVec3,
-        l: usize,
+        l: f64,
         span: f64,
     },
     /// Held at its last sample (after it) or its first (before it).
@@ -605,32 +605,17 @@ impl<'a> GapFiller<'a> {
         // The file's row whole, then its gaps over it.
         let out = &mut out[..n];
         out.copy_from_slice(row);
-        let (next, gap) = (&mut self.next[..n], &mut self.gap[..n]);
+        // Exact: frame numbers are far below 2⁵³.
+        let at = f as f64;
         for (m, o) in out.iter_mut().enumerate() {
             if is_present(*o) {
                 continue;
             }
-            if next[m] <= f {
-                // A gap begins here: the frame before was a sample, unless
-                // this is the first frame.
-                next[m] = (f + 1..self.frames)
-                    .find(|&g| is_present(self.positions[g * n + m]))
-                    .unwrap_or(self.frames);
-                let found = (next[m] < self.frames).then_some(next[m]);
-                gap[m] = match (f.checked_sub(1), found) {
-                    (Some(l), Some(r)) => Gap::Between {
-                        a: self.positions[l * n + m],
-                        b: self.positions[r * n + m],
-                        l,
-                        span: (r - l) as f64,
-                    },
-                    (Some(l), None) => Gap::Held(self.positions[l * n + m]),
-                    (None, Some(r)) => Gap::Held(self.positions[r * n + m]),
-                    (None, None) => Gap::Origin,
-                };
+            if self.next[m] <= f {
+                self.begin_gap(f, m);
             }
-            *o = match gap[m] {
-                Gap::Between { a, b, l, span } => a.lerp(b, (f - l) as f64 / span),
+            *o = match self.gap[m] {
+                Gap::Between { a, b, l, span } => a.lerp(b, (at - l) / span),
                 Gap::Held(p) => p,
                 Gap::Origin => DVec3::ZERO,
             };
@@ -638,6 +623,31 @@ impl<'a> GapFiller<'a> {
         for &(node, parent) in &self.empty {
             out[node] = parent.map_or(DVec3::ZERO, |p| out[p]);
         }
+    }
+
+    /// Marker `m`'s gap beginning at frame `f`: the frame before was a
+    /// sample, unless this is the first frame. Out of [`GapFiller::fill`]'s
+    /// loop, which runs for every missing sample, while this runs once a
+    /// gap.
+    #[cold]
+    #[inline(never)]
+    fn begin_gap(&mut self, f: usize, m: usize) {
+        let n = self.n;
+        self.next[m] = (f + 1..self.frames)
+            .find(|&g| is_present(self.positions[g * n + m]))
+            .unwrap_or(self.frames);
+        let found = (self.next[m] < self.frames).then_some(self.next[m]);
+        self.gap[m] = match (f.checked_sub(1), found) {
+            (Some(l), Some(r)) => Gap::Between {
+                a: self.positions[l * n + m],
+                b: self.positions[r * n + m],
+                l: l as f64,
+                span: (r - l) as f64,
+            },
+            (Some(l), None) => Gap::Held(self.positions[l * n + m]),
+            (None, Some(r)) => Gap::Held(self.positions[r * n + m]),
+            (None, None) => Gap::Origin,
+        };
     }
 }
 
