@@ -213,19 +213,18 @@ impl Poses {
             rotations[start + root] = DQuat::IDENTITY;
             // The root's zero bone is always odd; the others rarely, so
             // most frames have none to look for.
-            if odd_count == usize::from(odd[root]) {
-                continue;
-            }
-            for node in (0..n).filter(|&node| odd[node] && node != root) {
-                let b = row[node] - row[parents[node]];
-                let l = lengths[start + node];
-                rotations[start + node] = if l > MIN_BONE {
-                    canonical(quat::swing_to(reference[node], b, l))
-                } else if f > 0 {
-                    rotations[start - n + node]
-                } else {
-                    DQuat::IDENTITY
-                };
+            if odd_count > usize::from(odd[root]) {
+                for node in (0..n).filter(|&node| odd[node] && node != root) {
+                    let b = row[node] - row[parents[node]];
+                    let l = lengths[start + node];
+                    rotations[start + node] = if l > MIN_BONE {
+                        canonical(quat::swing_to(reference[node], b, l))
+                    } else if f > 0 {
+                        rotations[start - n + node]
+                    } else {
+                        DQuat::IDENTITY
+                    };
+                }
             }
         }
         let metres = motion.units.metres_per_unit().unwrap_or(1e-3);
