@@ -398,8 +398,14 @@ impl Poses {
     pub(crate) fn reconstruct_all(&self) -> Vec<DVec3> {
         let n = self.node_count();
         let mut all = vec![DVec3::ZERO; self.frames * n];
-        for f in 0..self.frames {
-            self.reconstruct_into(&self.pose(f), &mut all[f * n..(f + 1) * n]);
+        for (f, out) in all.chunks_exact_mut(n.max(1)).enumerate() {
+            reconstruct(
+                &self.rig,
+                self.root_positions[f],
+                self.rotations(f),
+                self.lengths(f),
+                out,
+            );
         }
         all
     }
