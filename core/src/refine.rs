@@ -19,6 +19,7 @@ use glam::DVec3;
 
 use crate::extract::{FrameKind, Selection};
 use crate::measure::frame_error_mm;
+use crate::motion::is_present;
 use crate::pose::Poses;
 use crate::recover::{Anchor, Recovery, Segment};
 
@@ -86,8 +87,27 @@ fn key(poses: &Poses, frame: usize) -> Anchor {
 /// segment could grow no further.
 #[must_use]
 pub fn window(poses: &Poses, mode: Recovery, tolerance_mm: f64) -> Selection {
-    window_capped(poses, mode, tolerance_mm, usize::MAX, usize::MAX)
+    window_capped(poses, mode, tolerance_mm, usize::MAX, usize::MAX, None)
         .unwrap_or_else(|_| unreachable!("no cap"))
+}
+
+/// [`window`] measuring every frame of the segment at every end, with none
+/// of the bounds: what the bounds must not change, for the tests.
+#[doc(hidden)]
+#[must_use]
+pub fn window_exhaustive(poses: &Poses, mode: Recovery, tolerance_mm: f64) -> Selection {
+    let frames = Reconstructed::new(poses);
+    let mut linear = LinearWindow::new(&frames);
+    linear.bounded = false;
+    window_with(
+        poses,
+        mode,
+        tolerance_mm,
+        usize::MAX,
+        usize::MAX,
+        Some(linear),
+    )
+    .unwrap_or_else(|_| unreachable!("no cap"))
 }
 
 /// [`window`] with segments at most `longest` frames (a stream's buffer:
@@ -99,6 +119,25 @@ pub(crate) fn window_capped(
     tolerance_mm: f64,
     cap: usize,
     longest: usize,
+    reconstructed: Option<&Reconstructed>,
+) -> Result<Selection, usize> {
+    let own =
+        (mode == Recovery::Linear && reconstructed.is_none()).then(|| Reconstructed::new(poses));
+    let linear = (mode == Recovery::Linear)
+        .then(|| reconstructed.or(own.as_ref()))
+        .flatten()
+        .map(LinearWindow::new);
+    window_with(poses, mode, tolerance_mm, cap, longest, linear)
+}
+
+/// [`window_capped`] with the linear check given (none for slerp).
+fn window_with(
+    poses: &Poses,
+    mode: Recovery,
+    tolerance_mm: f64,
+    cap: usize,
+    longest: usize,
+    mut linear: Option<LinearWindow<'_>>,
 ) -> Result<Selection, usize> {
     let longest = longest.max(2);
     let frames = poses.frame_count();
@@ -112,34 +151,10 @@ pub(crate) fn window_capped(
     let mut a = key(poses, 0);
     let mut b = 2;
     let mut scratch = Vec::new();
-    // Linear recovery: every frame's own positions once, and each check
-    // straight from them (no per-check set-up).
-    let n = poses.node_count();
-    let anchors: Vec<DVec3> = if mode == Recovery::Linear {
-        poses.reconstruct_all()
-    } else {
-        Vec::new()
-    };
-    let within = |a: &Anchor, b: usize, scratch: &mut Vec<DVec3>| {
-        if mode != Recovery::Linear {
-            return segment_within(poses, a, &key(poses, b), mode, scratch, tolerance_mm);
-        }
-        let (xa, xb) = (
-            &anchors[a.frame * n..(a.frame + 1) * n],
-            &anchors[b * n..(b + 1) * n],
-        );
-        scratch.resize(n, DVec3::ZERO);
-        let span = (b - a.frame) as f64;
-        for t in a.frame + 1..b {
-            let u = (t - a.frame) as f64 / span;
-            for ((o, p), q) in scratch.iter_mut().zip(xa).zip(xb) {
-                *o = p.lerp(*q, u);
-            }
-            if frame_error_mm(poses, t, scratch).is_some_and(|e| e > tolerance_mm) {
-                return false;
-            }
-        }
-        true
+    // Linear recovery: each check bounded from the last (`LinearWindow`).
+    let mut within = |a: &Anchor, b: usize, scratch: &mut Vec<DVec3>| match &mut linear {
+        Some(linear) => linear.within(poses, a.frame, b, tolerance_mm),
+        None => segment_within(poses, a, &key(poses, b), mode, scratch, tolerance_mm),
     };
     while b < frames {
         if b - a.frame <= longest && within(&a, b, &mut scratch) {
@@ -157,6 +172,170 @@ pub(crate) fn window_capped(
     }
     keys.push(frames - 1);
     Ok(Selection::from_keyframes(frames, &keys))
+}
+
+/// What the window's check needs under linear recovery, which interpolates
+/// positions: every frame's own positions, reconstructed once for every run
+/// of a tolerance search, so that a frame is measured again only when a
+/// bound says it might now be past the tolerance ([`LinearWindow`]).
+///
+/// The bound: between key frame a and end e, frame t recovers node m at
+/// x_a + (t − a)·v_e with v_e = (x_e − x_a)/(e − a), the segment's mean
+/// velocity. Moving the end from e0 to e moves it by (t − a)·|v_e − v_e0|,
+/// and a frame's error (the mean distance to the file's markers it has)
+/// by at most the sum of those over the nodes divided by how many markers
+/// the frame has. The sum over nodes of |v_e − v_e0| is at most the
+/// "drift", the sum over each move of the end of Σ_m |v_{e+1} − v_e|. So
+/// a frame is at most its last measure plus (t − a)·(drift since)/count;
+/// where that, with a margin far above rounding, stays within the
+/// tolerance, the frame is not measured. The answer is the exhaustive
+/// check's, whose every measured frame is measured the same way. On
+/// 10 478 frames at 5 % the window's tolerance search (164 runs) took 8.8 s
+/// measuring every frame at every end and 1.1 s so (`docs/benchmarks.md`).
+pub(crate) struct Reconstructed {
+    /// Every frame's reconstructed positions, frame-major.
+    positions: Vec<DVec3>,
+    nodes: usize,
+    /// Per frame, how many of the file's markers it has.
+    present: Vec<f64>,
+    /// A margin on every bound (mm): 1e-9 of the largest coordinate.
+    margin_mm: f64,
+}
+
+impl std::fmt::Debug for Reconstructed {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Reconstructed")
+            .field("positions", &self.positions.len())
+            .field("nodes", &self.nodes)
+            .field("margin_mm", &self.margin_mm)
+            .finish()
+    }
+}
+
+impl Reconstructed {
+    pub(crate) fn new(poses: &Poses) -> Self {
+        let positions = poses.reconstruct_all();
+        let originals = (0..poses.frame_count()).flat_map(|f| poses.original(f));
+        let largest = positions
+            .iter()
+            .chain(originals)
+            .filter(|p| p.is_finite())
+            .fold(0.0f64, |m, p| m.max(p.abs().max_element()));
+        let present = (0..poses.frame_count())
+            .map(|f| poses.original(f).iter().filter(|p| is_present(**p)).count() as f64)
+            .collect();
+        Self {
+            positions,
+            nodes: poses.node_count(),
+            present,
+            margin_mm: 1e-9 * (1.0 + largest) * poses.mm_per_unit(),
+        }
+    }
+
+    fn row(&self, f: usize) -> &[DVec3] {
+        &self.positions[f * self.nodes..(f + 1) * self.nodes]
+    }
+}
+
+/// One run's state of the window's check under linear recovery (see
+/// [`Reconstructed`]).
+struct LinearWindow<'a> {
+    frames: &'a Reconstructed,
+    /// The segment the state is for: its start, and the end last checked.
+    start: usize,
+    end: usize,
+    /// Σ_m |v_{e+1} − v_e| summed over the moves of the end since the
+    /// segment's first check (file units per frame).
+    drift: f64,
+    /// Per interior frame t (at t − start − 1): its error when last
+    /// measured (mm; −∞ with no marker) and the drift then.
+    last: Vec<(f64, f64)>,
+    /// Per node, the mean velocity (x_end − x_start)/(end − start).
+    velocity: Vec<DVec3>,
+    scratch: Vec<DVec3>,
+    /// Whether frames the bound leaves within the tolerance are passed
+    /// (false: every frame is measured, for the tests).
+    bounded: bool,
+}
+
+impl<'a> LinearWindow<'a> {
+    fn new(frames: &'a Reconstructed) -> Self {
+        Self {
+            frames,
+            start: usize::MAX,
+            end: usize::MAX,
+            drift: 0.0,
+            last: Vec::new(),
+            velocity: Vec::new(),
+            scratch: Vec::new(),
+            bounded: true,
+        }
+    }
+
+    /// Whether every frame strictly between `a` and `b` recovers within
+    /// the tolerance, interpolating the two frames' positions.
+    fn within(&mut self, poses: &Poses, a: usize, b: usize, tolerance_mm: f64) -> bool {
+        // The segment's mean velocity from a to b, per node; the drift of a
+        // segment grown by one frame.
+        let rows = self.frames;
+        let (xa, xb) = (rows.row(a), rows.row(b));
+        let per_frame = 1.0 / (b - a) as f64;
+        let velocity = xa.iter().zip(xb).map(|(pa, pb)| (*pb - *pa) * per_frame);
+        if self.start == a && self.end + 1 == b {
+            let mut moved = 0.0;
+            for (old, new) in self.velocity.iter_mut().zip(velocity) {
+                moved += old.distance(new);
+                *old = new;
+            }
+            self.drift += if moved.is_finite() {
+                moved
+            } else {
+                f64::INFINITY
+            };
+        } else {
+            self.start = a;
+            self.drift = 0.0;
+            self.last.clear();
+            self.velocity.clear();
+            self.velocity.extend(velocity);
+        }
+        self.end = b;
+        let mm = poses.mm_per_unit();
+        let limit = tolerance_mm - self.frames.margin_mm;
+        let span = (b - a) as f64;
+        let mut scratch = std::mem::take(&mut self.scratch);
+        scratch.resize(self.frames.nodes, DVec3::ZERO);
+        let mut ok = true;
+        for t in a + 1..b {
+            let i = t - a - 1;
+            if let Some(&(error, then)) = self.last.get(i).filter(|_| self.bounded) {
+                // NaN (an infinite drift) measures again.
+                let moved = (t - a) as f64 * (self.drift - then) * mm / self.frames.present[t];
+                if error + moved <= limit {
+                    continue;
+                }
+            }
+            let u = (t - a) as f64 / span;
+            let (xa, xb) = (self.frames.row(a), self.frames.row(b));
+            for ((o, p), q) in scratch.iter_mut().zip(xa).zip(xb) {
+                *o = p.lerp(*q, u);
+            }
+            let error = frame_error_mm(poses, t, &scratch);
+            let measured = (error.unwrap_or(f64::NEG_INFINITY), self.drift);
+            match self.last.get_mut(i) {
+                Some(slot) => *slot = measured,
+                None => self.last.push(measured),
+            }
+            if error.is_some_and(|e| e > tolerance_mm) {
+                // The segment ends here: the next check starts afresh.
+                self.start = usize::MAX;
+                ok = false;
+                break;
+            }
+        }
+        self.scratch = scratch;
+        ok
+    }
 }
 
 /// The largest per-frame error of recovering the whole motion from its

@@ -386,8 +386,13 @@ enum Knob {
         params: Params,
         geometry: Option<(Vec<f64>, Vec<f64>)>,
     },
-    /// The recovery, and the longest segment.
-    Tolerance(Recovery, usize),
+    /// The recovery, the longest segment, and (linear recovery) every
+    /// frame's positions, reconstructed once for all the runs.
+    Tolerance(
+        Recovery,
+        usize,
+        Option<std::sync::Arc<crate::refine::Reconstructed>>,
+    ),
 }
 
 /// A clustering's θ search (or the window's tolerance search) for a count,
@@ -432,7 +437,12 @@ impl CountSearch {
     pub fn tolerance(poses: &Poses, mode: Recovery, target: usize) -> Self {
         let ceiling = crate::refine::window_ceiling_mm(poses, mode);
         Self {
-            knob: Knob::Tolerance(mode, extract::default_bound(poses.frame_count(), target)),
+            knob: Knob::Tolerance(
+                mode,
+                extract::default_bound(poses.frame_count(), target),
+                (mode == Recovery::Linear)
+                    .then(|| std::sync::Arc::new(crate::refine::Reconstructed::new(poses))),
+            ),
             stepper: Stepper::new(
                 target,
                 poses.frame_count(),
@@ -460,9 +470,14 @@ impl CountSearch {
                 };
                 extract::cluster_with(poses, *algorithm, &p, geometry.as_ref(), cap, true)
             }
-            Knob::Tolerance(mode, longest) => {
-                crate::refine::window_capped(poses, *mode, x, cap, *longest)
-            }
+            Knob::Tolerance(mode, longest, reconstructed) => crate::refine::window_capped(
+                poses,
+                *mode,
+                x,
+                cap,
+                *longest,
+                reconstructed.as_deref(),
+            ),
         };
         self.stepper.feed(x, result);
         self.stepper.next().is_none()
