@@ -370,6 +370,19 @@ pub fn refine(poses: &Poses, mode: Recovery, selection: &Selection) -> Selection
     r.finish()
 }
 
+/// [`refine`] measuring every candidate's segments as the slerp path does
+/// (a segment set up afresh for each, every frame measured up to the
+/// bar), with none of linear recovery's shortcuts: what they must not
+/// change, for the tests.
+#[doc(hidden)]
+#[must_use]
+pub fn refine_exhaustive(poses: &Poses, mode: Recovery, selection: &Selection) -> Selection {
+    let mut r = Refiner::new(poses, mode, selection);
+    r.linear = None;
+    while !r.step(poses, usize::MAX) {}
+    r.finish()
+}
+
 /// [`refine`] a few key frames at a time (pass the same poses each time),
 /// so that a UI can spread it over frames with a progress bar.
 #[derive(Clone, Debug)]
@@ -386,6 +399,184 @@ pub struct Refiner {
     next: usize,
     moved: bool,
     done: bool,
+    /// Linear recovery: positions reconstructed once (see [`LinearAnchors`]).
+    linear: Option<LinearAnchors>,
+}
+
+/// Under linear recovery a segment's cost interpolates its two anchors'
+/// positions, and [`segment_cost`] reconstructed both for every candidate
+/// frame a key frame was tried at. Here every frame's own positions (a key
+/// frame's, and every candidate's) are reconstructed once, and a reference
+/// frame's (its centre's pose at its root) once per refinement: the same
+/// positions, interpolated and measured the same way, to the bit.
+#[derive(Clone, Debug)]
+struct LinearAnchors {
+    frames: std::sync::Arc<Reconstructed>,
+    /// Per anchor, its positions where they are not its frame's own (a
+    /// reference frame's); those anchors never move.
+    reference: Vec<Option<Vec<DVec3>>>,
+}
+
+impl LinearAnchors {
+    fn new(poses: &Poses, anchors: &[Anchor], kinds: &[FrameKind]) -> Self {
+        let reference = anchors
+            .iter()
+            .map(|a| {
+                (!matches!(kinds[a.frame], FrameKind::Key { .. })).then(|| {
+                    let mut x = vec![DVec3::ZERO; poses.node_count()];
+                    poses.reconstruct_into(&a.pose, &mut x);
+                    x
+                })
+            })
+            .collect();
+        Self {
+            frames: std::sync::Arc::new(Reconstructed::new(poses)),
+            reference,
+        }
+    }
+
+    /// Anchor `i`'s positions, at frame `frame`.
+    fn anchor(&self, i: usize, frame: usize) -> &[DVec3] {
+        self.reference[i]
+            .as_deref()
+            .unwrap_or_else(|| self.frames.row(frame))
+    }
+
+    /// [`segment_cost`] between positions `xa` at frame `a` and `xb` at
+    /// frame `b`, with no bound (every frame measured, summed in the same
+    /// order), handing `record(t, error)` each frame (−∞ for a frame with
+    /// no marker).
+    fn cost(
+        poses: &Poses,
+        (a, xa): (usize, &[DVec3]),
+        (b, xb): (usize, &[DVec3]),
+        scratch: &mut Vec<DVec3>,
+        mut record: impl FnMut(usize, f64),
+    ) -> f64 {
+        if b <= a + 1 {
+            return 0.0;
+        }
+        scratch.resize(xa.len(), DVec3::ZERO);
+        let steps = (b - a) as f64;
+        let mut total = 0.0;
+        for t in a + 1..b {
+            let u = (t - a) as f64 / steps;
+            for ((o, p), q) in scratch.iter_mut().zip(xa).zip(xb) {
+                *o = p.lerp(*q, u);
+            }
+            let error = frame_error_mm(poses, t, scratch);
+            record(t, error.unwrap_or(f64::NEG_INFINITY));
+            if let Some(e) = error {
+                total += e;
+            }
+        }
+        total
+    }
+
+    /// The cheapest frame for anchor `i` between its neighbours (see
+    /// [`Refiner::try_anchor`]), from `best` (its cost where it is, the
+    /// frame, the two segments' costs), every candidate's two segments
+    /// measured as [`segment_cost`] measures them, except where a bound
+    /// shows the candidate cannot be nearer than the bar.
+    ///
+    /// The bound: with key frame a before and b after, frame t of the left
+    /// segment recovers at x_a + (t − a)·v_q, v_q = (x_q − x_a)/(q − a), for
+    /// a candidate q, and of the right one at x_b + (b − t)·w_q,
+    /// w_q = (x_q − x_b)/(b − q). From the candidate where a frame was last
+    /// measured to this one, its error falls by at most (t − a) (or
+    /// (b − t)) times the drift Σ over the steps of Σ_m |v_{q+1} − v_q|
+    /// (or of w), divided by its marker count ([`Reconstructed`]). The sum
+    /// of those floors, each less a margin far above rounding, is at most
+    /// the candidate's cost; where it reaches the bar the candidate is
+    /// passed. Frames not measured yet count 0.
+    fn best(
+        &self,
+        poses: &Poses,
+        (a, i, b): (usize, usize, usize),
+        mut best: (f64, usize, f64, f64),
+        scratch: &mut Vec<DVec3>,
+    ) -> (f64, usize, f64, f64) {
+        let rows = &self.frames;
+        let (xa, xb) = (self.anchor(i - 1, a), self.anchor(i + 1, b));
+        let here = best.1;
+        let mm = poses.mm_per_unit();
+        let margin = rows.margin_mm;
+        // Per frame strictly between a and b (at t − a − 1): its error in
+        // the left and in the right segment when last measured, and the
+        // drift then.
+        let unmeasured = (f64::NEG_INFINITY, 0.0);
+        let mut left_at = vec![unmeasured; b - a - 1];
+        let mut right_at = vec![unmeasured; b - a - 1];
+        let (mut v, mut w) = (Vec::new(), Vec::new());
+        let (mut drift_left, mut drift_right) = (0.0f64, 0.0f64);
+        for q in a + 1..b {
+            // The velocities at q, and the drifts from q − 1.
+            let xq = rows.row(q);
+            let (to_a, to_b) = (1.0 / (q - a) as f64, 1.0 / (b - q) as f64);
+            let vq = xq.iter().zip(xa).map(|(x, p)| (*x - *p) * to_a);
+            let wq = xq.iter().zip(xb).map(|(x, p)| (*x - *p) * to_b);
+            if q == a + 1 {
+                v.extend(vq);
+                w.extend(wq);
+            } else {
+                let (mut dv, mut dw) = (0.0, 0.0);
+                for (old, new) in v.iter_mut().zip(vq) {
+                    dv += old.distance(new);
+                    *old = new;
+                }
+                for (old, new) in w.iter_mut().zip(wq) {
+                    dw += old.distance(new);
+                    *old = new;
+                }
+                // Not finite: nothing is passed from here on.
+                drift_left += if dv.is_finite() { dv } else { f64::INFINITY };
+                drift_right += if dw.is_finite() { dw } else { f64::INFINITY };
+            }
+            if q == here {
+                continue;
+            }
+            // Nearer by more than rounding, so that equal costs keep the key
+            // frame where it is.
+            let bar = best.0 * (1.0 - 1e-12) - 1e-12;
+            let floor = |(error, then): (f64, f64), reach: usize, drift: f64, t: usize| {
+                let fall = reach as f64 * (drift - then) * mm / rows.present[t];
+                // NaN (an infinite drift, no marker) counts 0.
+                (error - fall - margin).max(0.0)
+            };
+            let mut least = 0.0;
+            for t in a + 1..q {
+                least += floor(left_at[t - a - 1], t - a, drift_left, t);
+            }
+            for t in q + 1..b {
+                least += floor(right_at[t - a - 1], b - t, drift_right, t);
+            }
+            if least >= bar {
+                continue;
+            }
+            // Each segment measured in full, so that its errors serve the
+            // next candidates' bounds; past its bar it is +∞, as
+            // `segment_cost`'s early stop gives (partial sums of errors
+            // only grow, so one passes the bar where the whole sum does).
+            let left = Self::cost(poses, (a, xa), (q, xq), scratch, |t, e| {
+                left_at[t - a - 1] = (e, drift_left);
+            });
+            if left.is_nan() || left > bar {
+                continue;
+            }
+            let right = Self::cost(poses, (q, xq), (b, xb), scratch, |t, e| {
+                right_at[t - a - 1] = (e, drift_right);
+            });
+            let right = if right > bar - left {
+                f64::INFINITY
+            } else {
+                right
+            };
+            if left + right < bar {
+                best = (left + right, q, left, right);
+            }
+        }
+        best
+    }
 }
 
 impl Refiner {
@@ -407,6 +598,8 @@ impl Refiner {
             .map(|w| segment_cost(poses, &w[0], &w[1], mode, &mut scratch, f64::INFINITY))
             .collect();
         let done = anchors.len() < 3;
+        let linear = (mode == Recovery::Linear && !done)
+            .then(|| LinearAnchors::new(poses, &anchors, &selection.kinds));
         Self {
             mode,
             anchors,
@@ -418,6 +611,7 @@ impl Refiner {
             next: 1,
             moved: false,
             done,
+            linear,
         }
     }
 
@@ -470,31 +664,35 @@ impl Refiner {
 
     fn try_anchor(&mut self, poses: &Poses, i: usize, scratch: &mut Vec<DVec3>) {
         let (anchors, after, mode) = (&self.anchors, &self.after, self.mode);
-        let (lo, hi) = (anchors[i - 1].frame + 1, anchors[i + 1].frame - 1);
+        let (a, b) = (anchors[i - 1].frame, anchors[i + 1].frame);
         let here = anchors[i].frame;
         let mut best = (after[i - 1] + after[i], here, after[i - 1], after[i]);
-        for q in lo..=hi {
-            if q == here {
-                continue;
-            }
-            let candidate = key(poses, q);
-            // Nearer by more than rounding, so that equal costs keep the key
-            // frame where it is.
-            let bar = best.0 * (1.0 - 1e-12) - 1e-12;
-            let left = segment_cost(poses, &anchors[i - 1], &candidate, mode, scratch, bar);
-            if !left.is_finite() {
-                continue;
-            }
-            let right = segment_cost(
-                poses,
-                &candidate,
-                &anchors[i + 1],
-                mode,
-                scratch,
-                bar - left,
-            );
-            if left + right < bar {
-                best = (left + right, q, left, right);
+        if let Some(linear) = &self.linear {
+            best = linear.best(poses, (a, i, b), best, scratch);
+        } else {
+            for q in a + 1..b {
+                if q == here {
+                    continue;
+                }
+                let candidate = key(poses, q);
+                // Nearer by more than rounding, so that equal costs keep
+                // the key frame where it is.
+                let bar = best.0 * (1.0 - 1e-12) - 1e-12;
+                let left = segment_cost(poses, &anchors[i - 1], &candidate, mode, scratch, bar);
+                if !left.is_finite() {
+                    continue;
+                }
+                let right = segment_cost(
+                    poses,
+                    &candidate,
+                    &anchors[i + 1],
+                    mode,
+                    scratch,
+                    bar - left,
+                );
+                if left + right < bar {
+                    best = (left + right, q, left, right);
+                }
             }
         }
         if best.1 != here {

@@ -275,6 +275,40 @@ fn the_window_search_lands_within_one_frame() {
 }
 
 #[test]
+fn linear_refinements_shortcuts_never_change_it() {
+    // Under linear recovery the refinement interpolates positions
+    // reconstructed once and passes candidates a bound shows cannot win;
+    // on every real take, from the window, uniform and Cluster 3 (whose
+    // reference frames stay anchors), it must move the key frames exactly
+    // where measuring every candidate in full moves them.
+    let mut moved = 0;
+    for name in trc_fixtures() {
+        let (_, p) = poses(&name);
+        let n = p.frame_count();
+        for rate in [0.05, 0.2] {
+            let count = Target::Rate(rate).count(n).unwrap_or(2);
+            let (_, cluster3) =
+                extract::cluster_to_count(&p, Algorithm::Cluster3, &Params::default(), count);
+            let starts = [
+                ("uniform", extract::uniform(n, count)),
+                (
+                    "window",
+                    extract::window_to_count(&p, Recovery::Linear, count).1,
+                ),
+                ("cluster3", cluster3),
+            ];
+            for (start, s) in starts {
+                let fast = refine::refine(&p, Recovery::Linear, &s);
+                let full = refine::refine_exhaustive(&p, Recovery::Linear, &s);
+                assert_eq!(fast, full, "{name} {rate} from {start}");
+                moved += usize::from(fast.keyframes() != s.keyframes());
+            }
+        }
+    }
+    assert!(moved > 20, "{moved} refinements moved a key frame");
+}
+
+#[test]
 fn refinement_keeps_the_count_and_never_raises_the_error() {
     for name in SMALL {
         let (_, p) = poses(name);
