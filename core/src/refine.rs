@@ -21,6 +21,7 @@ use crate::extract::{FrameKind, Selection};
 use crate::measure::frame_error_mm;
 use crate::motion::is_present;
 use crate::pose::Poses;
+use crate::quat;
 use crate::recover::{Anchor, Recovery, Segment};
 
 /// The most passes [`refine`] makes (each pass moves every key frame at
@@ -97,17 +98,24 @@ pub fn window(poses: &Poses, mode: Recovery, tolerance_mm: f64) -> Selection {
 #[must_use]
 pub fn window_exhaustive(poses: &Poses, mode: Recovery, tolerance_mm: f64) -> Selection {
     let frames = Reconstructed::new(poses);
-    let mut linear = LinearWindow::new(&frames);
-    linear.bounded = false;
-    window_with(
-        poses,
-        mode,
-        tolerance_mm,
-        usize::MAX,
-        usize::MAX,
-        Some(linear),
-    )
-    .unwrap_or_else(|_| unreachable!("no cap"))
+    let check = match mode {
+        Recovery::Linear => {
+            let mut linear = LinearWindow::new(&frames);
+            linear.bounded = false;
+            Check::Linear(linear)
+        }
+        Recovery::Slerp => Check::Plain,
+    };
+    window_with(poses, mode, tolerance_mm, usize::MAX, usize::MAX, check)
+        .unwrap_or_else(|_| unreachable!("no cap"))
+}
+
+/// How the window checks a segment.
+enum Check<'a> {
+    Linear(LinearWindow<'a>),
+    Slerp(Box<SlerpWindow>),
+    /// Every frame measured at every end, through a [`Segment`].
+    Plain,
 }
 
 /// [`window`] with segments at most `longest` frames (a stream's buffer:
@@ -123,21 +131,21 @@ pub(crate) fn window_capped(
 ) -> Result<Selection, usize> {
     let own =
         (mode == Recovery::Linear && reconstructed.is_none()).then(|| Reconstructed::new(poses));
-    let linear = (mode == Recovery::Linear)
-        .then(|| reconstructed.or(own.as_ref()))
-        .flatten()
-        .map(LinearWindow::new);
-    window_with(poses, mode, tolerance_mm, cap, longest, linear)
+    let check = match (mode, reconstructed.or(own.as_ref())) {
+        (Recovery::Linear, Some(frames)) => Check::Linear(LinearWindow::new(frames)),
+        _ => Check::Slerp(Box::new(SlerpWindow::new(poses))),
+    };
+    window_with(poses, mode, tolerance_mm, cap, longest, check)
 }
 
-/// [`window_capped`] with the linear check given (none for slerp).
+/// [`window_capped`] with its check given.
 fn window_with(
     poses: &Poses,
     mode: Recovery,
     tolerance_mm: f64,
     cap: usize,
     longest: usize,
-    mut linear: Option<LinearWindow<'_>>,
+    mut check: Check<'_>,
 ) -> Result<Selection, usize> {
     let longest = longest.max(2);
     let frames = poses.frame_count();
@@ -151,10 +159,11 @@ fn window_with(
     let mut a = key(poses, 0);
     let mut b = 2;
     let mut scratch = Vec::new();
-    // Linear recovery: each check bounded from the last (`LinearWindow`).
-    let mut within = |a: &Anchor, b: usize, scratch: &mut Vec<DVec3>| match &mut linear {
-        Some(linear) => linear.within(poses, a.frame, b, tolerance_mm),
-        None => segment_within(poses, a, &key(poses, b), mode, scratch, tolerance_mm),
+    // Each check bounded from the last (`LinearWindow`, `SlerpWindow`).
+    let mut within = |a: &Anchor, b: usize, scratch: &mut Vec<DVec3>| match &mut check {
+        Check::Linear(linear) => linear.within(poses, a.frame, b, tolerance_mm),
+        Check::Slerp(slerp) => slerp.within(poses, a, b, tolerance_mm),
+        Check::Plain => segment_within(poses, a, &key(poses, b), mode, scratch, tolerance_mm),
     };
     while b < frames {
         if b - a.frame <= longest && within(&a, b, &mut scratch) {
@@ -320,6 +329,189 @@ impl<'a> LinearWindow<'a> {
             for ((o, p), q) in scratch.iter_mut().zip(xa).zip(xb) {
                 *o = p.lerp(*q, u);
             }
+            let error = frame_error_mm(poses, t, &scratch);
+            let measured = (error.unwrap_or(f64::NEG_INFINITY), self.drift);
+            match self.last.get_mut(i) {
+                Some(slot) => *slot = measured,
+                None => self.last.push(measured),
+            }
+            if error.is_some_and(|e| e > tolerance_mm) {
+                // The segment ends here: the next check starts afresh.
+                self.start = usize::MAX;
+                ok = false;
+                break;
+            }
+        }
+        self.scratch = scratch;
+        ok
+    }
+}
+
+/// The window's check under slerp recovery: a frame is measured again
+/// only when a bound says it may have passed the tolerance, as in
+/// [`LinearWindow`], with a bound carried down the tree.
+///
+/// Between key frame a and end e, frame t recovers each rotation as
+/// slerp(q_a, q_e, (t − a)/(e − a)) = q_a·exp((t − a)·Ω_e), with
+/// Ω_e = log(q_a⁻¹ q_e)/(e − a) on the short arc, each length as
+/// l_a + (t − a)·λ_e and the root as r_a + (t − a)·ρ_e. The exponential
+/// map of the unit 3-sphere moves points by no more than its argument
+/// (the sphere's curvature is positive), so from one end to the next a
+/// rotation turns by at most 2·(t − a)·|ΔΩ|, and turns a direction by no
+/// more. Down the tree a node moves by at most its parent's move plus
+/// |Δλ| and its length (the longer at either end) times the turn of the
+/// rotation that carries its bone: its own swing (marker rigs), or its
+/// parent's world rotation, whose turn is at most the sum of the turns
+/// above it (skeletal rigs). Summed over the nodes, that is the step's
+/// drift, times t − a; the margin, the measures and their order are
+/// [`LinearWindow`]'s. A measured frame goes through a [`Segment`] as
+/// before (built when the first is needed), so it has the same bits.
+struct SlerpWindow {
+    /// Per frame, how many of the file's markers it has.
+    present: Vec<f64>,
+    /// A margin on every bound (mm): 1e-9 of the largest coordinate, root
+    /// and summed lengths.
+    margin_mm: f64,
+    /// The segment the state is for: its start, and the end last checked.
+    start: usize,
+    end: usize,
+    /// The step drifts summed since the segment's first check (file units
+    /// per frame).
+    drift: f64,
+    /// Per interior frame t (at t − start − 1): its error when last
+    /// measured (mm; −∞ with no marker) and the drift then.
+    last: Vec<(f64, f64)>,
+    /// Per node at the current end: Ω and λ; the root's ρ.
+    omega: Vec<DVec3>,
+    rate: Vec<f64>,
+    root_rate: DVec3,
+    /// Per node, for the tree pass: |Δλ| then its move; 2|ΔΩ| then (for
+    /// skeletal rigs) the turn of its world rotation; its longer length.
+    moved: Vec<f64>,
+    turned: Vec<f64>,
+    longer: Vec<f64>,
+    scratch: Vec<DVec3>,
+}
+
+impl SlerpWindow {
+    fn new(poses: &Poses) -> Self {
+        let frames = poses.frame_count();
+        let largest = |points: &mut dyn Iterator<Item = &DVec3>| {
+            points
+                .filter(|p| p.is_finite())
+                .fold(0.0f64, |m, p| m.max(p.abs().max_element()))
+        };
+        let markers = largest(&mut (0..frames).flat_map(|f| poses.original(f)));
+        let roots = largest(&mut poses.root_path().iter());
+        let reach: f64 = (0..poses.node_count())
+            .map(|i| {
+                (0..frames)
+                    .map(|f| poses.lengths(f)[i].abs())
+                    .filter(|l| l.is_finite())
+                    .fold(0.0, f64::max)
+            })
+            .sum();
+        let present = (0..frames)
+            .map(|f| poses.original(f).iter().filter(|p| is_present(**p)).count() as f64)
+            .collect();
+        Self {
+            present,
+            margin_mm: 1e-9 * (1.0 + markers + roots + reach) * poses.mm_per_unit(),
+            start: usize::MAX,
+            end: usize::MAX,
+            drift: 0.0,
+            last: Vec::new(),
+            omega: Vec::new(),
+            rate: Vec::new(),
+            root_rate: DVec3::ZERO,
+            moved: Vec::new(),
+            turned: Vec::new(),
+            longer: Vec::new(),
+            scratch: Vec::new(),
+        }
+    }
+
+    /// Whether every frame strictly between `a` and `b` recovers within
+    /// the tolerance under slerp.
+    fn within(&mut self, poses: &Poses, a: &Anchor, b: usize, tolerance_mm: f64) -> bool {
+        let start = a.frame;
+        let per_frame = 1.0 / (b - start) as f64;
+        let (qa, qb) = (&a.pose.rotations, poses.rotations(b));
+        let (la, lb) = (&a.pose.lengths, poses.lengths(b));
+        let omega = qa
+            .iter()
+            .zip(qb)
+            .map(|(qa, qb)| quat::log(qa.conjugate() * *qb) * per_frame);
+        let rate = la.iter().zip(lb).map(|(la, lb)| (lb - la) * per_frame);
+        let root_rate = (poses.root_path()[b] - a.pose.root) * per_frame;
+        if self.start == start && self.end + 1 == b {
+            let rig = poses.rig();
+            let n = rig.node_count();
+            self.moved.resize(n, 0.0);
+            self.turned.resize(n, 0.0);
+            self.longer.resize(n, 0.0);
+            for (i, (o, r)) in omega.zip(rate).enumerate() {
+                self.turned[i] = 2.0 * o.distance(self.omega[i]);
+                self.moved[i] = (r - self.rate[i]).abs();
+                self.longer[i] = la[i].abs().max(lb[i].abs());
+                self.omega[i] = o;
+                self.rate[i] = r;
+            }
+            let root_step = root_rate.distance(self.root_rate);
+            self.root_rate = root_rate;
+            let mut step = 0.0;
+            for &node in rig.skeleton.order() {
+                let own_turn = self.turned[node];
+                let (moved, turned) = match rig.skeleton.parent(node) {
+                    None => (root_step, own_turn),
+                    Some(p) => {
+                        let carried = if rig.local { self.turned[p] } else { own_turn };
+                        let bone = self.moved[node] + self.longer[node] * carried;
+                        (
+                            self.moved[p] + rig.reference[node].length() * bone,
+                            self.turned[p] + own_turn,
+                        )
+                    }
+                };
+                self.moved[node] = moved;
+                self.turned[node] = turned;
+                step += moved;
+            }
+            self.drift += if step.is_finite() {
+                step
+            } else {
+                f64::INFINITY
+            };
+        } else {
+            self.start = start;
+            self.drift = 0.0;
+            self.last.clear();
+            self.omega.clear();
+            self.omega.extend(omega);
+            self.rate.clear();
+            self.rate.extend(rate);
+            self.root_rate = root_rate;
+        }
+        self.end = b;
+        let mm = poses.mm_per_unit();
+        let limit = tolerance_mm - self.margin_mm;
+        let mut scratch = std::mem::take(&mut self.scratch);
+        scratch.resize(poses.node_count(), DVec3::ZERO);
+        let end = key(poses, b);
+        let mut segment: Option<Segment<'_>> = None;
+        let mut ok = true;
+        for t in start + 1..b {
+            let i = t - start - 1;
+            if let Some(&(error, then)) = self.last.get(i) {
+                // NaN (an infinite drift) measures again.
+                let moved = (t - start) as f64 * (self.drift - then) * mm / self.present[t];
+                if error + moved <= limit {
+                    continue;
+                }
+            }
+            let segment =
+                segment.get_or_insert_with(|| Segment::new(poses.rig(), a, &end, Recovery::Slerp));
+            segment.frame_into(t, &mut scratch);
             let error = frame_error_mm(poses, t, &scratch);
             let measured = (error.unwrap_or(f64::NEG_INFINITY), self.drift);
             match self.last.get_mut(i) {

@@ -209,28 +209,31 @@ fn the_window_keeps_every_frame_within_its_tolerance() {
 
 #[test]
 fn the_windows_bounds_never_change_its_key_frames() {
-    // Under linear recovery the window measures a frame again only when a
-    // bound says it may have passed the tolerance; on every real take, at
-    // fixed tolerances and at the tolerance a search settles on (where some
-    // frame sits right at it), the key frames must be the ones measuring
-    // every frame at every end gives.
+    // The window measures a frame again only when a bound says it may have
+    // passed the tolerance (linear: through the interpolated positions;
+    // slerp: down the tree); on every real take, at fixed tolerances and at
+    // the tolerance a search settles on (where some frame sits right at
+    // it), the key frames must be the ones measuring every frame at every
+    // end gives.
     let mut borderline = 0;
     for name in trc_fixtures() {
         let (_, p) = poses(&name);
         let n = p.frame_count();
-        let searched = [0.05, 0.2].map(|rate| {
-            let target = Target::Rate(rate).count(n).unwrap_or(2);
-            extract::window_to_count(&p, Recovery::Linear, target).0
-        });
-        for tolerance in [0.5, 2.0].into_iter().chain(searched) {
-            let bounded = refine::window(&p, Recovery::Linear, tolerance);
-            let exhaustive = refine::window_exhaustive(&p, Recovery::Linear, tolerance);
-            assert_eq!(
-                bounded.keyframes(),
-                exhaustive.keyframes(),
-                "{name} at {tolerance} mm"
-            );
-            borderline += usize::from(searched.contains(&tolerance));
+        for mode in MODES {
+            let searched = [0.05, 0.2].map(|rate| {
+                let target = Target::Rate(rate).count(n).unwrap_or(2);
+                extract::window_to_count(&p, mode, target).0
+            });
+            for tolerance in [0.5, 2.0].into_iter().chain(searched) {
+                let bounded = refine::window(&p, mode, tolerance);
+                let exhaustive = refine::window_exhaustive(&p, mode, tolerance);
+                assert_eq!(
+                    bounded.keyframes(),
+                    exhaustive.keyframes(),
+                    "{name} {mode:?} at {tolerance} mm"
+                );
+                borderline += usize::from(searched.contains(&tolerance));
+            }
         }
     }
     // And on a long take with gaps that repeats itself.
@@ -244,15 +247,17 @@ fn the_windows_bounds_never_change_its_key_frames() {
     let (skeleton, _) = mokey_core::Skeleton::infer(&motion);
     let p = Poses::from_markers(&motion, &skeleton);
     let target = Target::Rate(0.05).count(p.frame_count()).unwrap_or(2);
-    let searched = extract::window_to_count(&p, Recovery::Linear, target).0;
-    for tolerance in [1.0, searched] {
-        assert_eq!(
-            refine::window(&p, Recovery::Linear, tolerance).keyframes(),
-            refine::window_exhaustive(&p, Recovery::Linear, tolerance).keyframes(),
-            "tiled test_walking at {tolerance} mm"
-        );
+    for mode in MODES {
+        let searched = extract::window_to_count(&p, mode, target).0;
+        for tolerance in [1.0, searched] {
+            assert_eq!(
+                refine::window(&p, mode, tolerance).keyframes(),
+                refine::window_exhaustive(&p, mode, tolerance).keyframes(),
+                "tiled test_walking {mode:?} at {tolerance} mm"
+            );
+        }
     }
-    assert!(borderline > 10, "{borderline} searched tolerances");
+    assert!(borderline > 20, "{borderline} searched tolerances");
 }
 
 #[test]
