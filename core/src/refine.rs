@@ -246,19 +246,101 @@ impl Reconstructed {
     }
 }
 
-/// One run's state of the window's check under linear recovery (see
-/// [`Reconstructed`]).
-struct LinearWindow<'a> {
-    frames: &'a Reconstructed,
-    /// The segment the state is for: its start, and the end last checked.
+/// What the window's two bounded checks share: the open segment, and per
+/// frame inside it its last measure and the drift then. A check adds each
+/// move of the end's drift (file units per frame of t − a, summed over the
+/// nodes); a frame whose last measure plus (t − a)·(drift since)/(its
+/// marker count), and the margin, stays within the tolerance is passed.
+#[derive(Default)]
+struct Remeasure {
+    /// The segment: its start, and the end last checked (none: `MAX`).
     start: usize,
     end: usize,
-    /// Σ_m |v_{e+1} − v_e| summed over the moves of the end since the
-    /// segment's first check (file units per frame).
     drift: f64,
     /// Per interior frame t (at t − start − 1): its error when last
     /// measured (mm; −∞ with no marker) and the drift then.
     last: Vec<(f64, f64)>,
+}
+
+impl Remeasure {
+    fn new() -> Self {
+        Self {
+            start: usize::MAX,
+            end: usize::MAX,
+            ..Self::default()
+        }
+    }
+
+    /// Whether checking `a`..`b` grows the segment checked last by one.
+    fn grows(&self, a: usize, b: usize) -> bool {
+        self.start == a && self.end.wrapping_add(1) == b
+    }
+
+    /// The end moved by one, with this step's drift (not finite: every
+    /// frame is measured from here on).
+    fn step(&mut self, drift: f64) {
+        self.drift += if drift.is_finite() {
+            drift
+        } else {
+            f64::INFINITY
+        };
+    }
+
+    /// A new segment from `a`.
+    fn restart(&mut self, a: usize) {
+        self.start = a;
+        self.drift = 0.0;
+        self.last.clear();
+    }
+
+    /// Whether every frame strictly between `a` and `b` is within the
+    /// tolerance: those the bound leaves there passed (unless not
+    /// `bounded`), the others measured by `measure`, in frame order, up to
+    /// the first past it.
+    #[expect(clippy::too_many_arguments, reason = "one loop, two callers")]
+    fn within(
+        &mut self,
+        (a, b): (usize, usize),
+        tolerance_mm: f64,
+        margin_mm: f64,
+        mm_per_unit: f64,
+        present: &[f64],
+        bounded: bool,
+        mut measure: impl FnMut(usize) -> Option<f64>,
+    ) -> bool {
+        self.end = b;
+        let limit = tolerance_mm - margin_mm;
+        for (t, count) in present.iter().enumerate().take(b).skip(a + 1) {
+            let i = t - a - 1;
+            if let Some(&(error, then)) = self.last.get(i).filter(|_| bounded) {
+                // NaN (an infinite drift) measures again.
+                let moved = (t - a) as f64 * (self.drift - then) * mm_per_unit / count;
+                if error + moved <= limit {
+                    continue;
+                }
+            }
+            let error = measure(t);
+            let measured = (error.unwrap_or(f64::NEG_INFINITY), self.drift);
+            match self.last.get_mut(i) {
+                Some(slot) => *slot = measured,
+                None => self.last.push(measured),
+            }
+            if error.is_some_and(|e| e > tolerance_mm) {
+                // The segment ends here: the next check starts afresh.
+                self.start = usize::MAX;
+                return false;
+            }
+        }
+        true
+    }
+}
+
+/// One run's state of the window's check under linear recovery (see
+/// [`Reconstructed`]).
+struct LinearWindow<'a> {
+    frames: &'a Reconstructed,
+    /// Its drift is Σ_m |v_{e+1} − v_e| over the moves of the end.
+    state: Remeasure,
     /// Per node, the mean velocity (x_end − x_start)/(end − start).
     velocity: Vec<DVec3>,
     scratch: Vec<DVec3>,
@@ -271,10 +353,7 @@ impl<'a> LinearWindow<'a> {
     fn new(frames: &'a Reconstructed) -> Self {
         Self {
             frames,
-            start: usize::MAX,
-            end: usize::MAX,
-            drift: 0.0,
-            last: Vec::new(),
+            state: Remeasure::new(),
             velocity: Vec::new(),
             scratch: Vec::new(),
             bounded: true,
@@ -290,60 +369,36 @@ impl<'a> LinearWindow<'a> {
         let (xa, xb) = (rows.row(a), rows.row(b));
         let per_frame = 1.0 / (b - a) as f64;
         let velocity = xa.iter().zip(xb).map(|(pa, pb)| (*pb - *pa) * per_frame);
-        if self.start == a && self.end + 1 == b {
+        if self.state.grows(a, b) {
             let mut moved = 0.0;
             for (old, new) in self.velocity.iter_mut().zip(velocity) {
                 moved += old.distance(new);
                 *old = new;
             }
-            self.drift += if moved.is_finite() {
-                moved
-            } else {
-                f64::INFINITY
-            };
+            self.state.step(moved);
         } else {
-            self.start = a;
-            self.drift = 0.0;
-            self.last.clear();
+            self.state.restart(a);
             self.velocity.clear();
             self.velocity.extend(velocity);
         }
-        self.end = b;
-        let mm = poses.mm_per_unit();
-        let limit = tolerance_mm - self.frames.margin_mm;
         let span = (b - a) as f64;
-        let mut scratch = std::mem::take(&mut self.scratch);
-        scratch.resize(self.frames.nodes, DVec3::ZERO);
-        let mut ok = true;
-        for t in a + 1..b {
-            let i = t - a - 1;
-            if let Some(&(error, then)) = self.last.get(i).filter(|_| self.bounded) {
-                // NaN (an infinite drift) measures again.
-                let moved = (t - a) as f64 * (self.drift - then) * mm / self.frames.present[t];
-                if error + moved <= limit {
-                    continue;
+        let scratch = &mut self.scratch;
+        scratch.resize(rows.nodes, DVec3::ZERO);
+        self.state.within(
+            (a, b),
+            tolerance_mm,
+            rows.margin_mm,
+            poses.mm_per_unit(),
+            &rows.present,
+            self.bounded,
+            |t| {
+                let u = (t - a) as f64 / span;
+                for ((o, p), q) in scratch.iter_mut().zip(xa).zip(xb) {
+                    *o = p.lerp(*q, u);
                 }
-            }
-            let u = (t - a) as f64 / span;
-            let (xa, xb) = (self.frames.row(a), self.frames.row(b));
-            for ((o, p), q) in scratch.iter_mut().zip(xa).zip(xb) {
-                *o = p.lerp(*q, u);
-            }
-            let error = frame_error_mm(poses, t, &scratch);
-            let measured = (error.unwrap_or(f64::NEG_INFINITY), self.drift);
-            match self.last.get_mut(i) {
-                Some(slot) => *slot = measured,
-                None => self.last.push(measured),
-            }
-            if error.is_some_and(|e| e > tolerance_mm) {
-                // The segment ends here: the next check starts afresh.
-                self.start = usize::MAX;
-                ok = false;
-                break;
-            }
-        }
-        self.scratch = scratch;
-        ok
+                frame_error_mm(poses, t, scratch)
+            },
+        )
     }
 }
 
@@ -372,15 +427,8 @@ struct SlerpWindow {
     /// A margin on every bound (mm): 1e-9 of the largest coordinate, root
     /// and summed lengths.
     margin_mm: f64,
-    /// The segment the state is for: its start, and the end last checked.
-    start: usize,
-    end: usize,
-    /// The step drifts summed since the segment's first check (file units
-    /// per frame).
-    drift: f64,
-    /// Per interior frame t (at t − start − 1): its error when last
-    /// measured (mm; −∞ with no marker) and the drift then.
-    last: Vec<(f64, f64)>,
+    /// Its drift is the sum over the nodes of their moves' bounds.
+    state: Remeasure,
     /// Per node at the current end: Ω and λ; the root's ρ.
     omega: Vec<DVec3>,
     rate: Vec<f64>,
@@ -417,10 +465,7 @@ impl SlerpWindow {
         Self {
             present,
             margin_mm: 1e-9 * (1.0 + markers + roots + reach) * poses.mm_per_unit(),
-            start: usize::MAX,
-            end: usize::MAX,
-            drift: 0.0,
-            last: Vec::new(),
+            state: Remeasure::new(),
             omega: Vec::new(),
             rate: Vec::new(),
             root_rate: DVec3::ZERO,
@@ -444,7 +489,7 @@ impl SlerpWindow {
             .map(|(qa, qb)| quat::log(qa.conjugate() * *qb) * per_frame);
         let rate = la.iter().zip(lb).map(|(la, lb)| (lb - la) * per_frame);
         let root_rate = (poses.root_path()[b] - a.pose.root) * per_frame;
-        if self.start == start && self.end + 1 == b {
+        if self.state.grows(start, b) {
             let rig = poses.rig();
             let n = rig.node_count();
             self.moved.resize(n, 0.0);
@@ -477,56 +522,33 @@ impl SlerpWindow {
                 self.turned[node] = turned;
                 step += moved;
             }
-            self.drift += if step.is_finite() {
-                step
-            } else {
-                f64::INFINITY
-            };
+            self.state.step(step);
         } else {
-            self.start = start;
-            self.drift = 0.0;
-            self.last.clear();
+            self.state.restart(start);
             self.omega.clear();
             self.omega.extend(omega);
             self.rate.clear();
             self.rate.extend(rate);
             self.root_rate = root_rate;
         }
-        self.end = b;
-        let mm = poses.mm_per_unit();
-        let limit = tolerance_mm - self.margin_mm;
-        let mut scratch = std::mem::take(&mut self.scratch);
+        let scratch = &mut self.scratch;
         scratch.resize(poses.node_count(), DVec3::ZERO);
         let end = key(poses, b);
         let mut segment: Option<Segment<'_>> = None;
-        let mut ok = true;
-        for t in start + 1..b {
-            let i = t - start - 1;
-            if let Some(&(error, then)) = self.last.get(i) {
-                // NaN (an infinite drift) measures again.
-                let moved = (t - start) as f64 * (self.drift - then) * mm / self.present[t];
-                if error + moved <= limit {
-                    continue;
-                }
-            }
-            let segment =
-                segment.get_or_insert_with(|| Segment::new(poses.rig(), a, &end, Recovery::Slerp));
-            segment.frame_into(t, &mut scratch);
-            let error = frame_error_mm(poses, t, &scratch);
-            let measured = (error.unwrap_or(f64::NEG_INFINITY), self.drift);
-            match self.last.get_mut(i) {
-                Some(slot) => *slot = measured,
-                None => self.last.push(measured),
-            }
-            if error.is_some_and(|e| e > tolerance_mm) {
-                // The segment ends here: the next check starts afresh.
-                self.start = usize::MAX;
-                ok = false;
-                break;
-            }
-        }
-        self.scratch = scratch;
-        ok
+        self.state.within(
+            (start, b),
+            tolerance_mm,
+            self.margin_mm,
+            poses.mm_per_unit(),
+            &self.present,
+            true,
+            |t| {
+                segment
+                    .get_or_insert_with(|| Segment::new(poses.rig(), a, &end, Recovery::Slerp))
+                    .frame_into(t, scratch);
+                frame_error_mm(poses, t, scratch)
+            },
+        )
     }
 }
 
