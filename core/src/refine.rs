@@ -14,6 +14,13 @@
 //!   none moves. The count never changes; the error never rises. It only
 //!   looks at a key frame's two segments, so a streaming version would lag
 //!   by two segments.
+//!
+//! Neither measures everything it could: the window measures a frame
+//! again only where a bound says it may have passed the tolerance
+//! ([`LinearWindow`], [`SlerpWindow`]), and the linear refinement passes a
+//! candidate whose cost a floor puts at or past the bar
+//! ([`LinearAnchors::best`]). Both give what measuring everything gives,
+//! to the bit (`window_exhaustive`, `refine_exhaustive` and their tests).
 
 use glam::DVec3;
 
