@@ -783,7 +783,7 @@ pub(crate) fn cluster_with(
 /// 0 elsewhere, and `total` is their sum. Partial sums only grow, so once
 /// past `bound` it stops and returns +∞. One bone at a time: most far
 /// centres are settled by their first bones, where a batch of angles
-/// ([`quat::distances_deg`]) would take longer.
+/// would take longer.
 #[inline]
 fn frame_distance(a: &[DQuat], b: &[DQuat], weights: &[f64], total: f64, bound: f64) -> f64 {
     if total <= 0.0 {

@@ -17,9 +17,9 @@
 //!
 //! Neither measures everything it could: the window measures a frame
 //! again only where a bound says it may have passed the tolerance
-//! ([`LinearWindow`], [`SlerpWindow`]), and the linear refinement passes a
+//! (`LinearWindow`, `SlerpWindow`), and the linear refinement passes a
 //! candidate whose cost a floor puts at or past the bar
-//! ([`LinearAnchors::best`]). Both give what measuring everything gives,
+//! (`LinearAnchors::best`). Both give what measuring everything gives,
 //! to the bit (`window_exhaustive`, `refine_exhaustive` and their tests).
 
 use glam::DVec3;
