@@ -427,7 +427,10 @@ impl<'a> LinearWindow<'a> {
 /// above it (skeletal rigs). Summed over the nodes, that is the step's
 /// drift, times t − a; the margin, the measures and their order are
 /// [`LinearWindow`]'s. A measured frame goes through a [`Segment`] as
-/// before (built when the first is needed), so it has the same bits.
+/// before (built when the first is needed), so it has the same bits. A
+/// step from or to an end with a bone half a turn (within 1e-6 in the
+/// quaternions' dot product) from its anchor's is not bounded: there the
+/// slerp's arc and the Ω taken here might differ by rounding.
 struct SlerpWindow {
     /// Per frame, how many of the file's markers it has.
     present: Vec<f64>,
@@ -440,6 +443,8 @@ struct SlerpWindow {
     omega: Vec<DVec3>,
     rate: Vec<f64>,
     root_rate: DVec3,
+    /// Whether a bone at the current end is half a turn from its anchor's.
+    half_turn: bool,
     /// Per node, for the tree pass: |Δλ| then its move; 2|ΔΩ| then (for
     /// skeletal rigs) the turn of its world rotation; its longer length.
     moved: Vec<f64>,
@@ -476,6 +481,7 @@ impl SlerpWindow {
             omega: Vec::new(),
             rate: Vec::new(),
             root_rate: DVec3::ZERO,
+            half_turn: false,
             moved: Vec::new(),
             turned: Vec::new(),
             longer: Vec::new(),
@@ -496,6 +502,11 @@ impl SlerpWindow {
             .map(|(qa, qb)| quat::log(qa.conjugate() * *qb) * per_frame);
         let rate = la.iter().zip(lb).map(|(la, lb)| (lb - la) * per_frame);
         let root_rate = (poses.root_path()[b] - a.pose.root) * per_frame;
+        // A bone half a turn from its anchor's: which arc the slerp takes
+        // and which Ω is taken here could differ by rounding, so a step
+        // from or to such an end is not bounded.
+        let half_turn = qa.iter().zip(qb).any(|(qa, qb)| qa.dot(*qb).abs() < 1e-6);
+        let unbounded = std::mem::replace(&mut self.half_turn, half_turn) || half_turn;
         if self.state.grows(start, b) {
             let rig = poses.rig();
             let n = rig.node_count();
@@ -529,7 +540,8 @@ impl SlerpWindow {
                 self.turned[node] = turned;
                 step += moved;
             }
-            self.state.step(step);
+            self.state
+                .step(if unbounded { f64::INFINITY } else { step });
         } else {
             self.state.restart(start);
             self.omega.clear();
