@@ -104,7 +104,7 @@ pub fn window(poses: &Poses, mode: Recovery, tolerance_mm: f64) -> Selection {
 #[doc(hidden)]
 #[must_use]
 pub fn window_exhaustive(poses: &Poses, mode: Recovery, tolerance_mm: f64) -> Selection {
-    let frames = Reconstructed::new(poses);
+    let frames = Reconstructed::new(poses, mode);
     let check = match mode {
         Recovery::Linear => {
             let mut linear = LinearWindow::new(&frames);
@@ -120,7 +120,7 @@ pub fn window_exhaustive(poses: &Poses, mode: Recovery, tolerance_mm: f64) -> Se
 /// How the window checks a segment.
 enum Check<'a> {
     Linear(LinearWindow<'a>),
-    Slerp(Box<SlerpWindow>),
+    Slerp(Box<SlerpWindow<'a>>),
     /// Every frame measured at every end, through a [`Segment`].
     Plain,
 }
@@ -136,11 +136,15 @@ pub(crate) fn window_capped(
     longest: usize,
     reconstructed: Option<&Reconstructed>,
 ) -> Result<Selection, usize> {
-    let own =
-        (mode == Recovery::Linear && reconstructed.is_none()).then(|| Reconstructed::new(poses));
-    let check = match (mode, reconstructed.or(own.as_ref())) {
-        (Recovery::Linear, Some(frames)) => Check::Linear(LinearWindow::new(frames)),
-        _ => Check::Slerp(Box::new(SlerpWindow::new(poses))),
+    let own = reconstructed
+        .is_none()
+        .then(|| Reconstructed::new(poses, mode));
+    let Some(frames) = reconstructed.or(own.as_ref()) else {
+        unreachable!("made above")
+    };
+    let check = match mode {
+        Recovery::Linear => Check::Linear(LinearWindow::new(frames)),
+        Recovery::Slerp => Check::Slerp(Box::new(SlerpWindow::new(frames))),
     };
     window_with(poses, mode, tolerance_mm, cap, longest, check)
 }
@@ -190,10 +194,10 @@ fn window_with(
     Ok(Selection::from_keyframes(frames, &keys))
 }
 
-/// What the window's check needs under linear recovery, which interpolates
-/// positions: every frame's own positions, reconstructed once for every run
-/// of a tolerance search, so that a frame is measured again only when a
-/// bound says it might now be past the tolerance ([`LinearWindow`]).
+/// What the window's bounded checks need, made once for every run of a
+/// tolerance search: each frame's marker count, the margin, and under
+/// linear recovery, which interpolates positions, every frame's own
+/// positions reconstructed ([`LinearWindow`]; [`SlerpWindow`] for slerp).
 ///
 /// The bound: between key frame a and end e, frame t recovers node m at
 /// x_a + (t − a)·v_e with v_e = (x_e − x_a)/(e − a), the segment's mean
@@ -209,12 +213,15 @@ fn window_with(
 /// 10 478 frames at 5 % the window's tolerance search (164 runs) took 8.8 s
 /// measuring every frame at every end and 1.1 s so (`docs/benchmarks.md`).
 pub(crate) struct Reconstructed {
-    /// Every frame's reconstructed positions, frame-major.
+    /// Linear recovery: every frame's reconstructed positions, frame-major
+    /// (empty for slerp).
     positions: Vec<DVec3>,
     nodes: usize,
     /// Per frame, how many of the file's markers it has.
     present: Vec<f64>,
-    /// A margin on every bound (mm): 1e-9 of the largest coordinate.
+    /// A margin on every bound (mm): 1e-9 of the largest marker coordinate,
+    /// plus the largest root coordinate and the bones' summed longest
+    /// lengths (which no reconstructed coordinate passes).
     margin_mm: f64,
 }
 
@@ -229,27 +236,62 @@ impl std::fmt::Debug for Reconstructed {
 }
 
 impl Reconstructed {
-    pub(crate) fn new(poses: &Poses) -> Self {
-        let positions = poses.reconstruct_all();
-        let originals = (0..poses.frame_count()).flat_map(|f| poses.original(f));
-        let largest = positions
-            .iter()
-            .chain(originals)
-            .filter(|p| p.is_finite())
-            .fold(0.0f64, |m, p| m.max(p.abs().max_element()));
-        let present = (0..poses.frame_count())
+    pub(crate) fn new(poses: &Poses, mode: Recovery) -> Self {
+        let frames = poses.frame_count();
+        let largest = |points: &mut dyn Iterator<Item = &DVec3>| {
+            points
+                .filter(|p| p.is_finite())
+                .fold(0.0f64, |m, p| m.max(p.abs().max_element()))
+        };
+        let markers = largest(&mut (0..frames).flat_map(|f| poses.original(f)));
+        let roots = largest(&mut poses.root_path().iter());
+        let reach: f64 = (0..poses.node_count())
+            .map(|i| {
+                (0..frames)
+                    .map(|f| poses.lengths(f)[i].abs())
+                    .filter(|l| l.is_finite())
+                    .fold(0.0, f64::max)
+            })
+            .sum();
+        let present = (0..frames)
             .map(|f| poses.original(f).iter().filter(|p| is_present(**p)).count() as f64)
             .collect();
         Self {
-            positions,
+            positions: match mode {
+                Recovery::Linear => poses.reconstruct_all(),
+                Recovery::Slerp => Vec::new(),
+            },
             nodes: poses.node_count(),
             present,
-            margin_mm: 1e-9 * (1.0 + largest) * poses.mm_per_unit(),
+            margin_mm: 1e-9 * (1.0 + markers + roots + reach) * poses.mm_per_unit(),
         }
     }
 
     fn row(&self, f: usize) -> &[DVec3] {
         &self.positions[f * self.nodes..(f + 1) * self.nodes]
+    }
+}
+
+/// Sets each of `velocity` to the next of `new` and returns Σ|new − old|,
+/// the step of a drift (+∞ where not finite: no bound from there on).
+fn velocity_step(velocity: &mut [DVec3], new: impl Iterator<Item = DVec3>) -> f64 {
+    let mut moved = 0.0;
+    for (old, new) in velocity.iter_mut().zip(new) {
+        moved += old.distance(new);
+        *old = new;
+    }
+    if moved.is_finite() {
+        moved
+    } else {
+        f64::INFINITY
+    }
+}
+
+/// `out` = the lerp from `xa` to `xb` at `u`, node by node (linear
+/// recovery between two anchors' positions, as [`Segment`] gives it).
+fn lerp_into(out: &mut [DVec3], xa: &[DVec3], xb: &[DVec3], u: f64) {
+    for ((o, p), q) in out.iter_mut().zip(xa).zip(xb) {
+        *o = p.lerp(*q, u);
     }
 }
 
@@ -377,12 +419,7 @@ impl<'a> LinearWindow<'a> {
         let per_frame = 1.0 / (b - a) as f64;
         let velocity = xa.iter().zip(xb).map(|(pa, pb)| (*pb - *pa) * per_frame);
         if self.state.grows(a, b) {
-            let mut moved = 0.0;
-            for (old, new) in self.velocity.iter_mut().zip(velocity) {
-                moved += old.distance(new);
-                *old = new;
-            }
-            self.state.step(moved);
+            self.state.step(velocity_step(&mut self.velocity, velocity));
         } else {
             self.state.restart(a);
             self.velocity.clear();
@@ -399,10 +436,7 @@ impl<'a> LinearWindow<'a> {
             &rows.present,
             self.bounded,
             |t| {
-                let u = (t - a) as f64 / span;
-                for ((o, p), q) in scratch.iter_mut().zip(xa).zip(xb) {
-                    *o = p.lerp(*q, u);
-                }
+                lerp_into(scratch, xa, xb, (t - a) as f64 / span);
                 frame_error_mm(poses, t, scratch)
             },
         )
@@ -431,12 +465,9 @@ impl<'a> LinearWindow<'a> {
 /// step from or to an end with a bone half a turn (within 1e-6 in the
 /// quaternions' dot product) from its anchor's is not bounded: there the
 /// slerp's arc and the Ω taken here might differ by rounding.
-struct SlerpWindow {
-    /// Per frame, how many of the file's markers it has.
-    present: Vec<f64>,
-    /// A margin on every bound (mm): 1e-9 of the largest coordinate, root
-    /// and summed lengths.
-    margin_mm: f64,
+struct SlerpWindow<'a> {
+    /// The marker counts and the margin (no positions).
+    frames: &'a Reconstructed,
     /// Its drift is the sum over the nodes of their moves' bounds.
     state: Remeasure,
     /// Per node at the current end: Ω and λ; the root's ρ.
@@ -453,30 +484,10 @@ struct SlerpWindow {
     scratch: Vec<DVec3>,
 }
 
-impl SlerpWindow {
-    fn new(poses: &Poses) -> Self {
-        let frames = poses.frame_count();
-        let largest = |points: &mut dyn Iterator<Item = &DVec3>| {
-            points
-                .filter(|p| p.is_finite())
-                .fold(0.0f64, |m, p| m.max(p.abs().max_element()))
-        };
-        let markers = largest(&mut (0..frames).flat_map(|f| poses.original(f)));
-        let roots = largest(&mut poses.root_path().iter());
-        let reach: f64 = (0..poses.node_count())
-            .map(|i| {
-                (0..frames)
-                    .map(|f| poses.lengths(f)[i].abs())
-                    .filter(|l| l.is_finite())
-                    .fold(0.0, f64::max)
-            })
-            .sum();
-        let present = (0..frames)
-            .map(|f| poses.original(f).iter().filter(|p| is_present(**p)).count() as f64)
-            .collect();
+impl<'a> SlerpWindow<'a> {
+    fn new(frames: &'a Reconstructed) -> Self {
         Self {
-            present,
-            margin_mm: 1e-9 * (1.0 + markers + roots + reach) * poses.mm_per_unit(),
+            frames,
             state: Remeasure::new(),
             omega: Vec::new(),
             rate: Vec::new(),
@@ -557,9 +568,9 @@ impl SlerpWindow {
         self.state.within(
             (start, b),
             tolerance_mm,
-            self.margin_mm,
+            self.frames.margin_mm,
             poses.mm_per_unit(),
-            &self.present,
+            &self.frames.present,
             true,
             |t| {
                 segment
@@ -663,7 +674,7 @@ impl LinearAnchors {
             })
             .collect();
         Self {
-            frames: std::sync::Arc::new(Reconstructed::new(poses)),
+            frames: std::sync::Arc::new(Reconstructed::new(poses, Recovery::Linear)),
             reference,
         }
     }
@@ -693,10 +704,7 @@ impl LinearAnchors {
         let steps = (b - a) as f64;
         let mut total = 0.0;
         for t in a + 1..b {
-            let u = (t - a) as f64 / steps;
-            for ((o, p), q) in scratch.iter_mut().zip(xa).zip(xb) {
-                *o = p.lerp(*q, u);
-            }
+            lerp_into(scratch, xa, xb, (t - a) as f64 / steps);
             let error = frame_error_mm(poses, t, scratch);
             record(t, error.unwrap_or(f64::NEG_INFINITY));
             if let Some(e) = error {
@@ -752,18 +760,8 @@ impl LinearAnchors {
                 v.extend(vq);
                 w.extend(wq);
             } else {
-                let (mut dv, mut dw) = (0.0, 0.0);
-                for (old, new) in v.iter_mut().zip(vq) {
-                    dv += old.distance(new);
-                    *old = new;
-                }
-                for (old, new) in w.iter_mut().zip(wq) {
-                    dw += old.distance(new);
-                    *old = new;
-                }
-                // Not finite: nothing is passed from here on.
-                drift_left += if dv.is_finite() { dv } else { f64::INFINITY };
-                drift_right += if dw.is_finite() { dw } else { f64::INFINITY };
+                drift_left += velocity_step(&mut v, vq);
+                drift_right += velocity_step(&mut w, wq);
             }
             if q == here {
                 continue;

@@ -386,12 +386,12 @@ enum Knob {
         params: Params,
         geometry: Option<(Vec<f64>, Vec<f64>)>,
     },
-    /// The recovery, the longest segment, and (linear recovery) every
-    /// frame's positions, reconstructed once for all the runs.
+    /// The recovery, the longest segment, and what the window's checks
+    /// need, made once for all the runs.
     Tolerance(
         Recovery,
         usize,
-        Option<std::sync::Arc<crate::refine::Reconstructed>>,
+        std::sync::Arc<crate::refine::Reconstructed>,
     ),
 }
 
@@ -440,8 +440,7 @@ impl CountSearch {
             knob: Knob::Tolerance(
                 mode,
                 extract::default_bound(poses.frame_count(), target),
-                (mode == Recovery::Linear)
-                    .then(|| std::sync::Arc::new(crate::refine::Reconstructed::new(poses))),
+                std::sync::Arc::new(crate::refine::Reconstructed::new(poses, mode)),
             ),
             stepper: Stepper::new(
                 target,
@@ -470,14 +469,9 @@ impl CountSearch {
                 };
                 extract::cluster_with(poses, *algorithm, &p, geometry.as_ref(), cap, true)
             }
-            Knob::Tolerance(mode, longest, reconstructed) => crate::refine::window_capped(
-                poses,
-                *mode,
-                x,
-                cap,
-                *longest,
-                reconstructed.as_deref(),
-            ),
+            Knob::Tolerance(mode, longest, reconstructed) => {
+                crate::refine::window_capped(poses, *mode, x, cap, *longest, Some(reconstructed))
+            }
         };
         self.stepper.feed(x, result);
         self.stepper.next().is_none()
