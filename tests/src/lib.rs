@@ -123,6 +123,40 @@ pub fn tiled_motion_with(
     tiled
 }
 
+/// The tolerances (mm) the window's search settles on for 5 % and 20 % of
+/// the frames: where some frame sits right at the tolerance, the hardest
+/// place for a bound that skips measuring it.
+#[must_use]
+pub fn searched_window_tolerances(
+    p: &mokey_core::pose::Poses,
+    mode: mokey_core::recover::Recovery,
+) -> [f64; 2] {
+    [0.05, 0.2].map(|rate| {
+        let target = mokey_core::pipeline::Target::Rate(rate)
+            .count(p.frame_count())
+            .unwrap_or(2);
+        mokey_core::extract::window_to_count(p, mode, target).0
+    })
+}
+
+/// Asserts that the window at `tolerance` keeps the key frames measuring
+/// every frame at every end keeps (`what` names the case).
+///
+/// # Panics
+/// Where they differ.
+pub fn assert_window_exact(
+    p: &mokey_core::pose::Poses,
+    mode: mokey_core::recover::Recovery,
+    tolerance: f64,
+    what: &str,
+) {
+    assert_eq!(
+        mokey_core::refine::window(p, mode, tolerance).keyframes(),
+        mokey_core::refine::window_exhaustive(p, mode, tolerance).keyframes(),
+        "{what} {mode:?} at {tolerance} mm"
+    );
+}
+
 /// Every input of the fuzz corpus `fuzz/corpus/TARGET`, with its path.
 ///
 /// # Panics

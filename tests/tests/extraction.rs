@@ -218,43 +218,20 @@ fn the_windows_bounds_never_change_its_key_frames() {
     let mut borderline = 0;
     for name in trc_fixtures() {
         let (_, p) = poses(&name);
-        let n = p.frame_count();
         for mode in MODES {
-            let searched = [0.05, 0.2].map(|rate| {
-                let target = Target::Rate(rate).count(n).unwrap_or(2);
-                extract::window_to_count(&p, mode, target).0
-            });
+            let searched = mokey_tests::searched_window_tolerances(&p, mode);
             for tolerance in [0.5, 2.0].into_iter().chain(searched) {
-                let bounded = refine::window(&p, mode, tolerance);
-                let exhaustive = refine::window_exhaustive(&p, mode, tolerance);
-                assert_eq!(
-                    bounded.keyframes(),
-                    exhaustive.keyframes(),
-                    "{name} {mode:?} at {tolerance} mm"
-                );
-                borderline += usize::from(searched.contains(&tolerance));
+                mokey_tests::assert_window_exact(&p, mode, tolerance, &name);
             }
+            borderline += searched.len();
         }
     }
     // And on a long take with gaps that repeats itself.
-    let motion = mokey_tests::tiled_motion_with(
-        "opensim-core/test_walking.trc",
-        2400,
-        mokey_core::trc::ReadOptions {
-            zeros_are_missing: true,
-        },
-    );
-    let (skeleton, _) = mokey_core::Skeleton::infer(&motion);
-    let p = Poses::from_markers(&motion, &skeleton);
-    let target = Target::Rate(0.05).count(p.frame_count()).unwrap_or(2);
+    let p = tiled_walk_with_gaps();
     for mode in MODES {
-        let searched = extract::window_to_count(&p, mode, target).0;
-        for tolerance in [1.0, searched] {
-            assert_eq!(
-                refine::window(&p, mode, tolerance).keyframes(),
-                refine::window_exhaustive(&p, mode, tolerance).keyframes(),
-                "tiled test_walking {mode:?} at {tolerance} mm"
-            );
+        let searched = mokey_tests::searched_window_tolerances(&p, mode);
+        for tolerance in [1.0].into_iter().chain(searched) {
+            mokey_tests::assert_window_exact(&p, mode, tolerance, "tiled test_walking");
         }
     }
     assert!(borderline > 20, "{borderline} searched tolerances");
@@ -417,6 +394,20 @@ fn the_threshold_search_from_a_hint_lands_as_near() {
     }
 }
 
+/// test_walking repeated to 2 400 frames, its zeros read as gaps: a take
+/// that repeats itself, with gaps in nearly half its frames.
+fn tiled_walk_with_gaps() -> Poses {
+    let motion = mokey_tests::tiled_motion_with(
+        "opensim-core/test_walking.trc",
+        2400,
+        mokey_core::trc::ReadOptions {
+            zeros_are_missing: true,
+        },
+    );
+    let (skeleton, _) = mokey_core::Skeleton::infer(&motion);
+    Poses::from_markers(&motion, &skeleton)
+}
+
 /// The clustering at θ, asserted equal to the exhaustive search's.
 fn pruned_is_exhaustive(p: &Poses, algorithm: Algorithm, theta: f64, what: &str) -> Selection {
     let params = Params {
@@ -454,15 +445,7 @@ fn pruning_never_changes_a_clustering_of_repeats() {
     // cycle's centre as reference frames, which is where the search defers
     // refreshing a moved centre's bounds (and compares the centre the last
     // frame joined in full).
-    let motion = mokey_tests::tiled_motion_with(
-        "opensim-core/test_walking.trc",
-        2400,
-        mokey_core::trc::ReadOptions {
-            zeros_are_missing: true,
-        },
-    );
-    let (skeleton, _) = mokey_core::Skeleton::infer(&motion);
-    let p = Poses::from_markers(&motion, &skeleton);
+    let p = tiled_walk_with_gaps();
     let mut references = 0;
     for algorithm in [
         Algorithm::Cluster1,

@@ -223,18 +223,10 @@ fn the_windows_bounds_never_change_its_key_frames_in_the_skeletal_mode() {
     // on, the window's key frames are those of measuring every frame.
     for name in BVH {
         let (_, p) = skeletal(name);
-        let n = p.frame_count();
         for mode in MODES {
-            let searched = [0.05, 0.2].map(|rate| {
-                let target = Target::Rate(rate).count(n).unwrap_or(2);
-                extract::window_to_count(&p, mode, target).0
-            });
+            let searched = mokey_tests::searched_window_tolerances(&p, mode);
             for tolerance in [2.0, 20.0].into_iter().chain(searched) {
-                assert_eq!(
-                    mokey_core::refine::window(&p, mode, tolerance).keyframes(),
-                    mokey_core::refine::window_exhaustive(&p, mode, tolerance).keyframes(),
-                    "{name} {mode:?} at {tolerance} mm"
-                );
+                mokey_tests::assert_window_exact(&p, mode, tolerance, name);
             }
         }
     }
