@@ -10,6 +10,7 @@ use mokey_core::measure::measure;
 use mokey_core::pipeline::{self, Request, Target};
 use mokey_core::pose::Poses;
 use mokey_core::recover::Recovery;
+use mokey_core::refine;
 use mokey_core::{LoadOptions, Mode, bvh, htr, load};
 use mokey_tests::fixture;
 
@@ -230,4 +231,66 @@ fn the_windows_bounds_never_change_its_key_frames_in_the_skeletal_mode() {
             }
         }
     }
+}
+
+/// A synthetic BVH (generated here, not captured): a still root and a
+/// chain of `joints` joints 30 cm apart, the first of which swings about
+/// two axes at uneven speeds while every joint below it holds its local
+/// rotation. Each joint's own turn is then zero below the first, and its
+/// bone is carried only by the turns above it.
+fn swinging_chain_bvh(joints: usize, frames: usize) -> String {
+    let mut text = String::from("HIERARCHY\nROOT Base\n{\n  OFFSET 0 0 0\n");
+    text += "  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n";
+    for j in 1..=joints {
+        text += &format!(
+            "JOINT J{j}\n{{\n  OFFSET 0 30 0\n  CHANNELS 3 Zrotation Xrotation Yrotation\n"
+        );
+    }
+    text += "End Site\n{\n  OFFSET 0 30 0\n}\n";
+    for _ in 0..=joints {
+        text += "}\n";
+    }
+    text += &format!("MOTION\nFrames: {frames}\nFrame Time: 0.01\n");
+    for f in 0..frames {
+        let t = f as f64;
+        let z = 70.0 * (t / 37.0).sin() + 25.0 * (t / 11.0).sin();
+        let x = 40.0 * (t / 23.0).cos();
+        let mut row = vec![0.0; 6 + 3 * joints];
+        // The first joint's Z and X rotations; the base and the other
+        // joints hold still (the last one bent, so the chain is not
+        // straight).
+        row[6] = z;
+        row[7] = x;
+        if joints > 2 {
+            row[6 + 3 * (joints - 1)] = 35.0;
+        }
+        let cells: Vec<String> = row.iter().map(|v| format!("{v:.6}")).collect();
+        text += &cells.join(" ");
+        text += "\n";
+    }
+    text
+}
+
+#[test]
+fn the_slerp_windows_bound_carries_a_joints_turn_down_the_chain() {
+    // Under slerp a joint's bone is carried by its parent's world rotation,
+    // whose turn between two ends is bounded by the sum of the turns above
+    // it. On a chain that swings from its first joint only, a bound that
+    // took each joint's own turn would miss the whole swing below the first
+    // bone; the window's key frames must still be those of measuring every
+    // frame, at fixed tolerances and at those a search settles on.
+    let figure = bvh::read(swinging_chain_bvh(6, 600).as_bytes())
+        .unwrap()
+        .articulated();
+    let p = Poses::from_articulated(&figure).unwrap();
+    assert!(p.rig().local);
+    let searched = mokey_tests::searched_window_tolerances(&p, Recovery::Slerp);
+    let mut keys = Vec::new();
+    for tolerance in [0.5, 2.0, 10.0].into_iter().chain(searched) {
+        mokey_tests::assert_window_exact(&p, Recovery::Slerp, tolerance, "swinging chain");
+        keys.push(refine::window(&p, Recovery::Slerp, tolerance).keyframe_count());
+    }
+    // The tolerances make windows of many sizes, all past two key frames.
+    assert!(keys.iter().all(|&k| k > 2), "{keys:?}");
+    assert!(keys[0] > keys[2], "{keys:?}");
 }
