@@ -1,7 +1,8 @@
 //! The full pipeline — representation, extraction, recovery, measures — on
 //! a 10 000-frame, 40-marker motion tiled from `opensim-core/test_walking.trc`
-//! (zeros read as gaps), for every algorithm at about 5 % key frames;
-//! throughput in frames per second. The optimum runs on 5 000 frames.
+//! (zeros read as gaps), for every algorithm, both recoveries: the
+//! clusterings at θ = 3°, the others at 5 % key frames; throughput in
+//! frames per second. The optimum runs on 5 000 frames.
 
 /// The system allocator with large blocks on huge pages (see `alloc/`).
 #[global_allocator]
@@ -78,8 +79,10 @@ fn bench(c: &mut Criterion) {
             Algorithm::Cluster2,
             Algorithm::Cluster3,
             Algorithm::Cluster4,
+            Algorithm::Window,
             Algorithm::Uniform,
             Algorithm::Simplify,
+            Algorithm::NearOptimal,
         ] {
             let target = match thetas.iter().find(|(a, _)| *a == algorithm) {
                 Some((_, theta)) => Target::Threshold(*theta),
