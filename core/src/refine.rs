@@ -27,7 +27,7 @@ use glam::DVec3;
 use crate::extract::{FrameKind, Selection};
 use crate::measure::frame_error_mm;
 use crate::motion::is_present;
-use crate::pose::Poses;
+use crate::pose::{Poses, reconstruct};
 use crate::quat;
 use crate::recover::{Anchor, Recovery, Segment};
 
@@ -208,10 +208,13 @@ fn window_with(
 /// "drift", the sum over each move of the end of Σ_m |v_{e+1} − v_e|. So
 /// a frame is at most its last measure plus (t − a)·(drift since)/count;
 /// where that, with a margin far above rounding, stays within the
-/// tolerance, the frame is not measured. The answer is the exhaustive
-/// check's, whose every measured frame is measured the same way. On
-/// 10 478 frames at 5 % the window's tolerance search (164 runs) took 8.8 s
-/// measuring every frame at every end and 1.1 s so (`docs/benchmarks.md`).
+/// tolerance, the frame is not measured. A frame that was the end before
+/// counts as measured there, at its own pose's error: an end recovers as
+/// itself. The answer is the exhaustive check's, whose every measured
+/// frame is measured the same way. On 10 478 frames at 5 % the window's
+/// tolerance search (164 runs) took 8.8 s measuring every frame at every
+/// end, 1.1 s so, and 0.64 s with the ends counted as measured
+/// (`docs/benchmarks.md`).
 pub(crate) struct Reconstructed {
     /// Linear recovery: every frame's reconstructed positions, frame-major
     /// (empty for slerp).
@@ -219,6 +222,10 @@ pub(crate) struct Reconstructed {
     nodes: usize,
     /// Per frame, how many of the file's markers it has.
     present: Vec<f64>,
+    /// Per frame, the error (mm) of its own pose, reconstructed: a
+    /// segment's end recovers as that, so when the end moves on it is the
+    /// frame's last measure (−∞ with no marker).
+    own_mm: Vec<f64>,
     /// A margin on every bound (mm): 1e-9 of the largest marker coordinate,
     /// plus the largest root coordinate and the bones' summed longest
     /// lengths (which no reconstructed coordinate passes).
@@ -256,13 +263,29 @@ impl Reconstructed {
         let present = (0..frames)
             .map(|f| poses.original(f).iter().filter(|p| is_present(**p)).count() as f64)
             .collect();
+        let nodes = poses.node_count();
+        let positions = match mode {
+            Recovery::Linear => poses.reconstruct_all(),
+            Recovery::Slerp => Vec::new(),
+        };
+        let mut row = vec![DVec3::ZERO; nodes];
+        let own_mm = (0..frames)
+            .map(|f| {
+                let x = if positions.is_empty() {
+                    let (root, q, l) = (poses.root_path()[f], poses.rotations(f), poses.lengths(f));
+                    reconstruct(poses.rig(), root, q, l, &mut row);
+                    &row[..]
+                } else {
+                    &positions[f * nodes..(f + 1) * nodes]
+                };
+                frame_error_mm(poses, f, x).unwrap_or(f64::NEG_INFINITY)
+            })
+            .collect();
         Self {
-            positions: match mode {
-                Recovery::Linear => poses.reconstruct_all(),
-                Recovery::Slerp => Vec::new(),
-            },
-            nodes: poses.node_count(),
+            positions,
+            nodes,
             present,
+            own_mm,
             margin_mm: 1e-9 * (1.0 + markers + roots + reach) * poses.mm_per_unit(),
         }
     }
@@ -326,8 +349,13 @@ impl Remeasure {
     }
 
     /// The end moved by one, with this step's drift (not finite: every
-    /// frame is measured from here on).
-    fn step(&mut self, drift: f64) {
+    /// frame is measured from here on). The end it left becomes an interior
+    /// frame, last measured there: an end recovers as its own pose, whose
+    /// error is `own_mm` (within rounding, which the margin covers).
+    fn step(&mut self, drift: f64, own_mm: &[f64]) {
+        if self.last.len() + 1 == self.end - self.start {
+            self.last.push((own_mm[self.end], self.drift));
+        }
         self.drift += if drift.is_finite() {
             drift
         } else {
@@ -419,7 +447,8 @@ impl<'a> LinearWindow<'a> {
         let per_frame = 1.0 / (b - a) as f64;
         let velocity = xa.iter().zip(xb).map(|(pa, pb)| (*pb - *pa) * per_frame);
         if self.state.grows(a, b) {
-            self.state.step(velocity_step(&mut self.velocity, velocity));
+            self.state
+                .step(velocity_step(&mut self.velocity, velocity), &rows.own_mm);
         } else {
             self.state.restart(a);
             self.velocity.clear();
@@ -551,8 +580,10 @@ impl<'a> SlerpWindow<'a> {
                 self.turned[node] = turned;
                 step += moved;
             }
-            self.state
-                .step(if unbounded { f64::INFINITY } else { step });
+            self.state.step(
+                if unbounded { f64::INFINITY } else { step },
+                &self.frames.own_mm,
+            );
         } else {
             self.state.restart(start);
             self.omega.clear();
