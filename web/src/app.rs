@@ -1034,6 +1034,58 @@ fn algorithm_hint(a: Algorithm) -> &'static str {
     }
 }
 
+/// Grid steps for the small plots, each dividing the next so that no two
+/// labels crowd each other: a labelled step of 1, 2 or 5 × 10ⁿ at least
+/// `labelled` times `base` (egui_plot's 8-point minimum spacing, in plot
+/// units; it shows a label only where its step is 60 points wide on x and
+/// 20 on y), the largest step of 1, 2, 2.5 or 5 × 10ⁿ below it that divides
+/// it, and the finest 1, 2 or 5 × 10ⁿ of at least `base` that divides that
+/// (or that step itself). egui_plot's own spacer multiplies by 10, so on a
+/// plot 150 points high over 0–75 mm its labelled step was 100 and only 0
+/// had a label.
+fn grid_steps(base: f64, labelled: f64) -> [f64; 3] {
+    if !(base.is_finite() && base > 0.0) {
+        return [1.0, 2.0, 5.0];
+    }
+    let divides = |fine: f64, step: f64| {
+        let ratio = step / fine;
+        (ratio - ratio.round()).abs() < 1e-6
+    };
+    // The steps m × 10ⁿ of a ladder of mantissas, in increasing order from
+    // the decade below x.
+    let ladder = |x: f64, mantissas: &'static [f64]| {
+        let decade = x.log10().floor() as i32 - 1;
+        (decade..decade + 4).flat_map(move |n| mantissas.iter().map(move |m| m * 10f64.powi(n)))
+    };
+    let at_least = |x: f64| move |step: &f64| *step >= x * (1.0 - 1e-9);
+    let target = base * labelled.max(1.0);
+    let large = ladder(target, &[1.0, 2.0, 5.0])
+        .find(at_least(target))
+        .unwrap_or(target);
+    let middle = ladder(large, &[1.0, 2.0, 2.5, 5.0])
+        .filter(|&step| step < large * (1.0 - 1e-9) && step >= base * (1.0 - 1e-9))
+        .rfind(|&step| divides(step, large))
+        .unwrap_or(large);
+    let fine = ladder(base, &[1.0, 2.0, 5.0])
+        .filter(at_least(base))
+        .find(|&step| step <= middle && divides(step, middle))
+        .unwrap_or(middle);
+    [fine, middle, large]
+}
+
+/// A grid label with as many decimals as its step needs (2.5 one, 0.25
+/// two): egui_plot's own rounds −log₁₀ of the step, which prints 39.5 on a
+/// step of 0.5 as "40".
+fn grid_label(mark: egui_plot::GridMark, _range: &std::ops::RangeInclusive<f64>) -> String {
+    let decimals = (0..12)
+        .find(|&d| {
+            let scaled = mark.step_size * 10f64.powi(d);
+            (scaled - scaled.round()).abs() < 1e-6 * scaled.max(1.0)
+        })
+        .unwrap_or(12);
+    format!("{:.*}", decimals as usize, mark.value)
+}
+
 fn sweep_colour(a: Algorithm) -> Color32 {
     match a {
         Algorithm::Cluster3 => Color32::from_rgb(200, 120, 60),
@@ -1533,7 +1585,9 @@ impl MokeyApp {
             let cx = x(self.current_frame());
             painter.line_segment(
                 [egui::pos2(cx, rect.top()), egui::pos2(cx, rect.bottom())],
-                egui::Stroke::new(2.0, Color32::WHITE),
+                // The theme's strongest text colour: white on dark, black
+                // on light (egui follows the system's theme).
+                egui::Stroke::new(2.0, ui.visuals().strong_text_color()),
             );
             if (response.dragged() || response.clicked())
                 && let Some(p) = response.interact_pointer_pos()
@@ -1546,7 +1600,14 @@ impl MokeyApp {
     }
 
     fn plots(&mut self, ui: &mut egui::Ui) {
-        use egui_plot::{Legend, Line, Plot, PlotPoints, Points, VLine};
+        use egui_plot::{Legend, Line, Plot, PlotPoints, Points, VLine, uniform_grid_spacer};
+        // Labelled steps at least 60 points apart on x and 30 on y (8 the
+        // finest).
+        let x_spacer = || uniform_grid_spacer(|input| grid_steps(input.base_step_size, 7.5));
+        let y_spacer = || uniform_grid_spacer(|input| grid_steps(input.base_step_size, 3.75));
+        // The current frame and the current rate, in the theme's strongest
+        // text colour (white vanished on the light theme).
+        let marker = ui.visuals().strong_text_color();
         let Some(doc) = &self.doc else { return };
         let frame = self.current_frame() as f64;
         let width = (ui.available_width() / 3.0 - 8.0).max(120.0);
@@ -1619,6 +1680,10 @@ impl MokeyApp {
                 ui.set_width(width);
                 ui.label("error per frame (mm)");
                 Plot::new("error")
+                    .x_grid_spacer(x_spacer())
+                    .y_grid_spacer(y_spacer())
+                    .x_axis_formatter(grid_label)
+                    .y_axis_formatter(grid_label)
                     .height(height - 20.0)
                     .allow_scroll(false)
                     .show(ui, |plot| {
@@ -1631,7 +1696,7 @@ impl MokeyApp {
                                 .radius(2.5)
                                 .color(Color32::from_rgb(240, 170, 60)),
                         );
-                        plot.vline(VLine::new("now", frame).color(Color32::WHITE));
+                        plot.vline(VLine::new("now", frame).color(marker));
                         if plot.response().clicked() {
                             clicked_frame = plot.pointer_coordinate().map(|p| p.x);
                         }
@@ -1641,6 +1706,10 @@ impl MokeyApp {
                 ui.set_width(width);
                 ui.label("root curvature κ and torsion τ (1/m)");
                 Plot::new("kappa_tau")
+                    .x_grid_spacer(x_spacer())
+                    .y_grid_spacer(y_spacer())
+                    .x_axis_formatter(grid_label)
+                    .y_axis_formatter(grid_label)
                     .height(height - 20.0)
                     .legend(Legend::default().text_style(egui::TextStyle::Small))
                     .allow_scroll(false)
@@ -1648,7 +1717,7 @@ impl MokeyApp {
                         plot.line(Line::new("κ", PlotPoints::from(kappa)));
                         plot.line(Line::new("τ", PlotPoints::from(tau)));
                         // Unnamed, so the small plot's legend holds κ and τ only.
-                        plot.vline(VLine::new("", frame).color(Color32::WHITE));
+                        plot.vline(VLine::new("", frame).color(marker));
                         if plot.response().clicked() {
                             clicked_frame = plot.pointer_coordinate().map(|p| p.x);
                         }
@@ -1671,6 +1740,10 @@ impl MokeyApp {
                     }
                 });
                 Plot::new("rate_distortion")
+                    .x_grid_spacer(x_spacer())
+                    .y_grid_spacer(y_spacer())
+                    .x_axis_formatter(grid_label)
+                    .y_axis_formatter(grid_label)
                     .height(height - 24.0)
                     .legend(Legend::default().text_style(egui::TextStyle::Small))
                     .allow_scroll(false)
@@ -1681,11 +1754,7 @@ impl MokeyApp {
                             );
                         }
                         if let Some(p) = now {
-                            plot.points(
-                                Points::new("now", vec![p])
-                                    .radius(5.0)
-                                    .color(Color32::WHITE),
-                            );
+                            plot.points(Points::new("now", vec![p]).radius(5.0).color(marker));
                         }
                     });
             });
@@ -1861,7 +1930,7 @@ impl MokeyApp {
                     egui::Align2::LEFT_CENTER,
                     text,
                     egui::FontId::proportional(14.0),
-                    Color32::WHITE,
+                    ui.visuals().strong_text_color(),
                 );
             }
         }
@@ -1872,5 +1941,54 @@ impl MokeyApp {
             egui::FontId::proportional(11.0),
             ui.visuals().weak_text_color(),
         );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{grid_label, grid_steps};
+
+    #[test]
+    fn grid_steps_nest_and_leave_room_for_labels() {
+        // The error plot's y axis: 0–85 mm over 140 points.
+        assert_eq!(grid_steps(4.9, 3.75), [5.0, 10.0, 20.0]);
+        // Its x axis: 73 frames over 280 points.
+        assert_eq!(grid_steps(2.1, 7.5), [5.0, 10.0, 20.0]);
+        // κ and τ: −50–170 over 140 points.
+        assert_eq!(grid_steps(12.6, 3.75), [25.0, 25.0, 50.0]);
+        // A step of 5 splits into 2.5s rather than 1s.
+        assert_eq!(grid_steps(0.7, 7.0), [2.5, 2.5, 5.0]);
+        assert_eq!(grid_steps(0.7, 1.0), [1.0, 1.0, 1.0]);
+        // Each step at least the finest allowed, each dividing the next, the
+        // largest at least `labelled` times the finest allowed.
+        for labelled in [3.75, 7.5] {
+            for base in [0.0031, 0.013, 0.051, 0.7, 3.3, 12.6, 49.0, 1234.5] {
+                let [fine, middle, large] = grid_steps(base, labelled);
+                let divides = |a: f64, b: f64| ((b / a) - (b / a).round()).abs() < 1e-6;
+                assert!(fine >= base * (1.0 - 1e-9), "{base}: {fine}");
+                assert!(
+                    divides(fine, middle) && divides(middle, large),
+                    "{base}: {fine} {middle} {large}"
+                );
+                assert!(large >= labelled * base * (1.0 - 1e-9), "{base}: {large}");
+            }
+        }
+        assert_eq!(grid_steps(0.0, 3.75), [1.0, 2.0, 5.0]);
+        assert_eq!(grid_steps(f64::NAN, 3.75), [1.0, 2.0, 5.0]);
+    }
+
+    #[test]
+    fn grid_labels_keep_the_decimals_their_step_needs() {
+        let label =
+            |value, step_size| grid_label(egui_plot::GridMark { value, step_size }, &(0.0..=1.0));
+        assert_eq!(label(39.5, 0.5), "39.5");
+        assert_eq!(label(39.6, 0.2), "39.6");
+        assert_eq!(label(0.3, 0.1), "0.3");
+        assert_eq!(label(40.0, 10.0), "40");
+        assert_eq!(label(60.0, 20.0), "60");
+        assert_eq!(label(0.005, 0.005), "0.005");
+        assert_eq!(label(7.5, 2.5), "7.5");
+        assert_eq!(label(0.75, 0.25), "0.75");
+        assert_eq!(label(75.0, 25.0), "75");
     }
 }
