@@ -1086,6 +1086,23 @@ fn grid_label(mark: egui_plot::GridMark, _range: &std::ops::RangeInclusive<f64>)
     format!("{:.*}", decimals as usize, mark.value)
 }
 
+/// One of the small plots under the 3D view: the grid of [`grid_steps`]
+/// (labelled steps at least 60 points apart on x and 30 on y, 8 the
+/// finest), labels by [`grid_label`], no scrolling.
+fn small_plot(id: &str) -> egui_plot::Plot<'static> {
+    use egui_plot::uniform_grid_spacer;
+    egui_plot::Plot::new(id)
+        .x_grid_spacer(uniform_grid_spacer(|input| {
+            grid_steps(input.base_step_size, 7.5)
+        }))
+        .y_grid_spacer(uniform_grid_spacer(|input| {
+            grid_steps(input.base_step_size, 3.75)
+        }))
+        .x_axis_formatter(grid_label)
+        .y_axis_formatter(grid_label)
+        .allow_scroll(false)
+}
+
 fn sweep_colour(a: Algorithm) -> Color32 {
     match a {
         Algorithm::Cluster3 => Color32::from_rgb(200, 120, 60),
@@ -1600,11 +1617,7 @@ impl MokeyApp {
     }
 
     fn plots(&mut self, ui: &mut egui::Ui) {
-        use egui_plot::{Legend, Line, Plot, PlotPoints, Points, VLine, uniform_grid_spacer};
-        // Labelled steps at least 60 points apart on x and 30 on y (8 the
-        // finest).
-        let x_spacer = || uniform_grid_spacer(|input| grid_steps(input.base_step_size, 7.5));
-        let y_spacer = || uniform_grid_spacer(|input| grid_steps(input.base_step_size, 3.75));
+        use egui_plot::{Legend, Line, PlotPoints, Points, VLine};
         // The current frame and the current rate, in the theme's strongest
         // text colour (white vanished on the light theme).
         let marker = ui.visuals().strong_text_color();
@@ -1679,40 +1692,28 @@ impl MokeyApp {
             ui.vertical(|ui| {
                 ui.set_width(width);
                 ui.label("error per frame (mm)");
-                Plot::new("error")
-                    .x_grid_spacer(x_spacer())
-                    .y_grid_spacer(y_spacer())
-                    .x_axis_formatter(grid_label)
-                    .y_axis_formatter(grid_label)
-                    .height(height - 20.0)
-                    .allow_scroll(false)
-                    .show(ui, |plot| {
-                        plot.line(
-                            Line::new("error", PlotPoints::from(errors))
-                                .color(Color32::from_rgb(230, 110, 90)),
-                        );
-                        plot.points(
-                            Points::new("key frames", PlotPoints::from(keys))
-                                .radius(2.5)
-                                .color(Color32::from_rgb(240, 170, 60)),
-                        );
-                        plot.vline(VLine::new("now", frame).color(marker));
-                        if plot.response().clicked() {
-                            clicked_frame = plot.pointer_coordinate().map(|p| p.x);
-                        }
-                    });
+                small_plot("error").height(height - 20.0).show(ui, |plot| {
+                    plot.line(
+                        Line::new("error", PlotPoints::from(errors))
+                            .color(Color32::from_rgb(230, 110, 90)),
+                    );
+                    plot.points(
+                        Points::new("key frames", PlotPoints::from(keys))
+                            .radius(2.5)
+                            .color(Color32::from_rgb(240, 170, 60)),
+                    );
+                    plot.vline(VLine::new("now", frame).color(marker));
+                    if plot.response().clicked() {
+                        clicked_frame = plot.pointer_coordinate().map(|p| p.x);
+                    }
+                });
             });
             ui.vertical(|ui| {
                 ui.set_width(width);
                 ui.label("root curvature κ and torsion τ (1/m)");
-                Plot::new("kappa_tau")
-                    .x_grid_spacer(x_spacer())
-                    .y_grid_spacer(y_spacer())
-                    .x_axis_formatter(grid_label)
-                    .y_axis_formatter(grid_label)
+                small_plot("kappa_tau")
                     .height(height - 20.0)
                     .legend(Legend::default().text_style(egui::TextStyle::Small))
-                    .allow_scroll(false)
                     .show(ui, |plot| {
                         plot.line(Line::new("κ", PlotPoints::from(kappa)));
                         plot.line(Line::new("τ", PlotPoints::from(tau)));
@@ -1739,14 +1740,9 @@ impl MokeyApp {
                         want_sweep = true;
                     }
                 });
-                Plot::new("rate_distortion")
-                    .x_grid_spacer(x_spacer())
-                    .y_grid_spacer(y_spacer())
-                    .x_axis_formatter(grid_label)
-                    .y_axis_formatter(grid_label)
+                small_plot("rate_distortion")
                     .height(height - 24.0)
                     .legend(Legend::default().text_style(egui::TextStyle::Small))
-                    .allow_scroll(false)
                     .show(ui, |plot| {
                         for (a, pts) in sweep_lines {
                             plot.line(
