@@ -29,7 +29,7 @@ use crate::measure::frame_error_mm;
 use crate::motion::is_present;
 use crate::pose::{Poses, reconstruct};
 use crate::quat;
-use crate::recover::{Anchor, Recovery, Segment};
+use crate::recover::{Anchor, AnchorRef, Recovery, Segment};
 
 /// The most passes [`refine`] makes (each pass moves every key frame at
 /// most once; on the fixtures it settles in 2–6).
@@ -594,7 +594,14 @@ impl<'a> SlerpWindow<'a> {
         }
         let scratch = &mut self.scratch;
         scratch.resize(poses.node_count(), DVec3::ZERO);
-        let end = key(poses, b);
+        // The end borrowed from the poses: most ends measure no frame, so
+        // none is copied, and the segment is built at the first measured.
+        let end = AnchorRef {
+            frame: b,
+            root: poses.root_path()[b],
+            rotations: qb,
+            lengths: lb,
+        };
         let mut segment: Option<Segment<'_>> = None;
         self.state.within(
             (start, b),
@@ -605,7 +612,9 @@ impl<'a> SlerpWindow<'a> {
             true,
             |t| {
                 segment
-                    .get_or_insert_with(|| Segment::new(poses.rig(), a, &end, Recovery::Slerp))
+                    .get_or_insert_with(|| {
+                        Segment::between(poses.rig(), a.view(), end, Recovery::Slerp)
+                    })
                     .frame_into(t, scratch);
                 frame_error_mm(poses, t, scratch)
             },
