@@ -36,6 +36,14 @@ for path in sorted(FIXTURES.glob("*/*.c3d")):
         samples.append(
             {"frame": f, "marker": m, "xyz": None if np.isnan(xyz).any() else [float(v) for v in xyz]}
         )
+    # The presence mask, frame-major, as alternating runs of present and
+    # missing samples, present first (Mokey's own form).
+    absent = np.isnan(points[:3]).any(axis=0).T.reshape(-1)  # frames × markers
+    runs = [0]
+    for a in absent:
+        if (len(runs) % 2 == 0) != bool(a):
+            runs.append(0)
+        runs[-1] += 1
     out[str(path.relative_to(FIXTURES))] = {
         "frames": int(frames),
         "markers": int(markers),
@@ -50,6 +58,7 @@ for path in sorted(FIXTURES.glob("*/*.c3d")):
             * round(c["header"]["analogs"]["frame_rate"] / params["RATE"]["value"][0])
         ),
         "samples": samples,
+        "missing_runs": runs,
     }
 (FIXTURES / "c3d_expectations.json").write_text(json.dumps(out, indent=1) + "\n")
 print(f"wrote {len(out)} files")

@@ -47,11 +47,18 @@ def read(path):
     missing = 0
     zeros = 0
     samples = {}
+    # The presence mask over the samples, frame-major, as alternating runs
+    # of present and missing samples, present first (Mokey's own form).
+    runs = [0]
     for r, (n, f) in enumerate(rows):
         for m in range(markers):
             triple = f[2 + 3 * m : 5 + 3 * m]
             vals3 = [value(t) for t in triple] if len(triple) == 3 else [None]
-            if any(v is None for v in vals3):
+            absent = any(v is None for v in vals3)
+            if (len(runs) % 2 == 0) != absent:
+                runs.append(0)
+            runs[-1] += 1
+            if absent:
                 missing += 1
             else:
                 if vals3 == [0.0, 0.0, 0.0]:
@@ -81,6 +88,7 @@ def read(path):
         "first_time": float(rows[0][1][1]),
         "last_time": float(rows[-1][1][1]),
         "samples": picks,
+        "missing_runs": runs,
     }
 
 

@@ -71,6 +71,11 @@ enum Command {
         /// Write the key frames alone (and reference frames) as TRC here.
         #[arg(long)]
         keyframes_trc: Option<PathBuf>,
+        /// Write every sample in the TRC outputs, the source's gaps filled
+        /// as the representation fills them (by default a sample is written
+        /// only where the source had one).
+        #[arg(long)]
+        fill_gaps: bool,
         /// Print one JSON object instead of text.
         #[arg(long)]
         json: bool,
@@ -78,12 +83,20 @@ enum Command {
         mode: ModeArgs,
         #[command(flatten)]
         read: ReadArgs,
+        #[command(flatten)]
+        limits: LimitArgs,
     },
     /// Recover the full motion from a key-frame file alone, as TRC.
     Recover {
         keys: PathBuf,
         #[arg(short, long)]
         output: PathBuf,
+        /// Write every sample, the source's gaps filled (by default a sample
+        /// is written only where the source had one).
+        #[arg(long)]
+        fill_gaps: bool,
+        #[command(flatten)]
+        limits: LimitArgs,
     },
     /// Rate against error for several algorithms: a CSV table and an SVG plot.
     Sweep {
@@ -148,28 +161,28 @@ struct Knobs {
     #[arg(long)]
     refine: bool,
     /// θ in degrees (clusterings).
-    #[arg(long, conflicts_with_all = ["rate", "count"])]
+    #[arg(long, allow_negative_numbers = true, conflicts_with_all = ["rate", "count"])]
     threshold: Option<f64>,
     /// Target key frames / frames.
-    #[arg(long, conflicts_with = "count")]
+    #[arg(long, allow_negative_numbers = true, conflicts_with = "count")]
     rate: Option<f64>,
     /// Target number of key frames.
     #[arg(long)]
     count: Option<usize>,
     /// A: weight of the root's curvature (Cluster 4).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     curvature_weight: Option<f64>,
     /// B: weight of the root's |torsion| (Cluster 4).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     torsion_weight: Option<f64>,
     /// Low-pass cutoff (Hz) of the root path before differencing; 0 = none.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     smoothing: Option<f64>,
     /// Fixed learning rate η for the centres (default: the mean).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     eta: Option<f64>,
     /// Weights per tree level, comma-separated (depth 1, 2, …).
-    #[arg(long, value_delimiter = ',')]
+    #[arg(long, allow_negative_numbers = true, value_delimiter = ',')]
     level_weights: Vec<f64>,
     /// slerp | linear.
     #[arg(long, default_value = "linear")]
@@ -203,7 +216,8 @@ impl Knobs {
             params.torsion_weight = b;
         }
         if let Some(s) = self.smoothing {
-            params.smoothing_hz = (s > 0.0).then_some(s);
+            // 0 turns the low-pass off; anything else is checked as a cut-off.
+            params.smoothing_hz = (s != 0.0).then_some(s);
         }
         if let Some(eta) = self.eta {
             params.centre = extract::CentreUpdate::LearningRate(eta);
@@ -226,6 +240,155 @@ fn parse_recovery(name: &str) -> Result<Recovery> {
         ))
         .into()
     })
+}
+
+/// How much memory and time a command may take, checked against an
+/// estimate before the work starts.
+#[derive(Args, Debug, Clone, Copy)]
+struct LimitArgs {
+    /// The most memory the work may take: bytes, or with K, M, G or T
+    /// (binary: 1G = 2³⁰ bytes). Default 2G.
+    #[arg(long, value_parser = parse_bytes)]
+    max_memory: Option<u64>,
+    /// The most time the work may be expected to take, in seconds
+    /// (an estimate from the take's size). Default 600.
+    #[arg(long, allow_negative_numbers = true)]
+    max_time: Option<f64>,
+}
+
+impl LimitArgs {
+    fn limits(self) -> Result<pipeline::Limits> {
+        let mut limits = pipeline::Limits::default();
+        if let Some(b) = self.max_memory {
+            limits.max_bytes = b;
+        }
+        if let Some(t) = self.max_time {
+            if !(t.is_finite() && t > 0.0) {
+                return Err(InputError(format!(
+                    "--max-time: expected a number of seconds above 0, found {t}"
+                ))
+                .into());
+            }
+            limits.max_seconds = t;
+        }
+        Ok(limits)
+    }
+}
+
+/// `2G`, `512M`, `1.5G`, `1000000`.
+fn parse_bytes(text: &str) -> std::result::Result<u64, String> {
+    let t = text.trim();
+    let (number, scale) = match t.chars().last().map(|c| c.to_ascii_uppercase()) {
+        Some('K') => (&t[..t.len() - 1], 1u64 << 10),
+        Some('M') => (&t[..t.len() - 1], 1 << 20),
+        Some('G') => (&t[..t.len() - 1], 1 << 30),
+        Some('T') => (&t[..t.len() - 1], 1 << 40),
+        _ => (t, 1),
+    };
+    match number.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 && v * (scale as f64) < u64::MAX as f64 => {
+            Ok((v * scale as f64) as u64)
+        }
+        _ => Err(format!(
+            "expected a size such as 2G, 512M or 1000000, found {text:?}"
+        )),
+    }
+}
+
+/// A progress line on stderr for work that runs long: a bar redrawn in
+/// place on a terminal; elsewhere a line every ten seconds, or nothing
+/// when the output is JSON for a program.
+struct ProgressLine {
+    start: std::time::Instant,
+    last: Option<std::time::Instant>,
+    terminal: bool,
+    quiet: bool,
+    drawn: bool,
+}
+
+impl ProgressLine {
+    fn new(json: bool) -> Self {
+        use std::io::IsTerminal as _;
+        let terminal = std::io::stderr().is_terminal();
+        Self {
+            start: std::time::Instant::now(),
+            last: None,
+            terminal,
+            quiet: json && !terminal,
+            drawn: false,
+        }
+    }
+
+    /// Whether a line is due now (and marks it shown).
+    fn due(&mut self) -> bool {
+        let elapsed = self.start.elapsed().as_secs_f64();
+        let every = if self.terminal { 0.2 } else { 10.0 };
+        if self.quiet
+            || elapsed < if self.terminal { 1.0 } else { 10.0 }
+            || self.last.is_some_and(|l| l.elapsed().as_secs_f64() < every)
+        {
+            return false;
+        }
+        self.last = Some(std::time::Instant::now());
+        true
+    }
+
+    /// `done` of `total` steps of `what`.
+    fn steps(&mut self, what: &str, done: usize, total: usize) {
+        if self.due() {
+            let elapsed = self.start.elapsed().as_secs_f64();
+            self.show(&format!(
+                "mokey: {what} {done} of {total} ({})",
+                pipeline::human_seconds(elapsed)
+            ));
+        }
+    }
+
+    fn show(&mut self, text: &str) {
+        if self.terminal {
+            eprint!("\r\x1b[K{text}");
+            self.drawn = true;
+        } else {
+            eprintln!("{text}");
+        }
+    }
+
+    fn report(&mut self, progress: pipeline::Progress) {
+        if !self.due() {
+            return;
+        }
+        let elapsed = self.start.elapsed().as_secs_f64();
+        let text = match progress {
+            pipeline::Progress::Table(done) => {
+                let left = if done > 0.0 {
+                    format!(
+                        ", about {} left",
+                        pipeline::human_seconds(elapsed * (1.0 - done) / done)
+                    )
+                } else {
+                    String::new()
+                };
+                format!(
+                    "mokey: segment-cost table {:.0}% ({}{left})",
+                    100.0 * done,
+                    pipeline::human_seconds(elapsed)
+                )
+            }
+            pipeline::Progress::Search(runs) => format!(
+                "mokey: searching for the count, {runs} runs ({})",
+                pipeline::human_seconds(elapsed)
+            ),
+        };
+        self.show(&text);
+    }
+}
+
+impl Drop for ProgressLine {
+    fn drop(&mut self) {
+        if self.drawn {
+            eprint!("\r\x1b[K");
+        }
+    }
 }
 
 /// The representation key frames are chosen on (SPEC §3).
@@ -325,20 +488,31 @@ fn run(cli: Cli) -> Result<()> {
             output,
             recovered_trc,
             keyframes_trc,
+            fill_gaps,
             json,
             mode,
             read,
+            limits,
         } => extract_command(
             &file,
             &knobs,
-            output.as_deref(),
-            recovered_trc.as_deref(),
-            keyframes_trc.as_deref(),
+            &Outputs {
+                keys: output.as_deref(),
+                recovered_trc: recovered_trc.as_deref(),
+                keyframes_trc: keyframes_trc.as_deref(),
+                fill_gaps,
+            },
             json,
             &mode,
             read,
+            limits.limits()?,
         ),
-        Command::Recover { keys, output } => recover_command(&keys, &output),
+        Command::Recover {
+            keys,
+            output,
+            fill_gaps,
+            limits,
+        } => recover_command(&keys, &output, fill_gaps, limits.limits()?),
         Command::Report {
             out,
             fixtures,
@@ -864,39 +1038,77 @@ mod plot;
 mod report;
 mod sweep;
 
-#[expect(clippy::too_many_arguments, reason = "the command's flags, one each")]
+/// Where `extract` writes, and how.
+struct Outputs<'a> {
+    keys: Option<&'a Path>,
+    recovered_trc: Option<&'a Path>,
+    keyframes_trc: Option<&'a Path>,
+    fill_gaps: bool,
+}
+
 fn extract_command(
     path: &Path,
     knobs: &Knobs,
-    output: Option<&Path>,
-    recovered_trc: Option<&Path>,
-    keyframes_trc: Option<&Path>,
+    outputs: &Outputs<'_>,
     as_json: bool,
     mode: &ModeArgs,
     read: ReadArgs,
+    limits: pipeline::Limits,
 ) -> Result<()> {
     let request = knobs.request()?;
     let mut loaded = load(path, read)?;
     let start = std::time::Instant::now();
     let (poses, mode) = poses_of(path, &mut loaded, mode)?;
-    let outcome = pipeline::run(&poses, &loaded.motion, &request)
-        .map_err(|e| InputError(format!("{}: {e}", path.display())))?;
+    let refused = |e: pipeline::RequestError| InputError(format!("{}: {e}", path.display()));
+    request.validate(poses.rate_hz()).map_err(refused)?;
+    pipeline::check_cost(&poses, &request, &limits).map_err(refused)?;
+    let mut progress = ProgressLine::new(as_json);
+    let (selection, threshold) =
+        pipeline::select_reporting(&poses, &request, &mut None, &mut |p| progress.report(p))
+            .map_err(refused)?;
+    drop(progress);
+    let outcome = pipeline::finish(&poses, &loaded.motion, &request, selection, threshold);
     let elapsed_ms = start.elapsed().as_secs_f64() * 1e3;
-    if let Some(out) = output {
+    let m = &outcome.measures;
+    let names = &poses.skeleton().names();
+    let mut notes = measure_warnings(m, names);
+    let writes_trc = outputs.recovered_trc.is_some() || outputs.keyframes_trc.is_some();
+    if outputs.fill_gaps && writes_trc {
+        let missing = outcome
+            .keyfile
+            .presence
+            .as_ref()
+            .map_or(0, mokey_core::presence::Presence::missing_count);
+        notes.push(Warning::new(
+            mokey_core::WarningCode::FilledGaps,
+            format!(
+                "--fill-gaps: the TRC outputs hold {missing} samples the source does not have, filled by the representation"
+            ),
+        ));
+    }
+    for w in &notes {
+        eprintln!("mokey: warning: {}: {w}", path.display());
+    }
+    if let Some(out) = outputs.keys {
         std::fs::write(out, &outcome.keyfile_bytes)
             .with_context(|| format!("{}: cannot write", out.display()))?;
     }
-    if let Some(out) = recovered_trc {
-        let m = motion_from(&loaded.motion, outcome.recovered.clone());
+    let recovered = if outputs.fill_gaps {
+        outcome.recovered.clone()
+    } else {
+        outcome.recovered_as_source()
+    };
+    if let Some(out) = outputs.recovered_trc {
+        let m = motion_from(&loaded.motion, recovered.clone());
         write_trc(out, &m)?;
     }
-    if let Some(out) = keyframes_trc {
+    if let Some(out) = outputs.keyframes_trc {
         let anchors = outcome.keyfile.anchors();
         let frames: Vec<usize> = anchors.iter().map(|a| a.frame).collect();
         let n = loaded.motion.marker_count();
         let mut positions = Vec::with_capacity(frames.len() * n);
         for &f in &frames {
-            positions.extend_from_slice(&outcome.recovered[f * n..(f + 1) * n]);
+            positions.extend_from_slice(&recovered[f * n..(f + 1) * n]);
         }
         let m = mokey_core::Motion::new(
             loaded.motion.marker_names.clone(),
@@ -914,28 +1126,36 @@ fn extract_command(
         );
         write_trc(out, &m)?;
     }
-    let m = &outcome.measures;
+    loaded.warnings.extend(notes);
     let keyframes = outcome.selection.keyframes();
     if as_json {
-        let worst = m.worst.map(|w| {
-            json!({"frame": w.frame, "marker": loaded.motion.marker_names[w.marker], "error_mm": w.error_mm})
-        });
+        let worst = m
+            .worst
+            .map(|w| json!({"frame": w.frame, "marker": names[w.marker], "error_mm": w.error_mm}));
+        let per_marker: Vec<Value> = names
+            .iter()
+            .zip(m.per_marker_mm.iter().zip(&m.per_marker_samples))
+            .map(|(name, (e, n))| json!({"marker": name, "mean_error_mm": e, "samples": n}))
+            .collect();
         let out = json!({
             "frames": m.frames,
             "keyframes": keyframes,
             "reference_frames": m.reference_frames,
             "keyframe_rate": m.keyframe_rate,
-            "mean_error_mm": m.mean_error_mm,
-            "max_error_mm": m.max_error_mm,
+            "mean_error_mm": m.mean_error(),
+            "max_error_mm": m.measured().then_some(m.max_error_mm),
             "payload_bytes": outcome.payload_bytes,
             "elapsed_ms": elapsed_ms,
             "algorithm": request.algorithm.as_str(),
             "recovery": request.recovery.as_str(),
             "mode": mode.as_str(),
             "threshold_deg": outcome.threshold_deg,
-            "max_error_frame": m.max_error_frame,
+            "max_error_frame": m.measured().then_some(m.max_error_frame),
             "worst_sample": worst,
             "raw_bytes": outcome.raw_bytes,
+            "measured_samples": m.measured_samples,
+            "measured_frames": m.frames - m.frames_without_markers,
+            "per_marker": per_marker,
             "warnings": warnings_json(&loaded.warnings),
         });
         outln!("{out}");
@@ -956,12 +1176,17 @@ fn extract_command(
             100.0 * m.keyframe_rate,
             m.reference_frames
         );
-        outln!(
-            "  error: mean {:.3} mm, max {:.3} mm (frame {})",
-            m.mean_error_mm,
-            m.max_error_mm,
-            m.max_error_frame
-        );
+        if m.measured() {
+            outln!(
+                "  error: mean {:.3} mm, max {:.3} mm (frame {}), over {} samples",
+                m.mean_error_mm,
+                m.max_error_mm,
+                m.max_error_frame,
+                m.measured_samples
+            );
+        } else {
+            outln!("  error: none measured (the take has no position to measure against)");
+        }
         outln!(
             "  payload {} bytes ({:.2}% of {} raw f32 bytes), {elapsed_ms:.1} ms",
             outcome.payload_bytes,
@@ -973,6 +1198,36 @@ fn extract_command(
         }
     }
     Ok(())
+}
+
+/// What the measures cannot say: a take with nothing to measure, markers
+/// the source never has.
+fn measure_warnings(m: &mokey_core::measure::Measures, names: &[String]) -> Vec<Warning> {
+    let mut out = Vec::new();
+    if !m.measured() {
+        out.push(Warning::new(
+            mokey_core::WarningCode::NoMeasuredSample,
+            "no sample has a position in the source, so no error can be measured (mean_error_mm is null)",
+        ));
+        return out;
+    }
+    let unmeasured: Vec<&str> = names
+        .iter()
+        .zip(&m.per_marker_samples)
+        .filter(|(_, n)| **n == 0)
+        .map(|(name, _)| name.as_str())
+        .collect();
+    if !unmeasured.is_empty() {
+        out.push(Warning::new(
+            mokey_core::WarningCode::UnmeasuredMarker,
+            format!(
+                "{} markers have no sample to measure (their mean_error_mm is null): {}",
+                unmeasured.len(),
+                unmeasured.join(", ")
+            ),
+        ));
+    }
+    out
 }
 
 /// A motion like `like` with other positions.
@@ -994,19 +1249,56 @@ fn write_trc(path: &Path, motion: &mokey_core::Motion) -> Result<()> {
     std::fs::write(path, text).with_context(|| format!("{}: cannot write", path.display()))
 }
 
-fn recover_command(keys: &Path, output: &Path) -> Result<()> {
+fn recover_command(
+    keys: &Path,
+    output: &Path,
+    fill_gaps: bool,
+    limits: pipeline::Limits,
+) -> Result<()> {
     let bytes = std::fs::read(keys)
         .map_err(|e| InputError(format!("{}: cannot read: {e}", keys.display())))?;
     let file = mokey_core::keyfile::KeyFile::from_bytes(&bytes)
         .map_err(|e| InputError(format!("{}: {e}", keys.display())))?;
-    let positions = file.recover();
+    // The recovered positions, and the TRC text of them: refused before
+    // either is allocated when they would pass the limit.
+    let need = file.recovery_bytes().saturating_mul(4);
+    if need > limits.max_bytes {
+        return Err(InputError(format!(
+            "{}: {} frames × {} nodes need about {} to recover, above the limit of {} (--max-memory)",
+            keys.display(),
+            file.frames,
+            file.rig.node_count(),
+            pipeline::human_bytes(need),
+            pipeline::human_bytes(limits.max_bytes)
+        ))
+        .into());
+    }
+    let positions = if fill_gaps {
+        file.recover()
+    } else {
+        file.recover_as_source()
+    };
+    match &file.presence {
+        None => eprintln!(
+            "mokey: warning: {}: a key-frame file of version 1 to 3 does not record which samples the source had; every sample is written",
+            keys.display()
+        ),
+        Some(mask) if fill_gaps && !mask.is_full() => eprintln!(
+            "mokey: warning: {}: --fill-gaps: {} holds {} samples the source does not have, filled by the representation",
+            keys.display(),
+            output.display(),
+            mask.missing_count()
+        ),
+        Some(_) => {}
+    }
     let frames = file.frames;
     let motion = mokey_core::Motion::new(
         file.rig.skeleton.names().to_vec(),
         file.rate_hz,
         mokey_core::Units::new(file.units.clone()),
+        // The reader checked that these do not overflow.
         (0..frames as i64)
-            .map(|k| file.first_frame_number + k)
+            .map(|k| file.first_frame_number.saturating_add(k))
             .collect(),
         (0..frames)
             .map(|k| file.first_time_secs + k as f64 / file.rate_hz)

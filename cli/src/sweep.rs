@@ -54,8 +54,11 @@ pub fn run(
     let mut loaded = load(path, read)?;
     let (poses, mode) = poses_of(path, &mut loaded, mode)?;
     let mut rows = Vec::new();
+    let mut progress = super::ProgressLine::new(as_json);
+    let total = algorithms.len() * rates.len();
     for &algorithm in &algorithms {
         for &rate in rates {
+            progress.steps("sweep point", rows.len(), total);
             let start = std::time::Instant::now();
             let request = Request {
                 algorithm,
@@ -64,8 +67,11 @@ pub fn run(
                 recovery,
                 refine: false,
             };
-            let o = pipeline::run(&poses, &loaded.motion, &request)
-                .map_err(|e| InputError(format!("{}: {e}", path.display())))?;
+            let refused =
+                |e: pipeline::RequestError| InputError(format!("{}: {e}", path.display()));
+            pipeline::check_cost(&poses, &request, &pipeline::Limits::default())
+                .map_err(refused)?;
+            let o = pipeline::run(&poses, &loaded.motion, &request).map_err(refused)?;
             rows.push(Row {
                 algorithm,
                 target_rate: rate,
@@ -80,6 +86,7 @@ pub fn run(
             });
         }
     }
+    drop(progress);
     let table = to_csv(&rows, recovery.as_str());
     if let Some(p) = csv {
         std::fs::write(p, &table).with_context(|| format!("{}: cannot write", p.display()))?;

@@ -618,7 +618,7 @@ pub fn read(bytes: &[u8], options: &ReadOptions) -> Result<C3dFile, ParseError> 
             WarningCode::UnknownUnits,
             params.get("POINT", "UNITS").map(|p| p.at),
             format!(
-                "units \"{}\" are not recognised; positions are kept as written",
+                "units \"{}\" are not recognised; positions are kept as written, and errors and the root's curvature are computed taking them as mm",
                 units.name
             ),
         ));

@@ -2,8 +2,8 @@
 //! else — the rig (names, tree, reference directions), the timing, the
 //! algorithm and its parameters, the anchors and the cluster centres.
 //!
-//! Layout (version 3; versions 1 and 2 still read): the 8 bytes
-//! `MOKEYKF3`, then a DEFLATE stream (RFC 1951, raw, level 1) of a
+//! Layout (version 4; versions 1 to 3 still read): the 8 bytes
+//! `MOKEYKF4`, then a DEFLATE stream (RFC 1951, raw, level 1) of a
 //! little-endian body:
 //!
 //! ```text
@@ -20,8 +20,15 @@
 //!     anchors' roots: x, y, z over the anchors;
 //!     centres: per node, rotation x, y, z and length, over the centres;
 //!     key anchors: per node, rotation x, y, z and length, over the keys.
+//! uvar runs · runs × uvar length: the source's presence mask over the
+//!     frames × nodes samples, frame-major, as alternating runs of present
+//!     and missing samples, present first (see [`crate::presence`])
 //! str = u32 byte length · UTF-8;  uvar = unsigned LEB128
 //! ```
+//!
+//! Version 3 is version 4 without the presence mask: it cannot say which
+//! samples the source lacked, so a recovery from it writes every sample
+//! (and says so).
 //!
 //! Version 2 stored each anchor whole, one after another: `u32 centres ·
 //! centres × nodes × (3×f64 rotation xyz · f64 length) · u32 anchors ·
@@ -49,11 +56,12 @@ use glam::{DQuat, DVec3};
 
 use crate::extract::{FrameKind, Selection};
 use crate::pose::{Pose, Poses, Rig, canonical};
+use crate::presence::Presence;
 use crate::recover::{Anchor, AnchorRef, Recovery};
 use crate::report::ParseError;
 use crate::skeleton::{Skeleton, SkeletonSource};
 
-const MAGIC: &[u8; 8] = b"MOKEYKF3";
+const MAGIC: &[u8; 8] = b"MOKEYKF4";
 
 /// An anchor as stored.
 #[derive(Clone, Debug, PartialEq)]
@@ -84,6 +92,9 @@ pub struct KeyFile {
     /// Per centre: rotations and lengths per node.
     pub centres: Vec<(Vec<DQuat>, Vec<f64>)>,
     pub anchors: Vec<StoredAnchor>,
+    /// Which samples the source had (version 4); `None` for files of
+    /// versions 1 to 3, which did not record it.
+    pub presence: Option<Presence>,
 }
 
 /// A rotation as the file holds it: w ≥ 0, w recomputed from x, y, z.
@@ -174,7 +185,33 @@ impl KeyFile {
             },
             centres,
             anchors,
+            presence: Some(Presence::of_positions(
+                poses.originals(),
+                poses.node_count(),
+            )),
         }
+    }
+
+    /// Bytes a recovery of every frame holds (frames × nodes positions):
+    /// what a caller checks against its memory limit before
+    /// [`KeyFile::recover`].
+    #[must_use]
+    pub fn recovery_bytes(&self) -> u64 {
+        (self.frames as u64)
+            .saturating_mul(self.rig.node_count() as u64)
+            .saturating_mul(size_of::<DVec3>() as u64)
+    }
+
+    /// [`KeyFile::recover`] with a sample only where the source had one
+    /// (the rest blank); every sample for a file that did not record its
+    /// mask (versions 1 to 3).
+    #[must_use]
+    pub fn recover_as_source(&self) -> Vec<DVec3> {
+        let mut positions = self.recover();
+        if let Some(mask) = &self.presence {
+            mask.blank(&mut positions);
+        }
+        positions
     }
 
     /// The anchors recovery passes through.
@@ -243,7 +280,7 @@ impl KeyFile {
         )
     }
 
-    /// The file's bytes (version 3).
+    /// The file's bytes (version 4).
     ///
     /// # Panics
     /// If a centre or a key frame has fewer rotations or lengths than the
@@ -321,6 +358,12 @@ impl KeyFile {
         w.columns(keys.len(), columns, |r, c| {
             value(&keys[r].rotations, &keys[r].lengths, c)
         });
+        let full = Presence::all(self.frames, s.len());
+        let presence = self.presence.as_ref().unwrap_or(&full);
+        w.uvar(presence.runs().len());
+        for &run in presence.runs() {
+            w.uvar(run);
+        }
         let mut out = MAGIC.to_vec();
         out.extend_from_slice(&miniz_oxide::deflate::compress_to_vec(&w.0, 1));
         out
@@ -336,15 +379,15 @@ impl KeyFile {
         if bytes.len() < 8 || &bytes[..7] != b"MOKEYKF" {
             return Err(err(
                 0,
-                "not a Mokey key-frame file (expected `MOKEYKF3`)".to_owned(),
+                "not a Mokey key-frame file (expected `MOKEYKF4`)".to_owned(),
             ));
         }
         let version = bytes[7];
-        if !matches!(version, b'1' | b'2' | b'3') {
+        if !matches!(version, b'1'..=b'4') {
             return Err(err(
                 7,
                 format!(
-                    "key-frame file version {} is not one this build reads (1, 2, 3)",
+                    "key-frame file version {} is not one this build reads (1 to 4)",
                     char::from(version)
                 ),
             ));
@@ -356,9 +399,30 @@ impl KeyFile {
             pos: 0,
         };
         let frames = r.u32()?;
+        let rate_at = r.pos;
         let rate_hz = r.f64()?;
+        if !(rate_hz.is_finite() && rate_hz > 0.0) {
+            return Err(err(
+                rate_at,
+                format!("the frame rate {rate_hz} Hz is not a positive number"),
+            ));
+        }
+        let number_at = r.pos;
         let first_frame_number = i64::from_le_bytes(r.take(8)?.try_into().map_err(|_| r.cut())?);
+        if first_frame_number.checked_add(frames as i64).is_none() {
+            return Err(err(
+                number_at,
+                format!("frame numbers from {first_frame_number} over {frames} frames overflow"),
+            ));
+        }
+        let time_at = r.pos;
         let first_time_secs = r.f64()?;
+        if !first_time_secs.is_finite() {
+            return Err(err(
+                time_at,
+                format!("the first frame's time {first_time_secs} s is not a number"),
+            ));
+        }
         let units = r.str()?;
         let algorithm = r.str()?;
         let recovery_at = r.pos;
@@ -366,7 +430,18 @@ impl KeyFile {
         let recovery = Recovery::from_name(&recovery_name)
             .ok_or_else(|| err(recovery_at, format!("unknown recovery {recovery_name:?}")))?;
         let params = r.str()?;
+        let nodes_at = r.pos;
         let nodes = r.u32()?;
+        // Every node takes 32 bytes at least (name length, parent, reference).
+        if nodes > r.left() / 32 {
+            return Err(err(
+                nodes_at,
+                format!(
+                    "{nodes} nodes announced, but only {} bytes follow",
+                    r.left()
+                ),
+            ));
+        }
         let local = if version == b'1' {
             false
         } else {
@@ -411,10 +486,15 @@ impl KeyFile {
         }
         let skeleton = Skeleton::from_parents(names, parents, SkeletonSource::File)
             .map_err(|e| err(r.pos, format!("the tree is not valid: {e}")))?;
-        let (centres, anchors) = if version == b'3' {
+        let (centres, anchors) = if version >= b'3' {
             columns_v3(&mut r, frames, nodes)?
         } else {
             records_v2(&mut r, frames, nodes)?
+        };
+        let presence = if version >= b'4' {
+            Some(presence(&mut r, frames, nodes)?)
+        } else {
+            None
         };
         if anchors.first().is_none_or(|a| anchor_frame(a) != 0)
             || anchors.last().is_none_or(|a| anchor_frame(a) + 1 != frames)
@@ -446,8 +526,31 @@ impl KeyFile {
             },
             centres,
             anchors,
+            presence,
         })
     }
+}
+
+/// Version 4's presence mask: its runs, each checked against the bytes
+/// left and the samples they must cover.
+fn presence(r: &mut Reader<'_>, frames: usize, nodes: usize) -> Result<Presence, ParseError> {
+    let at = r.pos;
+    let count = r.uvar()?;
+    // Every run takes a byte at least.
+    if count > r.left() {
+        return Err(err(
+            at,
+            format!(
+                "{count} presence runs announced, but only {} bytes follow",
+                r.left()
+            ),
+        ));
+    }
+    let mut runs = Vec::with_capacity(count);
+    for _ in 0..count {
+        runs.push(r.uvar()?);
+    }
+    Presence::from_runs(frames, nodes, runs).map_err(|e| err(at, e))
 }
 
 /// Centres and anchors in versions 1 and 2: each whole, one after another.
@@ -691,6 +794,9 @@ struct Reader<'a> {
 }
 
 impl<'a> Reader<'a> {
+    fn left(&self) -> usize {
+        self.bytes.len() - self.pos
+    }
     fn cut(&self) -> ParseError {
         err(self.pos, "the key-frame file ends too early".to_owned())
     }

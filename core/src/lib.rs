@@ -16,6 +16,7 @@ pub mod measure;
 pub mod motion;
 pub mod pipeline;
 pub mod pose;
+pub mod presence;
 pub mod quat;
 pub mod recover;
 pub mod refine;

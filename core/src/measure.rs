@@ -54,9 +54,11 @@ pub struct Measures {
     pub reference_frames: usize,
     /// Key frames / frames.
     pub keyframe_rate: f64,
-    /// Mean of per-frame errors (frames with no marker left out), mm.
+    /// Mean of per-frame errors (frames with no marker left out), mm;
+    /// NaN when no sample could be measured (see [`Measures::measured`]).
     pub mean_error_mm: f64,
-    /// The largest per-frame error, mm, and its frame.
+    /// The largest per-frame error, mm, and its frame; NaN when nothing
+    /// was measured.
     pub max_error_mm: f64,
     pub max_error_frame: usize,
     /// The single (frame, marker) sample furthest from the original.
@@ -67,6 +69,28 @@ pub struct Measures {
     pub frames_without_markers: usize,
     /// Sum of per-frame errors, mm (what the optimum minimises).
     pub total_error_mm: f64,
+    /// (frame, marker) samples measured: those the source has.
+    pub measured_samples: usize,
+    /// Per marker: the mean distance over the samples the source has, mm;
+    /// NaN for a marker the source never has.
+    pub per_marker_mm: Vec<f64>,
+    /// Per marker: how many of its samples were measured.
+    pub per_marker_samples: Vec<usize>,
+}
+
+impl Measures {
+    /// Whether any sample was measured; when none was (a take with no
+    /// position at all), the mean and max are NaN, never 0.
+    #[must_use]
+    pub fn measured(&self) -> bool {
+        self.measured_samples > 0
+    }
+
+    /// The mean error, `None` when nothing was measured.
+    #[must_use]
+    pub fn mean_error(&self) -> Option<f64> {
+        self.measured().then_some(self.mean_error_mm)
+    }
 }
 
 /// Measures a recovered motion against the file.
@@ -96,6 +120,9 @@ pub struct Tally<'a> {
     max: f64,
     max_frame: usize,
     worst: Option<WorstSample>,
+    /// Per marker: the sum of distances (file units) and the samples.
+    marker_sums: Vec<f64>,
+    marker_samples: Vec<usize>,
 }
 
 impl<'a> Tally<'a> {
@@ -109,6 +136,8 @@ impl<'a> Tally<'a> {
             max: 0.0,
             max_frame: 0,
             worst: None,
+            marker_sums: vec![0.0; poses.node_count()],
+            marker_samples: vec![0; poses.node_count()],
         }
     }
 
@@ -121,7 +150,10 @@ impl<'a> Tally<'a> {
         assert_eq!(f, self.per_frame.len(), "frames are measured in order");
         let unit = self.poses.mm_per_unit();
         let worst = &mut self.worst;
+        let (sums, samples) = (&mut self.marker_sums, &mut self.marker_samples);
         let e = frame_error_with(self.poses, f, recovered, |m, d| {
+            sums[m] += d;
+            samples[m] += 1;
             let d = d * unit;
             if worst.is_none_or(|w| d > w.error_mm) {
                 *worst = Some(WorstSample {
@@ -153,6 +185,18 @@ impl<'a> Tally<'a> {
     pub fn finish(self, keyframes: usize, reference_frames: usize) -> Measures {
         let frames = self.poses.frame_count();
         assert_eq!(self.per_frame.len(), frames, "every frame is measured");
+        let unit = self.poses.mm_per_unit();
+        let per_marker_mm = self
+            .marker_sums
+            .iter()
+            .zip(&self.marker_samples)
+            .map(
+                |(&s, &n)| {
+                    if n > 0 { s / n as f64 * unit } else { f64::NAN }
+                },
+            )
+            .collect();
+        let measured_samples = self.marker_samples.iter().sum();
         Measures {
             frames,
             keyframes,
@@ -161,14 +205,17 @@ impl<'a> Tally<'a> {
             mean_error_mm: if self.counted > 0 {
                 self.total / self.counted as f64
             } else {
-                0.0
+                f64::NAN
             },
-            max_error_mm: self.max,
+            max_error_mm: if self.counted > 0 { self.max } else { f64::NAN },
             max_error_frame: self.max_frame,
             worst: self.worst,
             per_frame_mm: self.per_frame,
             frames_without_markers: frames - self.counted,
             total_error_mm: self.total,
+            measured_samples,
+            per_marker_mm,
+            per_marker_samples: self.marker_samples,
         }
     }
 }

@@ -212,11 +212,13 @@ impl Motion {
     }
 }
 
-/// Whether a stored position is a real sample (not the missing marker).
+/// Whether a stored position is a real sample (not the missing marker): all
+/// three coordinates finite. Readers store a sample with any coordinate
+/// missing as missing whole, so one NaN never travels alone.
 #[must_use]
 #[inline]
 pub fn is_present(p: DVec3) -> bool {
-    p.x.is_finite()
+    p.is_finite()
 }
 
 /// The warnings about gaps every marker reader gives: how many samples have

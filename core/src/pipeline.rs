@@ -65,12 +65,251 @@ impl Default for Request {
 }
 
 /// A request that cannot be run.
-#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum RequestError {
     #[error("{0} takes a key-frame count or rate, not a threshold")]
     ThresholdForBaseline(&'static str),
     #[error("the motion has no frames")]
     NoFrames,
+    /// A knob out of its range; `knob` is its command-line name (without
+    /// the dashes), which the app maps to its widget.
+    #[error("--{knob}: {message}")]
+    Knob { knob: &'static str, message: String },
+    /// The work would take more memory or time than allowed.
+    #[error("{0}")]
+    TooCostly(String),
+}
+
+impl RequestError {
+    fn knob(knob: &'static str, message: impl Into<String>) -> Self {
+        Self::Knob {
+            knob,
+            message: message.into(),
+        }
+    }
+}
+
+impl Request {
+    /// Checks every knob against its range, for a motion sampled at
+    /// `rate_hz`: θ finite and > 0; weights finite and ≥ 0, the level
+    /// weights with at least one > 0; η in (0, 1]; a rate in (0, 1]; a
+    /// count ≥ 2; a low-pass cut-off finite, > 0 and below Nyquist
+    /// (`rate_hz / 2`).
+    ///
+    /// # Errors
+    /// The first knob out of range, named as on the command line.
+    pub fn validate(&self, rate_hz: f64) -> Result<(), RequestError> {
+        let finite_pos = |v: f64| v.is_finite() && v > 0.0;
+        match self.target {
+            Target::Threshold(t) if !finite_pos(t) => {
+                return Err(RequestError::knob(
+                    "threshold",
+                    format!("θ must be a finite number of degrees above 0, found {t}"),
+                ));
+            }
+            Target::Rate(r) if !(r.is_finite() && r > 0.0 && r <= 1.0) => {
+                return Err(RequestError::knob(
+                    "rate",
+                    format!("the key-frame rate must be in (0, 1], found {r}"),
+                ));
+            }
+            Target::Count(k) if k < 2 => {
+                return Err(RequestError::knob(
+                    "count",
+                    format!("at least 2 key frames (the first and the last), found {k}"),
+                ));
+            }
+            _ => {}
+        }
+        let p = &self.params;
+        for (knob, v) in [
+            ("curvature-weight", p.curvature_weight),
+            ("torsion-weight", p.torsion_weight),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(RequestError::knob(
+                    knob,
+                    format!("a weight must be finite and at least 0, found {v}"),
+                ));
+            }
+        }
+        if let Some(w) = p
+            .level_weights
+            .iter()
+            .find(|w| !(w.is_finite() && **w >= 0.0))
+        {
+            return Err(RequestError::knob(
+                "level-weights",
+                format!("every weight must be finite and at least 0, found {w}"),
+            ));
+        }
+        if !p.level_weights.is_empty() && p.level_weights.iter().all(|w| *w == 0.0) {
+            return Err(RequestError::knob(
+                "level-weights",
+                "at least one level must weigh more than 0",
+            ));
+        }
+        if let extract::CentreUpdate::LearningRate(eta) = p.centre
+            && !(eta.is_finite() && eta > 0.0 && eta <= 1.0)
+        {
+            return Err(RequestError::knob(
+                "eta",
+                format!("the learning rate must be in (0, 1], found {eta}"),
+            ));
+        }
+        if let Some(hz) = p.smoothing_hz {
+            let nyquist = rate_hz / 2.0;
+            if !(finite_pos(hz) && hz < nyquist) {
+                return Err(RequestError::knob(
+                    "smoothing",
+                    format!(
+                        "the low-pass cut-off must be above 0 and below the Nyquist frequency \
+                         ({nyquist} Hz at {rate_hz} Hz), found {hz} Hz"
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// What a request's work is expected to cost, estimated before any of it
+/// is done or allocated ([`estimate`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Cost {
+    /// The largest allocations the work makes at once (segment-cost table,
+    /// dynamic programme, recovered positions), bytes.
+    pub bytes: u64,
+    /// Expected time on one core, seconds (from measured per-evaluation
+    /// times on a 2.25 GHz EPYC; a slower machine takes longer).
+    pub seconds: f64,
+}
+
+/// Limits a run must stay within, checked by [`check_cost`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Limits {
+    pub max_bytes: u64,
+    pub max_seconds: f64,
+}
+
+/// 2 GiB: half of what a wasm32 page can address, and room to spare on an
+/// 8 GB laptop.
+pub const DEFAULT_MAX_BYTES: u64 = 2 << 30;
+/// Ten minutes of estimated work.
+pub const DEFAULT_MAX_SECONDS: f64 = 600.0;
+
+impl Default for Limits {
+    fn default() -> Self {
+        Self {
+            max_bytes: DEFAULT_MAX_BYTES,
+            max_seconds: DEFAULT_MAX_SECONDS,
+        }
+    }
+}
+
+/// Seconds per segment-frame-node evaluation of a segment-cost table
+/// (`docs/benchmarks.md`: linear about 3 ns, slerp about 16 ns) and per
+/// step of the dynamic programme.
+const TABLE_SECONDS: [f64; 2] = [3e-9, 16e-9];
+const DP_SECONDS: f64 = 1e-9;
+
+/// The cost of `request` on `poses`, from frames, nodes and the segment
+/// bound alone. Only the optimum and the near-optimum grow faster than the
+/// take (their table is frames × bound, their work frames × bound² ×
+/// nodes, their programme count × frames); every other algorithm is
+/// estimated by the positions it holds.
+#[must_use]
+pub fn estimate(poses: &Poses, request: &Request) -> Cost {
+    let frames = poses.frame_count() as f64;
+    let nodes = poses.node_count() as f64;
+    // Recovered positions, the representation's reconstruction and the
+    // measures: a few frames × nodes vectors.
+    let mut bytes = 4.0 * frames * nodes * 24.0;
+    let mut seconds = 0.0;
+    if let Some(need) = optimal_needs(request, poses) {
+        let stride = need.stride.max(1);
+        let rows = if frames <= 1.0 {
+            frames
+        } else {
+            ((frames - 1.0) / stride as f64).ceil() + 1.0
+        };
+        let steps = (need.bound / stride).max(1) as f64;
+        let evaluations = rows * steps * (steps + 1.0) / 2.0 * stride as f64 * nodes;
+        seconds += evaluations * TABLE_SECONDS[usize::from(need.recovery == Recovery::Slerp)];
+        bytes += rows * steps * 8.0;
+        let count = request.target.count(poses.frame_count()).unwrap_or(2) as f64;
+        bytes += count * rows * 4.0;
+        seconds += count * rows * steps * DP_SECONDS;
+    }
+    Cost {
+        bytes: bytes.min(u64::MAX as f64) as u64,
+        seconds,
+    }
+}
+
+/// [`estimate`], refused above `limits` with a message that names the
+/// estimate and what to do instead.
+///
+/// # Errors
+/// [`RequestError::TooCostly`].
+pub fn check_cost(poses: &Poses, request: &Request, limits: &Limits) -> Result<Cost, RequestError> {
+    let cost = estimate(poses, request);
+    let instead = match request.algorithm {
+        Algorithm::Optimal => {
+            "; `--algorithm near-optimal` comes within 2 % of it at a fraction of the cost"
+        }
+        _ => "; ask for more key frames, or a shorter take",
+    };
+    let what = format!(
+        "{} on {} frames × {} nodes",
+        request.algorithm.as_str(),
+        poses.frame_count(),
+        poses.node_count()
+    );
+    if cost.bytes > limits.max_bytes {
+        return Err(RequestError::TooCostly(format!(
+            "{what} needs about {} of memory, above the limit of {} (--max-memory){instead}",
+            human_bytes(cost.bytes),
+            human_bytes(limits.max_bytes)
+        )));
+    }
+    if cost.seconds > limits.max_seconds {
+        return Err(RequestError::TooCostly(format!(
+            "{what} would take about {} on one core, above the limit of {} (--max-time){instead}",
+            human_seconds(cost.seconds),
+            human_seconds(limits.max_seconds)
+        )));
+    }
+    Ok(cost)
+}
+
+/// `1.2 GiB`, `340 MiB`, `12 KiB`.
+#[must_use]
+pub fn human_bytes(bytes: u64) -> String {
+    let b = bytes as f64;
+    for (unit, size) in [
+        ("TiB", 1u64 << 40),
+        ("GiB", 1 << 30),
+        ("MiB", 1 << 20),
+        ("KiB", 1 << 10),
+    ] {
+        if bytes >= size {
+            return format!("{:.1} {unit}", b / size as f64);
+        }
+    }
+    format!("{bytes} B")
+}
+
+/// `3.2 h`, `12 min`, `40 s`.
+#[must_use]
+pub fn human_seconds(s: f64) -> String {
+    if s >= 7200.0 {
+        format!("{:.1} h", s / 3600.0)
+    } else if s >= 120.0 {
+        format!("{:.0} min", s / 60.0)
+    } else {
+        format!("{s:.1} s")
+    }
 }
 
 /// What came of it.
@@ -80,7 +319,9 @@ pub struct Outcome {
     /// θ used (given, or found by the search), for the clusterings.
     pub threshold_deg: Option<f64>,
     pub keyfile: KeyFile,
-    /// Recovered positions, frame-major, file units.
+    /// Recovered positions, frame-major, file units: every sample, the
+    /// source's gaps filled as the representation fills them (what the
+    /// app draws). Outputs go through [`Outcome::recovered_as_source`].
     pub recovered: Vec<DVec3>,
     pub measures: Measures,
     /// The key-frame file as written (`payload_bytes` is its length).
@@ -89,6 +330,19 @@ pub struct Outcome {
     pub payload_bytes: usize,
     /// Bytes of the raw positions as f32 (frames × markers × 12).
     pub raw_bytes: usize,
+}
+
+impl Outcome {
+    /// The recovered positions with a sample only where the source had
+    /// one: what every output writes unless the user asks to fill gaps.
+    #[must_use]
+    pub fn recovered_as_source(&self) -> Vec<DVec3> {
+        let mut positions = self.recovered.clone();
+        if let Some(mask) = &self.keyfile.presence {
+            mask.blank(&mut positions);
+        }
+        positions
+    }
 }
 
 /// Extracts, recovers from the key-frame file's values, and measures.
@@ -245,10 +499,34 @@ pub fn select(
     request: &Request,
     cache: &mut Option<OptimalCache>,
 ) -> Result<(Selection, Option<f64>), RequestError> {
+    select_reporting(poses, request, cache, &mut |_| {})
+}
+
+/// What a long selection reports as it goes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Progress {
+    /// The segment-cost table, this share of it done (0–1).
+    Table(f64),
+    /// A count search, this many runs done.
+    Search(usize),
+}
+
+/// [`select`], calling `progress` as the work goes (every few rows of a
+/// segment-cost table, every run of a count search), for a progress bar.
+///
+/// # Errors
+/// As [`run`], and a knob out of range ([`Request::validate`]).
+pub fn select_reporting(
+    poses: &Poses,
+    request: &Request,
+    cache: &mut Option<OptimalCache>,
+    progress: &mut dyn FnMut(Progress),
+) -> Result<(Selection, Option<f64>), RequestError> {
     let frames = poses.frame_count();
     if frames == 0 {
         return Err(RequestError::NoFrames);
     }
+    request.validate(poses.rate_hz())?;
     let algorithm = request.algorithm;
     let (selection, threshold) = match (algorithm.is_clustering(), request.target) {
         (true, Target::Threshold(theta)) => {
@@ -260,7 +538,17 @@ pub fn select(
         }
         (true, target) => {
             let count = target.count(frames).unwrap_or(2);
-            let (theta, s) = extract::cluster_to_count(poses, algorithm, &request.params, count);
+            let mut search = crate::search::CountSearch::threshold(
+                poses,
+                algorithm,
+                &request.params,
+                count,
+                None,
+            );
+            while !search.step(poses) {
+                progress(Progress::Search(search.runs()));
+            }
+            let (theta, s) = search.finish(poses);
             (s, Some(theta))
         }
         (false, Target::Threshold(_)) => {
@@ -273,7 +561,14 @@ pub fn select(
                 Algorithm::Simplify => {
                     extract::simplify(poses, request.recovery, Some(count), None)
                 }
-                Algorithm::Window => extract::window_to_count(poses, request.recovery, count).1,
+                Algorithm::Window => {
+                    let mut search =
+                        crate::search::CountSearch::tolerance(poses, request.recovery, count);
+                    while !search.step(poses) {
+                        progress(Progress::Search(search.runs()));
+                    }
+                    search.finish(poses).1
+                }
                 _ => {
                     let need = optimal_needs(request, poses)
                         .unwrap_or_else(|| unreachable!("the optimum by count"));
@@ -281,7 +576,11 @@ pub fn select(
                         Some(c) if c.fits(&need) => c.table,
                         _ => {
                             let mut builder = need.builder(poses);
-                            builder.advance(poses, usize::MAX);
+                            // Rows a step: a few hundred thousand evaluations.
+                            let rows = (1 << 18) / (need.bound * poses.node_count()).max(1);
+                            while !builder.advance(poses, rows.max(1)) {
+                                progress(Progress::Table(builder.progress()));
+                            }
                             builder
                                 .finish()
                                 .unwrap_or_else(|| unreachable!("every row was computed"))
@@ -310,6 +609,8 @@ pub fn select(
 /// and hands the result to [`finish`]. `None` for everything else.
 #[must_use]
 pub fn search_for(poses: &Poses, request: &Request) -> Option<crate::search::CountSearch> {
+    // A knob out of range has no search: [`select`] reports it.
+    request.validate(poses.rate_hz()).ok()?;
     let count = request.target.count(poses.frame_count())?;
     match request.algorithm {
         a if a.is_clustering() => Some(crate::search::CountSearch::threshold(

@@ -381,6 +381,12 @@ impl Poses {
         }
     }
 
+    /// The file's positions, frame-major; missing ones are NaN.
+    #[must_use]
+    pub fn originals(&self) -> &[DVec3] {
+        &self.original[..self.frames * self.node_count()]
+    }
+
     /// The file's positions of a frame; missing ones are NaN.
     #[must_use]
     pub fn original(&self, frame: usize) -> &[DVec3] {

@@ -116,6 +116,14 @@ pub enum WarningCode {
     Encoding,
     /// A C3D file's analog channels (force plates, EMG) are not loaded.
     AnalogSkipped,
+    /// Rows start with an empty column before `Frame#`; it is skipped.
+    LeadingColumn,
+    /// No sample of the take has a position: no error can be measured.
+    NoMeasuredSample,
+    /// Some markers have no sample to measure the recovery against.
+    UnmeasuredMarker,
+    /// An output holds samples the source lacks, filled on request.
+    FilledGaps,
 }
 
 impl WarningCode {
@@ -145,6 +153,10 @@ impl WarningCode {
             Self::Skeleton => "skeleton",
             Self::Encoding => "encoding",
             Self::AnalogSkipped => "analog_skipped",
+            Self::LeadingColumn => "leading_column",
+            Self::NoMeasuredSample => "no_measured_sample",
+            Self::UnmeasuredMarker => "unmeasured_marker",
+            Self::FilledGaps => "filled_gaps",
         }
     }
 }

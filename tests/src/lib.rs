@@ -178,3 +178,50 @@ pub fn fuzz_corpus(target: &str) -> Vec<(PathBuf, Vec<u8>)> {
     inputs.sort();
     inputs
 }
+
+/// The presence mask of a TRC or C3D fixture as the independent readings
+/// give it (`missing_runs` in `expectations.json`, written by
+/// `scripts/fixture-expectations.py`, or in `c3d_expectations.json`, by
+/// ezc3d through `scripts/c3d-expectations.py`).
+///
+/// # Panics
+/// If the fixture has no such entry.
+#[must_use]
+pub fn expected_presence(name: &str) -> mokey_core::presence::Presence {
+    let file = if name.ends_with(".c3d") {
+        "c3d_expectations.json"
+    } else {
+        "expectations.json"
+    };
+    let e = &json(file)[name];
+    let count = |key: &str| {
+        e[key]
+            .as_u64()
+            .unwrap_or_else(|| panic!("{name}: no {key} in {file}")) as usize
+    };
+    let runs = e["missing_runs"]
+        .as_array()
+        .unwrap_or_else(|| panic!("{name}: no missing_runs in {file}"))
+        .iter()
+        .map(|r| r.as_u64().unwrap_or_default() as usize)
+        .collect();
+    mokey_core::presence::Presence::from_runs(count("frames"), count("markers"), runs)
+        .unwrap_or_else(|e| panic!("{name}: {e}"))
+}
+
+/// Every TRC and C3D fixture the independent readings say has gaps.
+#[must_use]
+pub fn fixtures_with_gaps() -> Vec<String> {
+    let mut out = Vec::new();
+    for file in ["expectations.json", "c3d_expectations.json"] {
+        if let Some(map) = json(file).as_object() {
+            for (name, e) in map {
+                if e["missing"].as_u64().is_some_and(|m| m > 0) {
+                    out.push(name.clone());
+                }
+            }
+        }
+    }
+    out.sort();
+    out
+}

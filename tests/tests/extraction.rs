@@ -695,11 +695,17 @@ fn version_2_key_frame_files_still_read_and_recover_what_they_did() {
         assert!((now - then).abs() <= 1e-9 * then, "{now} against {then}");
     }
     let new = file.to_bytes();
-    assert_eq!(&new[..8], b"MOKEYKF3");
-    assert_eq!(KeyFile::from_bytes(&new).unwrap(), file);
+    assert_eq!(&new[..8], b"MOKEYKF4");
+    // Version 2 did not record the source's mask: written as all present.
+    let mut with_mask = file.clone();
+    with_mask.presence = Some(mokey_core::presence::Presence::all(
+        file.frames,
+        file.rig.node_count(),
+    ));
+    assert_eq!(KeyFile::from_bytes(&new).unwrap(), with_mask);
     assert!(
         new.len() < old.len(),
-        "version 3 is {} bytes against version 2's {}",
+        "version 4 is {} bytes against version 2's {}",
         new.len(),
         old.len()
     );
@@ -731,11 +737,15 @@ fn version_1_key_frame_files_still_read() {
 /// Version 3's counts are checked against what follows them, with the
 /// byte they are at.
 #[test]
-fn a_version_3_file_that_contradicts_itself_is_an_error() {
-    let file = KeyFile::from_bytes(&mokey_tests::fixture(
+fn a_version_4_file_that_contradicts_itself_is_an_error() {
+    let mut file = KeyFile::from_bytes(&mokey_tests::fixture(
         "keyfiles/test_walking.cluster4.v2.mkf",
     ))
     .unwrap();
+    file.presence = Some(mokey_core::presence::Presence::all(
+        file.frames,
+        file.rig.node_count(),
+    ));
     let (keys, references) = file.counts();
     assert!(references > 0, "the test wants reference frames");
     let body = miniz_oxide::inflate::decompress_to_vec(&file.to_bytes()[8..]).unwrap();
@@ -749,7 +759,7 @@ fn a_version_3_file_that_contradicts_itself_is_an_error() {
         .unwrap();
     at += 8;
     let wrap = |body: &[u8]| {
-        let mut bytes = b"MOKEYKF3".to_vec();
+        let mut bytes = b"MOKEYKF4".to_vec();
         bytes.extend_from_slice(&miniz_oxide::deflate::compress_to_vec(body, 1));
         KeyFile::from_bytes(&bytes)
     };

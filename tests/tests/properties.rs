@@ -150,3 +150,52 @@ proptest! {
         }
     }
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    /// The key-frame file, its presence mask included, reads back as it was
+    /// written: a real take's selection (a fixture with gaps) with any mask
+    /// over its samples and any key frames.
+    #[test]
+    fn key_file_write_then_read_is_the_identity_mask_included(
+        absent in proptest::collection::vec(any::<bool>(), 5 * 14),
+        inner in proptest::collection::btree_set(1usize..4, 0..3),
+        which in 0usize..2,
+    ) {
+        use mokey_core::keyfile::KeyFile;
+        let name = ["opensim-core/dataWithNaNsOfDifferentCases.trc", "opensim-core/dataWithEformat.trc"][which];
+        let (loaded, poses) = mokey_tests::poses(name);
+        let frames = poses.frame_count();
+        let mut keys = vec![0];
+        keys.extend(inner.iter().copied().filter(|&k| k < frames - 1));
+        keys.push(frames - 1);
+        let selection = mokey_core::extract::Selection::from_keyframes(frames, &keys);
+        let mut file = KeyFile::new(
+            &poses,
+            &selection,
+            loaded.motion.frame_numbers[0],
+            loaded.motion.times_secs[0],
+            &loaded.motion.units.name,
+            "uniform",
+            mokey_core::recover::Recovery::Linear,
+            "count=3",
+        );
+        // The fixture's own mask first, then any mask at all.
+        let own = file.presence.clone();
+        prop_assert_eq!(&KeyFile::from_bytes(&file.to_bytes()).unwrap(), &file);
+        let n = poses.node_count();
+        let positions: Vec<DVec3> = (0..frames * n)
+            .map(|i| if absent[i % absent.len()] { mokey_core::motion::MISSING } else { DVec3::ONE })
+            .collect();
+        file.presence = Some(mokey_core::presence::Presence::of_positions(&positions, n));
+        let back = KeyFile::from_bytes(&file.to_bytes()).unwrap();
+        prop_assert_eq!(&back, &file);
+        prop_assert_ne!(own.map(|p| p.missing_count()), None);
+        // What recovers from it blanks exactly the mask's samples.
+        let shown = back.recover_as_source();
+        for (p, q) in shown.iter().zip(&positions) {
+            prop_assert_eq!(mokey_core::motion::is_present(*p), mokey_core::motion::is_present(*q));
+        }
+    }
+}
