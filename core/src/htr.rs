@@ -78,6 +78,13 @@ type Tokens = Vec<(String, usize)>;
 /// Motion Analysis writes 9999999 for "no data".
 const NO_DATA: f64 = 9.0e6;
 
+/// A number as HTR writes them; `nan`, `inf` and `infinity` (which Rust's
+/// parser takes) are not: the format's only mark for a missing value is
+/// [`NO_DATA`], so they are refused with their line.
+fn finite(token: &str) -> Option<f64> {
+    token.parse::<f64>().ok().filter(|v| v.is_finite())
+}
+
 fn axis(text: &str) -> Option<usize> {
     match text.trim().to_ascii_uppercase().as_str() {
         "X" => Some(0),
@@ -264,7 +271,7 @@ pub fn read(bytes: &[u8]) -> Result<HtrFile, ParseError> {
         warnings.push(Warning::new(
             WarningCode::UnknownUnits,
             format!(
-                "units \"{}\" are not recognised; positions are kept as written",
+                "units \"{}\" are not recognised; positions are kept as written, and errors and the root's curvature are computed taking them as mm",
                 units.name
             ),
         ));
@@ -408,7 +415,7 @@ pub fn read(bytes: &[u8]) -> Result<HtrFile, ParseError> {
             let (tok, m) = t.next().ok_or_else(|| {
                 ParseError::at_line(*n, format!("the base position of {name} ends after {j} of its 7 numbers (Tx Ty Tz Rx Ry Rz BoneLength)"))
             })?;
-            *slot = tok.parse().map_err(|_| {
+            *slot = finite(tok).ok_or_else(|| {
                 ParseError::at_line(
                     *m,
                     format!("expected a number in the base position of {name}, found {tok:?}"),
@@ -464,7 +471,7 @@ pub fn read(bytes: &[u8]) -> Result<HtrFile, ParseError> {
         for row in tokens.chunks_exact(8) {
             let mut v = [0.0; 7];
             for (j, (tok, m)) in row[1..].iter().enumerate() {
-                v[j] = tok.parse().map_err(|_| {
+                v[j] = finite(tok).ok_or_else(|| {
                     ParseError::at_line(
                         *m,
                         format!(

@@ -5,7 +5,7 @@
 use glam::DVec3;
 
 use crate::motion::{MISSING, Motion, TrcHeaderInfo, Units};
-use crate::report::{LineTally, ParseError, Warning, WarningCode};
+use crate::report::{LineTally, Location, ParseError, Warning, WarningCode};
 use crate::skeleton::HierarchyEntry;
 
 /// Choices the file cannot settle by itself.
@@ -54,6 +54,15 @@ fn trim_spaces(mut s: &[u8]) -> &[u8] {
 
 /// Splits a line into fields: at tabs when it has any (so blank fields mean
 /// something), otherwise at runs of whitespace. Fields are trimmed of spaces.
+/// A tab-separated line with an empty column before its first field (as
+/// some OpenSim files write every row: `\t1\t0.00\t…`), without that
+/// column; `None` for any other line.
+fn without_leading_column(line: &[u8]) -> Option<&[u8]> {
+    let tab = memchr::memchr(b'\t', line)?;
+    let rest = &line[tab + 1..];
+    (trim_spaces(&line[..tab]).is_empty() && !is_blank(rest)).then_some(rest)
+}
+
 fn split_fields(line: &[u8]) -> Vec<&[u8]> {
     if memchr::memchr(b'\t', line).is_some() {
         line.split(|&b| b == b'\t').map(trim_spaces).collect()
@@ -503,6 +512,8 @@ impl Parser {
         t.extra_values += p.extra_values;
         t.partial.append(&p.partial, offset);
         t.infinite.append(&p.infinite, offset);
+        t.leading.append(&p.leading, offset);
+        t.plain.append(&p.plain, offset);
         t.zeros.append(&p.zeros, offset);
         t.blank.append(&p.blank, offset);
         let rows = &mut self.rows;
@@ -525,7 +536,7 @@ impl Parser {
     /// parser (with every part before it appended), in the file's lines.
     #[must_use]
     pub fn part_error(&self, mut error: ParseError) -> ParseError {
-        if let crate::report::Location::Line { line, .. } = &mut error.location {
+        if let Location::Line { line, .. } = &mut error.location {
             *line += self.line + usize::from(!self.carry.is_empty());
         }
         error
@@ -759,6 +770,8 @@ impl Parser {
     }
 
     fn names_row(&mut self, n: usize, line: &[u8]) {
+        // An empty column before `Frame#` (as the rows may have too).
+        let line = without_leading_column(line).unwrap_or(line);
         let fields = split_fields(line);
         if fields
             .get(1)
@@ -876,8 +889,27 @@ impl Parser {
         }
     }
 
-    /// One data row: frame number, time, then X Y Z per named marker.
+    /// One data row: frame number, time, then X Y Z per named marker; a
+    /// leading empty column is skipped (and counted), and the places of
+    /// errors still count it.
     fn data_row(&mut self, n: usize, line: &[u8]) -> Result<(), ParseError> {
+        if let Some(rest) = without_leading_column(line) {
+            self.tallies.leading.add(n);
+            return self.data_fields(n, rest).map_err(|mut e| {
+                if let Location::Line { field: Some(f), .. } = &mut e.location {
+                    *f += 1;
+                }
+                e
+            });
+        }
+        if !is_blank(line) {
+            self.tallies.plain.add(n);
+        }
+        self.data_fields(n, line)
+    }
+
+    /// [`Self::data_row`] from the frame number on.
+    fn data_fields(&mut self, n: usize, line: &[u8]) -> Result<(), ParseError> {
         if is_blank(line) {
             if self.rows.frames.is_empty() {
                 if self.is_part && self.leading_blank.is_none() {
@@ -1078,6 +1110,25 @@ impl Parser {
             .and_then(|v| parse_integer(v.as_bytes()));
 
         let tallies = std::mem::take(&mut self.tallies);
+        // Rows either all have an empty first column or none do: a row
+        // that differs is a blank frame number, not a layout.
+        if tallies.leading.count > 0 && tallies.plain.count > 0 {
+            let (odd, usual) = if tallies.leading.count <= tallies.plain.count {
+                (&tallies.leading, "do not")
+            } else {
+                (&tallies.plain, "do")
+            };
+            return Err(ParseError::at_field(
+                odd.first().unwrap_or(0),
+                1,
+                format!(
+                    "expected a frame number in the first column: {} of {} rows start with an empty column and the rest {usual} ({})",
+                    tallies.leading.count,
+                    tallies.leading.count + tallies.plain.count,
+                    odd.describe()
+                ),
+            ));
+        }
         self.report_tallies(&tallies, self.names.len());
         let mut rows = std::mem::take(&mut self.rows);
         let names = std::mem::take(&mut self.names);
@@ -1100,7 +1151,7 @@ impl Parser {
                 WarningCode::UnknownUnits,
                 Some(3),
                 format!(
-                    "units \"{}\" are not recognised (expected mm, cm, m, in, …); positions are kept as written",
+                    "units \"{}\" are not recognised (expected mm, cm, m, in, …); positions are kept as written, and errors and the root's curvature are computed taking them as mm",
                     units.name
                 ),
             );
@@ -1174,6 +1225,17 @@ impl Parser {
                     "{} samples have only one or two of their X/Y/Z values; they are read as missing ({})",
                     t.partial.count,
                     t.partial.describe()
+                ),
+            );
+        }
+        if t.leading.count > 0 {
+            self.warn(
+                WarningCode::LeadingColumn,
+                t.leading.first(),
+                format!(
+                    "{} rows start with an empty column before `Frame#`; it is skipped ({})",
+                    t.leading.count,
+                    t.leading.describe()
                 ),
             );
         }
@@ -1528,6 +1590,10 @@ struct Tallies {
     extra_values: usize,
     partial: LineTally,
     infinite: LineTally,
+    /// Data rows with an empty column before the frame number, and rows
+    /// without one.
+    leading: LineTally,
+    plain: LineTally,
     zeros: LineTally,
     blank: LineTally,
 }
