@@ -47,6 +47,9 @@ pub struct Settings {
     pub speed: f64,
     pub looping: bool,
     pub follow_root: bool,
+    /// The exported recovered motion holds every sample, the source's
+    /// gaps filled (else a sample only where the source had one).
+    pub export_fill_gaps: bool,
 }
 
 impl Default for Settings {
@@ -72,6 +75,7 @@ impl Default for Settings {
             speed: 1.0,
             looping: true,
             follow_root: false,
+            export_fill_gaps: false,
         }
     }
 }
@@ -141,8 +145,11 @@ pub struct Doc {
     pub motion: Arc<Motion>,
     pub poses: Arc<Poses>,
     pub mode: Mode,
+    /// The root's curvature and torsion per frame, for the low-pass
+    /// cut-off in `geometry_hz` (what Cluster 4 uses with it).
     pub kappa: Vec<f64>,
     pub tau: Vec<f64>,
+    geometry_hz: Option<f64>,
     pub detected_up: UpAxis,
     pub lo: Vec3,
     pub hi: Vec3,
@@ -193,7 +200,8 @@ impl Doc {
             lo = lo.min(*p);
             hi = hi.max(*p);
         }
-        let (kappa, tau) = extract::root_geometry(&poses, &settings.request().params);
+        let params = settings.request().params;
+        let (kappa, tau) = extract::root_geometry(&poses, &params);
         let s = poses.skeleton();
         let depth = (0..s.len()).map(|i| s.depth(i)).max().unwrap_or(0);
         Ok(Self {
@@ -203,6 +211,7 @@ impl Doc {
             mode,
             kappa,
             tau,
+            geometry_hz: params.smoothing_hz,
             detected_up,
             lo: lo.as_vec3(),
             hi: hi.as_vec3(),
@@ -595,11 +604,14 @@ impl MokeyApp {
     pub fn status(&self) -> String {
         match (&self.doc, &self.computed) {
             (Some(d), Some(c)) => format!(
-                "Mokey - {}: {} frames, {} key frames, mean error {:.2} mm",
+                "Mokey - {}: {} frames, {} key frames, {}",
                 d.name,
                 d.poses.frame_count(),
                 c.outcome.measures.keyframes,
-                c.outcome.measures.mean_error_mm
+                c.outcome.measures.mean_error().map_or_else(
+                    || "no error measured".to_owned(),
+                    |e| format!("mean error {e:.2} mm")
+                )
             ),
             (Some(d), None) => format!(
                 "Mokey - {}: {} frames, computing",
@@ -1114,8 +1126,24 @@ fn sweep_colour(a: Algorithm) -> Color32 {
     }
 }
 
+impl Doc {
+    /// Recomputes κ and τ when the low-pass cut-off has changed since they
+    /// were computed (a few milliseconds on a long take), so the plot shows
+    /// what Cluster 4 uses.
+    pub fn follow_geometry(&mut self, settings: &Settings) {
+        let params = settings.request().params;
+        if params.smoothing_hz != self.geometry_hz {
+            (self.kappa, self.tau) = extract::root_geometry(&self.poses, &params);
+            self.geometry_hz = params.smoothing_hz;
+        }
+    }
+}
+
 impl eframe::App for MokeyApp {
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        if let Some(doc) = &mut self.doc {
+            doc.follow_geometry(&self.settings);
+        }
         self.plan_slice();
         self.frame_ui(ui);
         let busy = self.precompute.is_some()
@@ -1257,15 +1285,32 @@ impl MokeyApp {
                 platform::save(&format!("{stem}.keys"), c.outcome.keyfile_bytes.clone());
                 ui.close();
             }
+            let missing = c
+                .outcome
+                .keyfile
+                .presence
+                .as_ref()
+                .map_or(0, mokey_core::presence::Presence::missing_count);
+            if missing > 0 {
+                ui.checkbox(&mut self.settings.export_fill_gaps, "fill gaps")
+                    .on_hover_text(format!(
+                        "Write the {missing} samples the source does not have, filled by the representation (else they stay blank, as in the source)."
+                    ));
+            }
             if ui.button("Recovered motion (.trc)").clicked() {
                 let m = &doc.motion;
+                let positions = if self.settings.export_fill_gaps {
+                    c.outcome.recovered.clone()
+                } else {
+                    c.outcome.recovered_as_source()
+                };
                 let recovered = Motion::new(
                     m.marker_names.clone(),
                     m.frame_rate_hz,
                     m.units.clone(),
                     m.frame_numbers.clone(),
                     m.times_secs.clone(),
-                    c.outcome.recovered.clone(),
+                    positions,
                 );
                 let text =
                     mokey_core::trc::write(&recovered, &mokey_core::trc::WriteOptions::default());
@@ -1345,8 +1390,14 @@ impl MokeyApp {
             ui.add(egui::Slider::new(&mut s.torsion_weight, 0.0..=50.0).text("B (torsion)"));
             ui.checkbox(&mut s.smoothing, "low-pass the root path");
             if s.smoothing {
+                // Up to 20 Hz, and always below the take's Nyquist frequency.
+                let top = self
+                    .doc
+                    .as_ref()
+                    .map_or(20.0, |d| (0.49 * d.poses.rate_hz()).min(20.0));
+                s.smoothing_hz = s.smoothing_hz.min(top);
                 ui.add(
-                    egui::Slider::new(&mut s.smoothing_hz, 0.2..=20.0)
+                    egui::Slider::new(&mut s.smoothing_hz, 0.2..=top)
                         .logarithmic(true)
                         .text("cutoff (Hz)"),
                 );
@@ -1360,8 +1411,16 @@ impl MokeyApp {
                 if s.level_weights.len() < levels {
                     s.level_weights.resize(levels, 1.0);
                 }
-                for (k, w) in s.level_weights.iter_mut().enumerate().take(levels) {
+                for k in 0..levels {
+                    let before = s.level_weights[k];
+                    let w = &mut s.level_weights[k];
                     ui.add(egui::Slider::new(w, 0.0..=5.0).text(format!("level {}", k + 1)));
+                    // At least one level must weigh something (the frame
+                    // distance is a weighted mean): the last one to go to 0
+                    // is refused.
+                    if s.level_weights.iter().all(|w| *w == 0.0) {
+                        s.level_weights[k] = before;
+                    }
                 }
                 if ui.small_button("all 1").clicked() {
                     s.level_weights.clear();
@@ -1474,14 +1533,29 @@ impl MokeyApp {
                     ui.label(format!("{t:.3}°"));
                     ui.end_row();
                 }
-                ui.label("Mean error");
-                ui.label(format!("{:.2} mm", m.mean_error_mm));
-                ui.end_row();
-                ui.label("Max error");
-                ui.label(format!(
-                    "{:.2} mm (frame {})",
-                    m.max_error_mm, m.max_error_frame
-                ));
+                if m.measured() {
+                    ui.label("Mean error");
+                    ui.label(format!("{:.2} mm", m.mean_error_mm));
+                    ui.end_row();
+                    ui.label("Max error");
+                    ui.label(format!(
+                        "{:.2} mm (frame {})",
+                        m.max_error_mm, m.max_error_frame
+                    ));
+                    ui.end_row();
+                    let unmeasured = m.per_marker_samples.iter().filter(|n| **n == 0).count();
+                    if unmeasured > 0 {
+                        ui.label("Not measured");
+                        ui.label(format!("{unmeasured} markers never in the file"));
+                        ui.end_row();
+                    }
+                } else {
+                    ui.label("Error");
+                    ui.label("none measured: no sample has a position");
+                    ui.end_row();
+                }
+                ui.label("Measured");
+                ui.label(format!("{} samples", m.measured_samples));
                 ui.end_row();
                 ui.label("Payload");
                 ui.label(format!(

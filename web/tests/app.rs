@@ -326,3 +326,42 @@ fn the_plots_keep_their_room_and_every_control_is_on_screen() {
     let rate = h.get_by_label_contains("key-frame rate (%)").rect();
     assert!(window.contains_rect(rate), "rate plot title at {rate:?}");
 }
+
+#[test]
+fn the_curvature_plot_follows_the_low_pass_cut_off() {
+    let settings = Settings {
+        algorithm: "cluster4".to_owned(),
+        by_threshold: true,
+        threshold_deg: 5.0,
+        ..Settings::default()
+    };
+    let mut h = harness(settings);
+    open(&mut h, "opensim-core/hist_walk1.trc");
+    let geometry = |h: &Harness<'static, MokeyApp>, hz: Option<f64>| {
+        let doc = h.state().doc.as_ref().unwrap();
+        let params = mokey_core::extract::Params {
+            smoothing_hz: hz,
+            ..mokey_core::extract::Params::default()
+        };
+        let (kappa, tau) = mokey_core::extract::root_geometry(&doc.poses, &params);
+        (doc.kappa == kappa && doc.tau == tau, kappa)
+    };
+    assert!(
+        geometry(&h, Some(2.0)).0,
+        "κ/τ at load are the default cut-off's"
+    );
+    // Move the cut-off as a user's keyboard would: the plot's κ and τ are
+    // then the ones Cluster 4 uses with the new cut-off, not the old ones.
+    h.get_by_role_and_label(eframe::egui::accesskit::Role::Slider, "cutoff (Hz)")
+        .set_value_accesskit(8.0);
+    h.run_steps(3);
+    assert_eq!(h.state().settings.smoothing_hz, 8.0);
+    let (same, at_8) = geometry(&h, Some(8.0));
+    assert!(same, "κ/τ follow the 8 Hz cut-off");
+    assert_ne!(at_8, geometry(&h, Some(2.0)).1, "the cut-off changes κ");
+    // Off: the raw path's.
+    h.get_by_label("low-pass the root path").click();
+    h.run_steps(3);
+    assert!(!h.state().settings.smoothing);
+    assert!(geometry(&h, None).0, "κ/τ follow the low-pass switched off");
+}
