@@ -106,3 +106,40 @@ fn the_htr_fuzz_corpus_reads_or_errs() {
     assert!(count >= 2, "only {count} corpus files");
     assert!(read_ok >= 2, "only {read_ok} corpus files read as HTR");
 }
+
+/// The key-frame reader's corpus (`fuzz run keyfile`): every input reads or
+/// errs, what reads recovers (when small, as the target runs it) with a
+/// sample exactly where its mask says, and writes back to what it read.
+#[test]
+fn the_keyfile_fuzz_corpus_reads_or_errs_and_writes_back() {
+    use mokey_core::keyfile::KeyFile;
+    let (mut count, mut read_ok) = (0, 0);
+    for (path, bytes) in mokey_tests::fuzz_corpus("keyfile") {
+        count += 1;
+        let Ok(file) = KeyFile::from_bytes(&bytes) else {
+            continue;
+        };
+        read_ok += 1;
+        if file.recovery_bytes() <= 4 << 20 {
+            let shown = file.recover_as_source();
+            assert_eq!(shown.len(), file.frames * file.rig.node_count());
+            if let Some(mask) = &file.presence {
+                let missing = shown
+                    .iter()
+                    .filter(|p| !mokey_core::motion::is_present(**p))
+                    .count();
+                // A recovered value may itself be NaN in a hostile file;
+                // every masked sample is blank at least.
+                assert!(missing >= mask.missing_count(), "{}", path.display());
+            }
+        }
+        let again = KeyFile::from_bytes(&file.to_bytes())
+            .unwrap_or_else(|e| panic!("{}: written file does not read: {e}", path.display()));
+        assert_eq!(again.to_bytes(), file.to_bytes(), "{}", path.display());
+    }
+    assert!(count >= 7, "only {count} corpus files");
+    assert!(
+        read_ok >= 7,
+        "only {read_ok} corpus files read as key-frame files"
+    );
+}
