@@ -576,3 +576,68 @@ fn knobs_out_of_range_exit_2_naming_the_flag() {
         );
     }
 }
+
+#[test]
+fn an_htr_no_data_mark_is_a_gap_in_every_output() {
+    let htr = scratch("nodata_source.htr");
+    ok(&mokey(&[
+        "convert",
+        &fixtures_dir()
+            .join("mass-snu/walk.bvh")
+            .display()
+            .to_string(),
+        htr.to_str().unwrap(),
+    ]));
+    let text = std::fs::read_to_string(&htr).unwrap();
+    // Frame 10 of the first spine segment: Motion Analysis' no-data mark.
+    let block = text.find("[Character1_Spine]").unwrap();
+    let row = block + text[block..].find("\n10\t").unwrap() + 1;
+    let end = row + text[row..].find('\n').unwrap();
+    let mut words: Vec<&str> = text[row..end].split('\t').collect();
+    words[1] = "9999999";
+    let edited = format!("{}{}{}", &text[..row], words.join("\t"), &text[end..]);
+    let path = scratch("nodata.htr");
+    std::fs::write(&path, edited).unwrap();
+    let recovered = scratch("nodata.recovered.trc");
+    let v = ok(&mokey(&[
+        "extract",
+        path.to_str().unwrap(),
+        "--recovered-trc",
+        recovered.to_str().unwrap(),
+        "--json",
+    ]));
+    assert_eq!(v["mode"], "skeletal");
+    let file = mokey_core::htr::read(&std::fs::read(&path).unwrap()).unwrap();
+    assert_eq!(file.held.len(), 1);
+    let figure = file.articulated();
+    let spine = figure
+        .names
+        .iter()
+        .position(|n| n == "Character1_Spine")
+        .unwrap();
+    // The spine and every joint below it, in frame 10 (index 9) alone.
+    let below = |mut j: usize| loop {
+        if j == spine {
+            return true;
+        }
+        match figure.parents[j] {
+            Some(p) => j = p,
+            None => return false,
+        }
+    };
+    let out = read_trc(&recovered);
+    let n = figure.joint_count();
+    let blanked: usize = (0..n).filter(|&j| below(j)).count();
+    assert!(blanked > 10, "{blanked}");
+    for f in 0..out.frame_count() {
+        for j in 0..n {
+            assert_eq!(
+                out.position(f, j).is_none(),
+                f == 9 && below(j),
+                "frame {f}, {}",
+                figure.names[j]
+            );
+        }
+    }
+    assert_eq!(v["measured_samples"], out.frame_count() * n - blanked);
+}

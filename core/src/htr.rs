@@ -24,7 +24,7 @@ use std::fmt::Write as _;
 use glam::{DQuat, DVec3};
 
 use crate::articulated::{Articulated, EulerOrder};
-use crate::motion::Units;
+use crate::motion::{Motion, Units};
 use crate::report::{ParseError, Warning, WarningCode};
 
 /// The `[Header]` keywords Mokey uses, as read.
@@ -69,6 +69,10 @@ pub struct HtrFile {
     pub frames: usize,
     /// Segment-major: `values[segment][frame]`.
     pub values: Vec<Vec<FrameValues>>,
+    /// The (frame, segment) values that held the no-data mark, held from
+    /// the segment's nearest good frame in `values` (the representation
+    /// needs a value); in frame order.
+    pub held: Vec<(usize, usize)>,
     pub warnings: Vec<Warning>,
 }
 
@@ -527,8 +531,8 @@ pub fn read(bytes: &[u8]) -> Result<HtrFile, ParseError> {
         ));
     }
     // "No data" frames: held from the nearest good frame.
-    let mut held = 0;
-    for rows in &mut per_segment {
+    let mut held_at = Vec::new();
+    for (k, rows) in per_segment.iter_mut().enumerate() {
         let good: Vec<usize> = (0..rows.len())
             .filter(|&f| rows[f].iter().all(|v| v.is_finite() && v.abs() < NO_DATA))
             .collect();
@@ -539,27 +543,67 @@ pub fn read(bytes: &[u8]) -> Result<HtrFile, ParseError> {
             if good.binary_search(&f).is_ok() {
                 continue;
             }
-            held += 1;
+            held_at.push((f, k));
             let nearest = good.iter().min_by_key(|&&g| g.abs_diff(f)).copied();
             rows[f] = nearest.map_or([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0], |g| rows[g]);
         }
     }
-    if held > 0 {
+    if !held_at.is_empty() {
         warnings.push(Warning::new(
             WarningCode::MissingSamples,
-            format!("{held} segment frames hold Motion Analysis' no-data mark (9999999) or a non-number; each is held from its segment's nearest good frame"),
+            format!("{} segment frames hold Motion Analysis' no-data mark (9999999); their joints (and the joints below them) are missing in those frames, and each segment's value is held from its nearest good frame for the representation", held_at.len()),
         ));
     }
+    held_at.sort_unstable();
     Ok(HtrFile {
         header,
         segments,
         frames,
         values: per_segment,
+        held: held_at,
         warnings,
     })
 }
 
 impl HtrFile {
+    /// `figure`'s forward kinematics (from [`HtrFile::articulated`]) with
+    /// every joint whose segment, or a segment above it, held the no-data
+    /// mark in a frame blanked in that frame: what the file really has.
+    #[must_use]
+    pub fn positions(&self, figure: &Articulated) -> Motion {
+        let motion = figure.forward();
+        if self.held.is_empty() {
+            return motion;
+        }
+        let n = figure.joint_count();
+        let mut positions = motion.positions().to_vec();
+        let mut missing = vec![false; n];
+        for frame in self.held.chunk_by(|a, b| a.0 == b.0) {
+            let f = frame[0].0;
+            missing.fill(false);
+            for &(_, k) in frame {
+                missing[k] = true;
+            }
+            // Parents come before children (segments, then their tips).
+            for j in 0..n {
+                if missing[j] || figure.parents[j].is_some_and(|p| missing[p]) {
+                    missing[j] = true;
+                    positions[f * n + j] = crate::motion::MISSING;
+                }
+            }
+        }
+        let mut blanked = Motion::new(
+            motion.marker_names.clone(),
+            motion.frame_rate_hz,
+            motion.units.clone(),
+            motion.frame_numbers.clone(),
+            motion.times_secs.clone(),
+            positions,
+        );
+        blanked.trc_header = motion.trc_header.clone();
+        blanked
+    }
+
     /// The figure: each segment's base-then-frame transform, plus a tip node
     /// `<name>_End` for each leaf segment with a bone length.
     #[must_use]

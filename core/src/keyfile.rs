@@ -185,10 +185,7 @@ impl KeyFile {
             },
             centres,
             anchors,
-            presence: Some(Presence::of_positions(
-                poses.originals(),
-                poses.node_count(),
-            )),
+            presence: Some(poses.presence()),
         }
     }
 

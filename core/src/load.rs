@@ -156,7 +156,7 @@ pub fn load(
             let figure = file.articulated();
             Ok(Loaded {
                 format,
-                motion: figure.forward(),
+                motion: file.positions(&figure),
                 skeleton: figure.skeleton()?,
                 figure: Some(figure),
                 warnings: file.warnings,
@@ -350,7 +350,13 @@ impl Loaded {
                 Vec::new(),
             )),
             (Mode::Skeletal, Some(figure)) => {
-                let poses = crate::pose::Poses::from_articulated(figure)?;
+                let mut poses = crate::pose::Poses::from_articulated(figure)?;
+                // Where the file had no data (HTR's no-data mark), the
+                // measures and the outputs follow the file, not the held
+                // values the representation uses.
+                if self.motion.missing_count() > 0 {
+                    poses.measure_against(&self.motion);
+                }
                 let off = figure.off_axis_joints();
                 let warnings = if off.is_empty() {
                     Vec::new()

@@ -120,9 +120,8 @@ pub struct Tally<'a> {
     max: f64,
     max_frame: usize,
     worst: Option<WorstSample>,
-    /// Per marker: the sum of distances (file units) and the samples.
+    /// Per marker: the sum of distances (file units).
     marker_sums: Vec<f64>,
-    marker_samples: Vec<usize>,
 }
 
 impl<'a> Tally<'a> {
@@ -137,7 +136,6 @@ impl<'a> Tally<'a> {
             max_frame: 0,
             worst: None,
             marker_sums: vec![0.0; poses.node_count()],
-            marker_samples: vec![0; poses.node_count()],
         }
     }
 
@@ -149,20 +147,32 @@ impl<'a> Tally<'a> {
     pub fn push(&mut self, f: usize, recovered: &[DVec3]) {
         assert_eq!(f, self.per_frame.len(), "frames are measured in order");
         let unit = self.poses.mm_per_unit();
-        let worst = &mut self.worst;
-        let (sums, samples) = (&mut self.marker_sums, &mut self.marker_samples);
-        let e = frame_error_with(self.poses, f, recovered, |m, d| {
-            sums[m] += d;
-            samples[m] += 1;
-            let d = d * unit;
-            if worst.is_none_or(|w| d > w.error_mm) {
-                *worst = Some(WorstSample {
-                    frame: f,
-                    marker: m,
-                    error_mm: d,
-                });
+        // frame_error_with's sum, in the same order, with each marker's own
+        // sum and the worst sample taken on the way.
+        let mut sum = 0.0;
+        let mut count = 0usize;
+        let original = self.poses.original(f);
+        let n = original.len();
+        // Equal lengths, so the indexing below needs no checks.
+        let (recovered, sums) = (&recovered[..n], &mut self.marker_sums[..n]);
+        for m in 0..n {
+            let o = original[m];
+            if is_present(o) {
+                let d = o.distance(recovered[m]);
+                sum += d;
+                count += 1;
+                sums[m] += d;
+                let d = d * unit;
+                if self.worst.is_none_or(|w| d > w.error_mm) {
+                    self.worst = Some(WorstSample {
+                        frame: f,
+                        marker: m,
+                        error_mm: d,
+                    });
+                }
             }
-        });
+        }
+        let e = (count > 0).then(|| sum / count as f64 * unit);
         match e {
             Some(e) => {
                 self.total += e;
@@ -186,17 +196,24 @@ impl<'a> Tally<'a> {
         let frames = self.poses.frame_count();
         assert_eq!(self.per_frame.len(), frames, "every frame is measured");
         let unit = self.poses.mm_per_unit();
+        // Each marker is measured wherever the file has it.
+        let per_marker_samples: Vec<usize> = self
+            .poses
+            .missing_per_node()
+            .iter()
+            .map(|m| frames - m)
+            .collect();
         let per_marker_mm = self
             .marker_sums
             .iter()
-            .zip(&self.marker_samples)
+            .zip(&per_marker_samples)
             .map(
                 |(&s, &n)| {
                     if n > 0 { s / n as f64 * unit } else { f64::NAN }
                 },
             )
             .collect();
-        let measured_samples = self.marker_samples.iter().sum();
+        let measured_samples = per_marker_samples.iter().sum();
         Measures {
             frames,
             keyframes,
@@ -215,7 +232,7 @@ impl<'a> Tally<'a> {
             total_error_mm: self.total,
             measured_samples,
             per_marker_mm,
-            per_marker_samples: self.marker_samples,
+            per_marker_samples,
         }
     }
 }

@@ -218,7 +218,9 @@ impl Motion {
 #[must_use]
 #[inline]
 pub fn is_present(p: DVec3) -> bool {
-    p.is_finite()
+    // x·0 is 0 (or −0) for a finite x and NaN for NaN or ±∞: one compare
+    // for the three, without a branch per coordinate in the hot loops.
+    p.x * 0.0 + p.y * 0.0 + p.z * 0.0 == 0.0
 }
 
 /// The warnings about gaps every marker reader gives: how many samples have

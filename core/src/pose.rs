@@ -19,6 +19,7 @@ use glam::{DQuat, DVec3};
 
 use crate::articulated::Articulated;
 use crate::motion::{Motion, is_present};
+use crate::presence::Presence;
 use crate::quat;
 use crate::skeleton::Skeleton;
 
@@ -77,6 +78,8 @@ pub struct Poses {
     valid: Vec<bool>,
     /// The file's positions: what errors are measured against.
     original: Arc<Vec<DVec3>>,
+    /// Samples of each node the file lacks (counted once, by the reader).
+    missing_per_node: Vec<usize>,
     mm_per_unit: f64,
     rate_hz: f64,
     metres_per_unit: f64,
@@ -240,6 +243,7 @@ impl Poses {
             lengths,
             valid,
             original: motion.shared_positions(),
+            missing_per_node: motion.missing_per_marker().to_vec(),
             mm_per_unit: metres * 1e3,
             rate_hz: motion.frame_rate_hz,
             metres_per_unit: metres,
@@ -299,6 +303,7 @@ impl Poses {
             lengths,
             valid: vec![true; frames * n],
             original: motion.shared_positions(),
+            missing_per_node: vec![0; n],
             mm_per_unit: metres * 1e3,
             rate_hz: figure.rate_hz,
             metres_per_unit: metres,
@@ -378,6 +383,39 @@ impl Poses {
             root: self.root_positions[frame],
             rotations: self.rotations(frame).to_vec(),
             lengths: self.lengths(frame).to_vec(),
+        }
+    }
+
+    /// Measures (and masks) against `motion`'s positions instead of the
+    /// forward kinematics of the figure: the same joints in the same order,
+    /// with the samples the file lacked blanked.
+    ///
+    /// # Panics
+    /// If `motion` is not frames × nodes (a programming error).
+    pub(crate) fn measure_against(&mut self, motion: &Motion) {
+        assert_eq!(
+            motion.positions().len(),
+            self.frames * self.node_count(),
+            "the motion must be the figure's"
+        );
+        self.original = motion.shared_positions();
+        self.missing_per_node = motion.missing_per_marker().to_vec();
+    }
+
+    /// Samples of each node the file lacks.
+    #[must_use]
+    pub fn missing_per_node(&self) -> &[usize] {
+        &self.missing_per_node
+    }
+
+    /// Which samples the file has ([`Presence::all`] at once when it lacks
+    /// none).
+    #[must_use]
+    pub fn presence(&self) -> Presence {
+        if self.missing_per_node.iter().all(|&m| m == 0) {
+            Presence::all(self.frames, self.node_count())
+        } else {
+            Presence::of_positions(self.originals(), self.node_count())
         }
     }
 
