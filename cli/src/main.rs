@@ -993,13 +993,39 @@ fn convert(input: &Path, output: &Path, decimals: Option<usize>, read: ReadArgs)
             ))
             .into());
         };
+        // Where the source had no data (HTR's no-data mark): each joint
+        // missing in a frame whose parent is not, the top of each gap.
+        let m = &loaded.motion;
+        let n = m.marker_count();
+        let mut no_data = Vec::new();
+        if m.missing_count() > 0 && n == figure.joint_count() {
+            for f in 0..m.frame_count() {
+                for j in 0..n {
+                    let parent_there = figure.parents[j].is_none_or(|p| m.position(f, p).is_some());
+                    if m.position(f, j).is_none() && parent_there {
+                        no_data.push((f, j));
+                    }
+                }
+            }
+        }
         let text = if out_format == Some(Format::Bvh) {
+            if !no_data.is_empty() {
+                eprintln!(
+                    "mokey: warning: {}: BVH has no missing values: {} joint frames the source has no data for are written with the held values the representation uses",
+                    output.display(),
+                    no_data.len()
+                );
+            }
             mokey_core::bvh::write(&mokey_core::bvh::from_articulated(
                 figure,
                 mokey_core::articulated::EulerOrder::ZYX,
             ))
         } else {
-            mokey_core::htr::write(figure, &mokey_core::htr::WriteOptions::default())
+            mokey_core::htr::write_with_gaps(
+                figure,
+                &mokey_core::htr::WriteOptions::default(),
+                &no_data,
+            )
         };
         std::fs::write(output, text)
             .with_context(|| format!("{}: cannot write", output.display()))?;

@@ -640,4 +640,22 @@ fn an_htr_no_data_mark_is_a_gap_in_every_output() {
         }
     }
     assert_eq!(v["measured_samples"], out.frame_count() * n - blanked);
+    // Converted again, the HTR keeps the mark where the gap starts, and a
+    // BVH (which has no missing values) says what it holds instead.
+    let again = scratch("nodata.again.htr");
+    ok(&mokey(&[
+        "convert",
+        path.to_str().unwrap(),
+        again.to_str().unwrap(),
+    ]));
+    let back = mokey_core::htr::read(&std::fs::read(&again).unwrap()).unwrap();
+    assert_eq!(back.held, [(9, spine)]);
+    let bvh = scratch("nodata.bvh");
+    let out = mokey(&["convert", path.to_str().unwrap(), bvh.to_str().unwrap()]);
+    ok(&out);
+    assert!(
+        stderr(&out).contains("BVH has no missing values"),
+        "{}",
+        stderr(&out)
+    );
 }

@@ -687,6 +687,18 @@ impl Default for WriteOptions {
 /// `f64`.
 #[must_use]
 pub fn write(figure: &Articulated, options: &WriteOptions) -> String {
+    write_with_gaps(figure, options, &[])
+}
+
+/// [`write`], with Motion Analysis' no-data mark (9999999 in every value)
+/// for each (frame, joint) of `no_data`, sorted: where the source had no
+/// data, the file says so rather than holding a value.
+#[must_use]
+pub fn write_with_gaps(
+    figure: &Articulated,
+    options: &WriteOptions,
+    no_data: &[(usize, usize)],
+) -> String {
     let n = figure.joint_count();
     let axis = ["X", "Y", "Z"];
     let mut out = String::new();
@@ -735,6 +747,10 @@ pub fn write(figure: &Articulated, options: &WriteOptions) -> String {
         let _ = writeln!(out, "[{}]", figure.names[i]);
         let _ = writeln!(out, "#Fr\tTx\tTy\tTz\tRx\tRy\tRz\tSF");
         for f in 0..figure.frames {
+            if no_data.binary_search(&(f, i)).is_ok() {
+                let _ = writeln!(out, "{}{}", f + 1, "\t9999999".repeat(7));
+                continue;
+            }
             let t = figure.translations[f * n + i] - figure.rest[i];
             let a = options.order.angles(figure.rotations[f * n + i]);
             let _ = writeln!(
