@@ -16,6 +16,9 @@ fi
 step "cargo fmt --check"
 cargo fmt --all -- --check
 
+step "layout: no import circle in the core, no file over the limit"
+python3 scripts/check-layout.py
+
 step "clippy (native, all targets)"
 cargo clippy --workspace --all-targets --locked -- -D warnings
 

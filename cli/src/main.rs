@@ -242,155 +242,6 @@ fn parse_recovery(name: &str) -> Result<Recovery> {
     })
 }
 
-/// How much memory and time a command may take, checked against an
-/// estimate before the work starts.
-#[derive(Args, Debug, Clone, Copy)]
-struct LimitArgs {
-    /// The most memory the work may take: bytes, or with K, M, G or T
-    /// (binary: 1G = 2³⁰ bytes). Default 2G.
-    #[arg(long, value_parser = parse_bytes)]
-    max_memory: Option<u64>,
-    /// The most time the work may be expected to take, in seconds
-    /// (an estimate from the take's size). Default 600.
-    #[arg(long, allow_negative_numbers = true)]
-    max_time: Option<f64>,
-}
-
-impl LimitArgs {
-    fn limits(self) -> Result<pipeline::Limits> {
-        let mut limits = pipeline::Limits::default();
-        if let Some(b) = self.max_memory {
-            limits.max_bytes = b;
-        }
-        if let Some(t) = self.max_time {
-            if !(t.is_finite() && t > 0.0) {
-                return Err(InputError(format!(
-                    "--max-time: expected a number of seconds above 0, found {t}"
-                ))
-                .into());
-            }
-            limits.max_seconds = t;
-        }
-        Ok(limits)
-    }
-}
-
-/// `2G`, `512M`, `1.5G`, `1000000`.
-fn parse_bytes(text: &str) -> std::result::Result<u64, String> {
-    let t = text.trim();
-    let (number, scale) = match t.chars().last().map(|c| c.to_ascii_uppercase()) {
-        Some('K') => (&t[..t.len() - 1], 1u64 << 10),
-        Some('M') => (&t[..t.len() - 1], 1 << 20),
-        Some('G') => (&t[..t.len() - 1], 1 << 30),
-        Some('T') => (&t[..t.len() - 1], 1 << 40),
-        _ => (t, 1),
-    };
-    match number.trim().parse::<f64>() {
-        Ok(v) if v.is_finite() && v > 0.0 && v * (scale as f64) < u64::MAX as f64 => {
-            Ok((v * scale as f64) as u64)
-        }
-        _ => Err(format!(
-            "expected a size such as 2G, 512M or 1000000, found {text:?}"
-        )),
-    }
-}
-
-/// A progress line on stderr for work that runs long: a bar redrawn in
-/// place on a terminal; elsewhere a line every ten seconds, or nothing
-/// when the output is JSON for a program.
-struct ProgressLine {
-    start: std::time::Instant,
-    last: Option<std::time::Instant>,
-    terminal: bool,
-    quiet: bool,
-    drawn: bool,
-}
-
-impl ProgressLine {
-    fn new(json: bool) -> Self {
-        use std::io::IsTerminal as _;
-        let terminal = std::io::stderr().is_terminal();
-        Self {
-            start: std::time::Instant::now(),
-            last: None,
-            terminal,
-            quiet: json && !terminal,
-            drawn: false,
-        }
-    }
-
-    /// Whether a line is due now (and marks it shown).
-    fn due(&mut self) -> bool {
-        let elapsed = self.start.elapsed().as_secs_f64();
-        let every = if self.terminal { 0.2 } else { 10.0 };
-        if self.quiet
-            || elapsed < if self.terminal { 1.0 } else { 10.0 }
-            || self.last.is_some_and(|l| l.elapsed().as_secs_f64() < every)
-        {
-            return false;
-        }
-        self.last = Some(std::time::Instant::now());
-        true
-    }
-
-    /// `done` of `total` steps of `what`.
-    fn steps(&mut self, what: &str, done: usize, total: usize) {
-        if self.due() {
-            let elapsed = self.start.elapsed().as_secs_f64();
-            self.show(&format!(
-                "mokey: {what} {done} of {total} ({})",
-                pipeline::human_seconds(elapsed)
-            ));
-        }
-    }
-
-    fn show(&mut self, text: &str) {
-        if self.terminal {
-            eprint!("\r\x1b[K{text}");
-            self.drawn = true;
-        } else {
-            eprintln!("{text}");
-        }
-    }
-
-    fn report(&mut self, progress: pipeline::Progress) {
-        if !self.due() {
-            return;
-        }
-        let elapsed = self.start.elapsed().as_secs_f64();
-        let text = match progress {
-            pipeline::Progress::Table(done) => {
-                let left = if done > 0.0 {
-                    format!(
-                        ", about {} left",
-                        pipeline::human_seconds(elapsed * (1.0 - done) / done)
-                    )
-                } else {
-                    String::new()
-                };
-                format!(
-                    "mokey: segment-cost table {:.0}% ({}{left})",
-                    100.0 * done,
-                    pipeline::human_seconds(elapsed)
-                )
-            }
-            pipeline::Progress::Search(runs) => format!(
-                "mokey: searching for the count, {runs} runs ({})",
-                pipeline::human_seconds(elapsed)
-            ),
-        };
-        self.show(&text);
-    }
-}
-
-impl Drop for ProgressLine {
-    fn drop(&mut self) {
-        if self.drawn {
-            eprint!("\r\x1b[K");
-        }
-    }
-}
-
 /// The representation key frames are chosen on (SPEC §3).
 #[derive(Args, Debug, Clone)]
 struct ModeArgs {
@@ -1060,9 +911,14 @@ fn convert(input: &Path, output: &Path, decimals: Option<usize>, read: ReadArgs)
     Ok(())
 }
 
+mod limits;
 mod plot;
+mod progress;
 mod report;
 mod sweep;
+
+use limits::LimitArgs;
+use progress::ProgressLine;
 
 /// Where `extract` writes, and how.
 struct Outputs<'a> {
@@ -1079,7 +935,7 @@ fn extract_command(
     as_json: bool,
     mode: &ModeArgs,
     read: ReadArgs,
-    limits: pipeline::Limits,
+    limits: mokey_core::cost::Limits,
 ) -> Result<()> {
     let request = knobs.request()?;
     let mut loaded = load(path, read)?;
@@ -1087,7 +943,7 @@ fn extract_command(
     let (poses, mode) = poses_of(path, &mut loaded, mode)?;
     let refused = |e: pipeline::RequestError| InputError(format!("{}: {e}", path.display()));
     request.validate(poses.rate_hz()).map_err(refused)?;
-    pipeline::check_cost(&poses, &request, &limits).map_err(refused)?;
+    mokey_core::cost::check_cost(&poses, &request, &limits).map_err(refused)?;
     let mut progress = ProgressLine::new(as_json);
     let (selection, threshold) =
         pipeline::select_reporting(&poses, &request, &mut None, &mut |p| progress.report(p))
@@ -1279,7 +1135,7 @@ fn recover_command(
     keys: &Path,
     output: &Path,
     fill_gaps: bool,
-    limits: pipeline::Limits,
+    limits: mokey_core::cost::Limits,
 ) -> Result<()> {
     let bytes = std::fs::read(keys)
         .map_err(|e| InputError(format!("{}: cannot read: {e}", keys.display())))?;
@@ -1294,8 +1150,8 @@ fn recover_command(
             keys.display(),
             file.frames,
             file.rig.node_count(),
-            pipeline::human_bytes(need),
-            pipeline::human_bytes(limits.max_bytes)
+            mokey_core::cost::human_bytes(need),
+            mokey_core::cost::human_bytes(limits.max_bytes)
         ))
         .into());
     }

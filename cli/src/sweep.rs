@@ -69,7 +69,7 @@ pub fn run(
             };
             let refused =
                 |e: pipeline::RequestError| InputError(format!("{}: {e}", path.display()));
-            pipeline::check_cost(&poses, &request, &pipeline::Limits::default())
+            mokey_core::cost::check_cost(&poses, &request, &mokey_core::cost::Limits::default())
                 .map_err(refused)?;
             let o = pipeline::run(&poses, &loaded.motion, &request).map_err(refused)?;
             rows.push(Row {

@@ -690,7 +690,7 @@ pub fn write(figure: &Articulated, options: &WriteOptions) -> String {
     write_with_gaps(figure, options, &[])
 }
 
-/// [`write`], with Motion Analysis' no-data mark (9999999 in every value)
+/// [`write()`], with Motion Analysis' no-data mark (9999999 in every value)
 /// for each (frame, joint) of `no_data`, sorted: where the source had no
 /// data, the file says so rather than holding a value.
 #[must_use]

@@ -7,6 +7,7 @@
 pub mod articulated;
 pub mod bvh;
 pub mod c3d;
+pub mod cost;
 pub mod extract;
 pub mod geometry;
 pub mod htr;

@@ -502,3 +502,47 @@ impl CountSearch {
             .unwrap_or_else(|| unreachable!("the first run has no cap, so it always completes"))
     }
 }
+
+/// θ for a target number of key frames (thesis future work 1; its
+/// adaptive schemes failed). Returns θ and the selection whose count is
+/// nearest the target.
+///
+/// The count falls as θ grows for Cluster 1, 3 and 4 (Cluster 2 can open
+/// more clusters at a larger θ), and ln(count) is close to linear in ln θ,
+/// so the search brackets the target in ln θ and steps by safeguarded
+/// interpolation (Illinois), a handful of clusterings in all. A run whose
+/// count passes the best so far is cut short: it is no candidate, and all
+/// the search needs from it is that θ was too small. Where the count is
+/// not monotone and no θ hit the target within one frame, a geometric grid
+/// over 0.01°–180° looks for other crossings.
+#[must_use]
+pub fn cluster_to_count(
+    poses: &Poses,
+    algorithm: Algorithm,
+    params: &Params,
+    target: usize,
+) -> (f64, Selection) {
+    cluster_to_count_from(poses, algorithm, params, target, None)
+}
+
+/// [`cluster_to_count`] starting from a θ near the answer (the last one
+/// found, when a slider moves): the bracket grows from `hint` by factors
+/// of 1.5, which saves the first steps from 180°.
+#[must_use]
+pub fn cluster_to_count_from(
+    poses: &Poses,
+    algorithm: Algorithm,
+    params: &Params,
+    target: usize,
+    hint: Option<f64>,
+) -> (f64, Selection) {
+    CountSearch::threshold(poses, algorithm, params, target, hint).finish(poses)
+}
+
+/// The opening window ([`crate::refine::window`]) at the tolerance whose
+/// count is nearest `target`, found as θ is for the clusterings. Returns
+/// the tolerance (mm) and the selection.
+#[must_use]
+pub fn window_to_count(poses: &Poses, mode: Recovery, target: usize) -> (f64, Selection) {
+    CountSearch::tolerance(poses, mode, target).finish(poses)
+}

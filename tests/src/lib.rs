@@ -135,7 +135,7 @@ pub fn searched_window_tolerances(
         let target = mokey_core::pipeline::Target::Rate(rate)
             .count(p.frame_count())
             .unwrap_or(2);
-        mokey_core::extract::window_to_count(p, mode, target).0
+        mokey_core::search::window_to_count(p, mode, target).0
     })
 }
 

@@ -68,12 +68,15 @@ fn the_optimum_is_never_beaten_at_its_count() {
                 let mut rivals = vec![
                     ("uniform", extract::uniform(n, count)),
                     ("simplify", extract::simplify(&p, mode, Some(count), None)),
-                    ("window", extract::window_to_count(&p, mode, count).1),
+                    (
+                        "window",
+                        mokey_core::search::window_to_count(&p, mode, count).1,
+                    ),
                 ];
                 for a in [Algorithm::Cluster1, Algorithm::Cluster2] {
                     rivals.push((
                         a.as_str(),
-                        extract::cluster_to_count(&p, a, &Params::default(), count).1,
+                        mokey_core::search::cluster_to_count(&p, a, &Params::default(), count).1,
                     ));
                 }
                 for (rival, s) in rivals {
@@ -92,7 +95,8 @@ fn the_optimum_is_never_beaten_at_its_count() {
                 // Reference frames are anchors too: Cluster 3 and 4 are
                 // compared with the optimum over as many anchors.
                 for a in [Algorithm::Cluster3, Algorithm::Cluster4] {
-                    let s = extract::cluster_to_count(&p, a, &Params::default(), count).1;
+                    let s =
+                        mokey_core::search::cluster_to_count(&p, a, &Params::default(), count).1;
                     let anchors = s.keyframe_count() + s.reference_count();
                     let opt = total(&p, &extract::optimal(&p, mode, anchors), mode);
                     let theirs = total(&p, &s, mode);
@@ -157,7 +161,8 @@ fn the_threshold_search_lands_within_one_frame_where_reachable() {
         for a in CLUSTERINGS {
             for rate in [0.05, 0.1, 0.2] {
                 let target = Target::Rate(rate).count(n).unwrap();
-                let (theta, s) = extract::cluster_to_count(&p, a, &Params::default(), target);
+                let (theta, s) =
+                    mokey_core::search::cluster_to_count(&p, a, &Params::default(), target);
                 let got = s.keyframe_count();
                 if got.abs_diff(target) <= 1 {
                     continue;
@@ -245,7 +250,7 @@ fn the_window_search_lands_within_one_frame() {
         for mode in MODES {
             for rate in [0.05, 0.1, 0.2] {
                 let target = Target::Rate(rate).count(n).unwrap();
-                let (tolerance, s) = extract::window_to_count(&p, mode, target);
+                let (tolerance, s) = mokey_core::search::window_to_count(&p, mode, target);
                 assert!(
                     s.keyframe_count().abs_diff(target) <= 1,
                     "{name} {mode:?} {rate}: {} key frames for {target} at {tolerance} mm",
@@ -269,13 +274,17 @@ fn linear_refinements_shortcuts_never_change_it() {
         let n = p.frame_count();
         for rate in [0.05, 0.2] {
             let count = Target::Rate(rate).count(n).unwrap_or(2);
-            let (_, cluster3) =
-                extract::cluster_to_count(&p, Algorithm::Cluster3, &Params::default(), count);
+            let (_, cluster3) = mokey_core::search::cluster_to_count(
+                &p,
+                Algorithm::Cluster3,
+                &Params::default(),
+                count,
+            );
             let starts = [
                 ("uniform", extract::uniform(n, count)),
                 (
                     "window",
-                    extract::window_to_count(&p, Recovery::Linear, count).1,
+                    mokey_core::search::window_to_count(&p, Recovery::Linear, count).1,
                 ),
                 ("cluster3", cluster3),
             ];
@@ -300,10 +309,13 @@ fn refinement_keeps_the_count_and_never_raises_the_error() {
                 let count = Target::Rate(rate).count(n).unwrap();
                 let starts = [
                     ("uniform", extract::uniform(n, count)),
-                    ("window", extract::window_to_count(&p, mode, count).1),
+                    (
+                        "window",
+                        mokey_core::search::window_to_count(&p, mode, count).1,
+                    ),
                     (
                         "cluster3",
-                        extract::cluster_to_count(
+                        mokey_core::search::cluster_to_count(
                             &p,
                             Algorithm::Cluster3,
                             &Params::default(),
@@ -373,10 +385,11 @@ fn the_threshold_search_from_a_hint_lands_as_near() {
         for a in [Algorithm::Cluster3, Algorithm::Cluster4] {
             for rate in [0.05, 0.2] {
                 let target = Target::Rate(rate).count(n).unwrap();
-                let (theta, s) = extract::cluster_to_count(&p, a, &Params::default(), target);
+                let (theta, s) =
+                    mokey_core::search::cluster_to_count(&p, a, &Params::default(), target);
                 let gap = s.keyframe_count().abs_diff(target);
                 for hint in [theta, theta * 0.3, theta * 4.0, 0.01, 170.0] {
-                    let (_, h) = extract::cluster_to_count_from(
+                    let (_, h) = mokey_core::search::cluster_to_count_from(
                         &p,
                         a,
                         &Params::default(),

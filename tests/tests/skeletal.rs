@@ -104,7 +104,7 @@ fn the_optimum_is_never_beaten_at_its_count() {
             ] {
                 rivals.push((
                     a.as_str(),
-                    extract::cluster_to_count(&p, a, &Params::default(), count).1,
+                    mokey_core::search::cluster_to_count(&p, a, &Params::default(), count).1,
                 ));
             }
             for (rival, s) in rivals {
