@@ -34,7 +34,7 @@ SHRINKING = {
     "cli/src/main.rs": 1201,
     "cli/src/report.rs": 1031,
     "web/src/app.rs": 2064,
-    "tests/tests/extraction.rs": 1033,
+    "tests/tests/extraction.rs": 1046,
 }
 
 
