@@ -27,7 +27,6 @@ SHRINKING = {
     "core/src/trc/read.rs": 1989,
     "core/src/keyfile.rs": 884,
     "core/src/pose.rs": 964,
-    "core/src/refine.rs": 988,
     "core/src/skeleton.rs": 872,
     "core/src/htr.rs": 771,
     "core/src/c3d.rs": 745,

@@ -39,7 +39,7 @@ pub enum Algorithm {
     /// 1.8 % with slerp, from a table a fraction of the optimum's cost.
     NearOptimal,
     /// Single pass on the recovery error: a segment grows while every
-    /// frame in it recovers within a tolerance ([`crate::refine::window`]).
+    /// frame in it recovers within a tolerance ([`crate::window::window`]).
     Window,
 }
 

@@ -23,8 +23,10 @@ pub mod recover;
 pub mod refine;
 pub mod report;
 pub mod search;
+pub mod segment;
 pub mod skeleton;
 pub mod trc;
+pub mod window;
 
 pub use load::{Format, LoadError, LoadOptions, Loaded, Mode, load};
 pub use motion::{Motion, Units};

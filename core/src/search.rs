@@ -391,7 +391,7 @@ enum Knob {
     Tolerance(
         Recovery,
         usize,
-        std::sync::Arc<crate::refine::Reconstructed>,
+        std::sync::Arc<crate::segment::Reconstructed>,
     ),
 }
 
@@ -435,12 +435,12 @@ impl CountSearch {
     /// work of a run.
     #[must_use]
     pub fn tolerance(poses: &Poses, mode: Recovery, target: usize) -> Self {
-        let ceiling = crate::refine::window_ceiling_mm(poses, mode);
+        let ceiling = crate::window::window_ceiling_mm(poses, mode);
         Self {
             knob: Knob::Tolerance(
                 mode,
                 extract::default_bound(poses.frame_count(), target),
-                std::sync::Arc::new(crate::refine::Reconstructed::new(poses, mode)),
+                std::sync::Arc::new(crate::segment::Reconstructed::new(poses, mode)),
             ),
             stepper: Stepper::new(
                 target,
@@ -470,7 +470,7 @@ impl CountSearch {
                 extract::cluster_with(poses, *algorithm, &p, geometry.as_ref(), cap, true)
             }
             Knob::Tolerance(mode, longest, reconstructed) => {
-                crate::refine::window_capped(poses, *mode, x, cap, *longest, Some(reconstructed))
+                crate::window::window_capped(poses, *mode, x, cap, *longest, Some(reconstructed))
             }
         };
         self.stepper.feed(x, result);
@@ -539,7 +539,7 @@ pub fn cluster_to_count_from(
     CountSearch::threshold(poses, algorithm, params, target, hint).finish(poses)
 }
 
-/// The opening window ([`crate::refine::window`]) at the tolerance whose
+/// The opening window ([`crate::window::window`]) at the tolerance whose
 /// count is nearest `target`, found as θ is for the clusterings. Returns
 /// the tolerance (mm) and the selection.
 #[must_use]

@@ -151,8 +151,8 @@ pub fn assert_window_exact(
     what: &str,
 ) {
     assert_eq!(
-        mokey_core::refine::window(p, mode, tolerance).keyframes(),
-        mokey_core::refine::window_exhaustive(p, mode, tolerance).keyframes(),
+        mokey_core::window::window(p, mode, tolerance).keyframes(),
+        mokey_core::window::window_exhaustive(p, mode, tolerance).keyframes(),
         "{what} {mode:?} at {tolerance} mm"
     );
 }

@@ -195,7 +195,7 @@ fn the_window_keeps_every_frame_within_its_tolerance() {
         let (_, p) = poses(name);
         for mode in MODES {
             for tolerance in [0.5, 2.0, 10.0] {
-                let s = refine::window(&p, mode, tolerance);
+                let s = mokey_core::window::window(&p, mode, tolerance);
                 let m = recover_selection(&p, &s, mode);
                 assert!(
                     m.max_error_mm <= tolerance * (1.0 + 1e-9),

@@ -10,7 +10,6 @@ use mokey_core::measure::measure;
 use mokey_core::pipeline::{self, Request, Target};
 use mokey_core::pose::Poses;
 use mokey_core::recover::Recovery;
-use mokey_core::refine;
 use mokey_core::{LoadOptions, Mode, bvh, htr, load};
 use mokey_tests::fixture;
 
@@ -288,7 +287,7 @@ fn the_slerp_windows_bound_carries_a_joints_turn_down_the_chain() {
     let mut keys = Vec::new();
     for tolerance in [0.5, 2.0, 10.0].into_iter().chain(searched) {
         mokey_tests::assert_window_exact(&p, Recovery::Slerp, tolerance, "swinging chain");
-        keys.push(refine::window(&p, Recovery::Slerp, tolerance).keyframe_count());
+        keys.push(mokey_core::window::window(&p, Recovery::Slerp, tolerance).keyframe_count());
     }
     // The tolerances make windows of many sizes, all past two key frames.
     assert!(keys.iter().all(|&k| k > 2), "{keys:?}");

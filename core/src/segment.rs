@@ -1,0 +1,193 @@
+//! The error of a segment under a recovery: what the window and the
+//! refinement both measure. The cost of the frames strictly between two
+//! anchors (summed, cut short past a bound), whether they all recover
+//! within a tolerance, and, for linear recovery, every frame's own pose
+//! reconstructed once, with the per-frame quantities the bounded checks
+//! need (`Reconstructed`).
+
+use glam::DVec3;
+
+use crate::measure::frame_error_mm;
+use crate::motion::is_present;
+use crate::pose::{Poses, reconstruct};
+use crate::recover::{Anchor, Recovery, Segment};
+
+/// Total error (mm, summed over frames) of the frames strictly between two
+/// anchors; stops and returns +∞ once past `bound`.
+pub(crate) fn segment_cost(
+    poses: &Poses,
+    a: &Anchor,
+    b: &Anchor,
+    mode: Recovery,
+    scratch: &mut Vec<DVec3>,
+    bound: f64,
+) -> f64 {
+    if b.frame <= a.frame + 1 {
+        return 0.0;
+    }
+    let mut seg = Segment::new(poses.rig(), a, b, mode);
+    scratch.resize(poses.node_count(), DVec3::ZERO);
+    let mut total = 0.0;
+    for t in a.frame + 1..b.frame {
+        seg.frame_into(t, scratch);
+        if let Some(e) = frame_error_mm(poses, t, scratch) {
+            total += e;
+            if total > bound {
+                return f64::INFINITY;
+            }
+        }
+    }
+    total
+}
+
+/// Whether every frame strictly between key frames `a` and `b` recovers
+/// within `tolerance_mm`.
+pub(crate) fn segment_within(
+    poses: &Poses,
+    a: &Anchor,
+    b: &Anchor,
+    mode: Recovery,
+    scratch: &mut Vec<DVec3>,
+    tolerance_mm: f64,
+) -> bool {
+    let mut seg = Segment::new(poses.rig(), a, b, mode);
+    scratch.resize(poses.node_count(), DVec3::ZERO);
+    for t in a.frame + 1..b.frame {
+        seg.frame_into(t, scratch);
+        if frame_error_mm(poses, t, scratch).is_some_and(|e| e > tolerance_mm) {
+            return false;
+        }
+    }
+    true
+}
+
+pub(crate) fn key(poses: &Poses, frame: usize) -> Anchor {
+    Anchor {
+        frame,
+        pose: poses.pose(frame),
+    }
+}
+
+/// What the window's bounded checks need, made once for every run of a
+/// tolerance search: each frame's marker count, the margin, and under
+/// linear recovery, which interpolates positions, every frame's own
+/// positions reconstructed ([`LinearWindow`]; [`SlerpWindow`] for slerp).
+///
+/// The bound: between key frame a and end e, frame t recovers node m at
+/// x_a + (t − a)·v_e with v_e = (x_e − x_a)/(e − a), the segment's mean
+/// velocity. Moving the end from e0 to e moves it by (t − a)·|v_e − v_e0|,
+/// and a frame's error (the mean distance to the file's markers it has)
+/// by at most the sum of those over the nodes divided by how many markers
+/// the frame has. The sum over nodes of |v_e − v_e0| is at most the
+/// "drift", the sum over each move of the end of Σ_m |v_{e+1} − v_e|. So
+/// a frame is at most its last measure plus (t − a)·(drift since)/count;
+/// where that, with a margin far above rounding, stays within the
+/// tolerance, the frame is not measured. A frame that was the end before
+/// counts as measured there, at its own pose's error: an end recovers as
+/// itself. The answer is the exhaustive check's, whose every measured
+/// frame is measured the same way. On 10 478 frames at 5 % the window's
+/// tolerance search (164 runs) took 8.8 s measuring every frame at every
+/// end, 1.1 s so, and 0.64 s with the ends counted as measured
+/// (`docs/benchmarks.md`).
+pub(crate) struct Reconstructed {
+    /// Linear recovery: every frame's reconstructed positions, frame-major
+    /// (empty for slerp).
+    pub(crate) positions: Vec<DVec3>,
+    pub(crate) nodes: usize,
+    /// Per frame, how many of the file's markers it has.
+    pub(crate) present: Vec<f64>,
+    /// Per frame, the error (mm) of its own pose, reconstructed: a
+    /// segment's end recovers as that, so when the end moves on it is the
+    /// frame's last measure (−∞ with no marker).
+    pub(crate) own_mm: Vec<f64>,
+    /// A margin on every bound (mm): 1e-9 of the largest marker coordinate,
+    /// plus the largest root coordinate and the bones' summed longest
+    /// lengths (which no reconstructed coordinate passes).
+    pub(crate) margin_mm: f64,
+}
+
+impl std::fmt::Debug for Reconstructed {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Reconstructed")
+            .field("positions", &self.positions.len())
+            .field("nodes", &self.nodes)
+            .field("margin_mm", &self.margin_mm)
+            .finish()
+    }
+}
+
+impl Reconstructed {
+    pub(crate) fn new(poses: &Poses, mode: Recovery) -> Self {
+        let frames = poses.frame_count();
+        let largest = |points: &mut dyn Iterator<Item = &DVec3>| {
+            points
+                .filter(|p| p.is_finite())
+                .fold(0.0f64, |m, p| m.max(p.abs().max_element()))
+        };
+        let markers = largest(&mut (0..frames).flat_map(|f| poses.original(f)));
+        let roots = largest(&mut poses.root_path().iter());
+        let reach: f64 = (0..poses.node_count())
+            .map(|i| {
+                (0..frames)
+                    .map(|f| poses.lengths(f)[i].abs())
+                    .filter(|l| l.is_finite())
+                    .fold(0.0, f64::max)
+            })
+            .sum();
+        let present = (0..frames)
+            .map(|f| poses.original(f).iter().filter(|p| is_present(**p)).count() as f64)
+            .collect();
+        let nodes = poses.node_count();
+        let positions = match mode {
+            Recovery::Linear => poses.reconstruct_all(),
+            Recovery::Slerp => Vec::new(),
+        };
+        let mut row = vec![DVec3::ZERO; nodes];
+        let own_mm = (0..frames)
+            .map(|f| {
+                let x = if positions.is_empty() {
+                    let (root, q, l) = (poses.root_path()[f], poses.rotations(f), poses.lengths(f));
+                    reconstruct(poses.rig(), root, q, l, &mut row);
+                    &row[..]
+                } else {
+                    &positions[f * nodes..(f + 1) * nodes]
+                };
+                frame_error_mm(poses, f, x).unwrap_or(f64::NEG_INFINITY)
+            })
+            .collect();
+        Self {
+            positions,
+            nodes,
+            present,
+            own_mm,
+            margin_mm: 1e-9 * (1.0 + markers + roots + reach) * poses.mm_per_unit(),
+        }
+    }
+
+    pub(crate) fn row(&self, f: usize) -> &[DVec3] {
+        &self.positions[f * self.nodes..(f + 1) * self.nodes]
+    }
+}
+
+/// Sets each of `velocity` to the next of `new` and returns Σ|new − old|,
+/// the step of a drift (+∞ where not finite: no bound from there on).
+pub(crate) fn velocity_step(velocity: &mut [DVec3], new: impl Iterator<Item = DVec3>) -> f64 {
+    let mut moved = 0.0;
+    for (old, new) in velocity.iter_mut().zip(new) {
+        moved += old.distance(new);
+        *old = new;
+    }
+    if moved.is_finite() {
+        moved
+    } else {
+        f64::INFINITY
+    }
+}
+
+/// `out` = the lerp from `xa` to `xb` at `u`, node by node (linear
+/// recovery between two anchors' positions, as [`Segment`] gives it).
+pub(crate) fn lerp_into(out: &mut [DVec3], xa: &[DVec3], xb: &[DVec3], u: f64) {
+    for ((o, p), q) in out.iter_mut().zip(xa).zip(xb) {
+        *o = p.lerp(*q, u);
+    }
+}
