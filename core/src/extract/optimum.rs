@@ -1,0 +1,588 @@
+//! The optimum for a given count (dynamic programming over the
+//! segment-cost table) and the near-optimum (the product's default).
+
+use glam::DVec3;
+
+use crate::pose::Poses;
+use crate::recover::Recovery;
+
+use super::baseline::segment_errors;
+use super::selection::Selection;
+
+/// Exact segment costs: the total recovery error (mm) of the frames
+/// strictly between two key frames, for either recovery. Linear recovery
+/// is summed straight from every frame's reconstructed positions and the
+/// file's samples, with no per-segment set-up; slerp recovers through the
+/// tree ([`Segment`]).
+#[derive(Clone, Debug)]
+struct Evaluator {
+    mode: Recovery,
+    /// Linear: every frame's anchor positions, reconstructed once.
+    anchor: Vec<DVec3>,
+    /// Linear: the file's samples, packed per frame with their marker.
+    present: Vec<(u32, DVec3)>,
+    starts: Vec<usize>,
+}
+
+impl Evaluator {
+    fn new(poses: &Poses, mode: Recovery) -> Self {
+        let frames = poses.frame_count();
+        let (mut anchor, mut present, mut starts) = (Vec::new(), Vec::new(), Vec::new());
+        if mode == Recovery::Linear {
+            anchor = poses.reconstruct_all();
+            starts.reserve(frames + 1);
+            for f in 0..frames {
+                starts.push(present.len());
+                for (m, o) in poses.original(f).iter().enumerate() {
+                    if crate::motion::is_present(*o) {
+                        present.push((m as u32, *o));
+                    }
+                }
+            }
+            starts.push(present.len());
+        }
+        Self {
+            mode,
+            anchor,
+            present,
+            starts,
+        }
+    }
+
+    /// The total error of the frames strictly between `a` and `b`.
+    fn cost(&self, poses: &Poses, a: usize, b: usize, scratch: &mut Vec<DVec3>) -> f64 {
+        if b <= a + 1 {
+            return 0.0;
+        }
+        match self.mode {
+            Recovery::Linear => self.linear_cost(poses, a, b, scratch),
+            Recovery::Slerp => {
+                let mut total = 0.0;
+                segment_errors(poses, a, b, self.mode, scratch, |_, e| total += e);
+                total
+            }
+        }
+    }
+
+    fn linear_cost(&self, poses: &Poses, a: usize, b: usize, delta: &mut Vec<DVec3>) -> f64 {
+        let n = poses.node_count();
+        let mm = poses.mm_per_unit();
+        let xa = &self.anchor[a * n..(a + 1) * n];
+        let xb = &self.anchor[b * n..(b + 1) * n];
+        delta.clear();
+        delta.extend(xb.iter().zip(xa).map(|(b, a)| *b - *a));
+        let mut total = 0.0;
+        let inv = 1.0 / (b - a) as f64;
+        for t in a + 1..b {
+            let samples = &self.present[self.starts[t]..self.starts[t + 1]];
+            if samples.is_empty() {
+                continue;
+            }
+            let u = (t - a) as f64 * inv;
+            let mut sum = 0.0;
+            for &(m, o) in samples {
+                let m = m as usize;
+                sum += (o - (xa[m] + u * delta[m])).length();
+            }
+            total += sum / samples.len() as f64 * mm;
+        }
+        total
+    }
+}
+
+/// The cost of every segment up to a length bound, between frames of a
+/// grid: every `stride`-th frame and the last. `cost(a, b)` is the total
+/// recovery error (mm) of the frames strictly between key frames a and b
+/// (every frame, not only the grid's). It does not depend on the count, so
+/// one table serves every count (and the app's slider). With stride 1 the
+/// grid is every frame and [`Self::optimal`] is the optimum.
+#[derive(Clone, Debug)]
+pub struct SegmentCosts {
+    frames: usize,
+    bound: usize,
+    stride: usize,
+    /// Grid steps per row: segments span at most `steps` grid points.
+    steps: usize,
+    /// Row i holds the segments from grid point i to i + 1..=i + steps at
+    /// index j − 1; +∞ past the end.
+    costs: Vec<f64>,
+    eval: Evaluator,
+}
+
+/// Grid points for `frames` frames at `stride`: 0, stride, 2·stride, …
+/// and the last frame.
+fn grid_len(frames: usize, stride: usize) -> usize {
+    if frames <= 1 {
+        frames
+    } else {
+        (frames - 1).div_ceil(stride) + 1
+    }
+}
+
+impl SegmentCosts {
+    /// Computes the table over every frame; `bound` is clamped to
+    /// `frames − 1`.
+    #[must_use]
+    pub fn new(poses: &Poses, mode: Recovery, bound: usize) -> Self {
+        Self::with_stride(poses, mode, bound, 1)
+    }
+
+    /// Computes the table over every `stride`-th frame.
+    #[must_use]
+    pub fn with_stride(poses: &Poses, mode: Recovery, bound: usize, stride: usize) -> Self {
+        let mut builder = CostsBuilder::with_stride(poses, mode, bound, stride);
+        builder.advance(poses, usize::MAX);
+        builder
+            .finish()
+            .unwrap_or_else(|| unreachable!("every row was computed"))
+    }
+
+    /// The longest segment (frames) the table holds.
+    #[must_use]
+    pub fn bound(&self) -> usize {
+        self.bound
+    }
+
+    /// The grid's spacing (1: every frame).
+    #[must_use]
+    pub fn stride(&self) -> usize {
+        self.stride
+    }
+
+    /// The table's cost of the segment between frames `a` and `b`, when
+    /// both are on its grid and the segment within its bound.
+    #[must_use]
+    pub fn segment_cost(&self, a: usize, b: usize) -> Option<f64> {
+        let last = self.frames.checked_sub(1)?;
+        let index = |f: usize| {
+            if f == last {
+                Some(grid_len(self.frames, self.stride) - 1)
+            } else {
+                f.is_multiple_of(self.stride).then_some(f / self.stride)
+            }
+        };
+        let (i, j) = (index(a)?, index(b)?);
+        (j > i && j - i <= self.steps && b - a <= self.bound).then(|| self.cost(i, j))
+    }
+
+    fn grid(&self, i: usize) -> usize {
+        (i * self.stride).min(self.frames.saturating_sub(1))
+    }
+
+    #[inline]
+    fn cost(&self, i: usize, j: usize) -> f64 {
+        let k = j - i;
+        if k == 0 || k > self.steps {
+            f64::INFINITY
+        } else {
+            self.costs[i * self.steps + k - 1]
+        }
+    }
+
+    /// The `count` key frames (first and last included) on the grid with
+    /// the least total error, by dynamic programming; segments are at most
+    /// [`default_bound`] for the count long (the table must hold them).
+    /// With stride 1 this is the optimum. Returns the key frames and their
+    /// total error (mm); fewer key frames than asked when the grid has
+    /// fewer points.
+    #[must_use]
+    pub fn optimal(&self, count: usize) -> (Vec<usize>, f64) {
+        // Segments as long as the count's own bound, whatever the table
+        // holds: the answer does not depend on which table served it.
+        self.optimal_within(count, default_bound(self.frames, count))
+    }
+
+    /// [`Self::optimal`] with segments up to `longest` frames (at most the
+    /// table's bound).
+    #[must_use]
+    pub fn optimal_within(&self, count: usize, longest: usize) -> (Vec<usize>, f64) {
+        let n = grid_len(self.frames, self.stride);
+        if n <= 2 {
+            return ((0..n).map(|i| self.grid(i)).collect(), 0.0);
+        }
+        let count = count.clamp(2, n);
+        let limit = (longest / self.stride).clamp(1, self.steps);
+        // best[j][b]: least error with j + 1 key frames, the last at b.
+        let mut prev = vec![f64::INFINITY; n];
+        prev[0] = 0.0;
+        let mut choice: Vec<Vec<u32>> = Vec::with_capacity(count);
+        for _ in 1..count {
+            let mut next = vec![f64::INFINITY; n];
+            let mut from = vec![u32::MAX; n];
+            for b in 1..n {
+                let lo = b.saturating_sub(limit);
+                for (a, &base) in prev.iter().enumerate().take(b).skip(lo) {
+                    let v = base + finite_cost(self.cost(a, b));
+                    if v < next[b] {
+                        next[b] = v;
+                        from[b] = a as u32;
+                    }
+                }
+            }
+            choice.push(from);
+            prev = next;
+        }
+        // Fewer keys than asked may be all the bound allows; walk back from
+        // the last frame.
+        let total = prev[n - 1];
+        let mut keys = vec![n - 1];
+        let mut at = n - 1;
+        for from in choice.iter().rev() {
+            let a = from[at];
+            if a == u32::MAX {
+                break;
+            }
+            at = a as usize;
+            keys.push(at);
+        }
+        if at != 0 {
+            keys.push(0); // Unreachable with finite costs; kept whole anyway.
+        }
+        keys.reverse();
+        keys.dedup();
+        (keys.into_iter().map(|i| self.grid(i)).collect(), total)
+    }
+
+    /// The default for `count` key frames: the grid's optimum, then every
+    /// key frame free to step half a grid step either way or stay, all at
+    /// once, by dynamic programming over those choices with exact costs
+    /// (`banded`), until no key frame moves; then a quarter step, and so
+    /// on down to one frame. With stride 1 it is
+    /// [`Self::optimal`]. Returns the key frames and their total error
+    /// (mm).
+    #[must_use]
+    pub fn near_optimal(&self, poses: &Poses, count: usize) -> (Vec<usize>, f64) {
+        let (mut keys, total) = self.optimal(count);
+        let count = count.clamp(2.min(self.frames), self.frames);
+        if self.stride == 1 && keys.len() >= count {
+            return (keys, total);
+        }
+        // A grid with fewer points than the count: split the longest
+        // segments at their middle first.
+        while keys.len() < count {
+            let Some(i) = (1..keys.len())
+                .filter(|&i| keys[i] > keys[i - 1] + 1)
+                .max_by_key(|&i| (keys[i] - keys[i - 1], std::cmp::Reverse(i)))
+            else {
+                break;
+            };
+            keys.insert(i, usize::midpoint(keys[i - 1], keys[i]));
+        }
+        // Coarse to fine: at each level every key frame may step `step`
+        // frames either way or stay, all at once; the step halves down to
+        // one frame, and each level repeats until nothing moves.
+        let mut memo = Memo {
+            eval: &self.eval,
+            poses,
+            known: std::collections::HashMap::new(),
+            scratch: Vec::new(),
+        };
+        let mut total = f64::INFINITY;
+        let mut step = self.stride;
+        loop {
+            step = step.div_ceil(2).max(1);
+            for _ in 0..NEAR_PASSES {
+                let (moved, t) = banded(&mut memo, &keys, step);
+                total = t;
+                if moved == keys {
+                    break;
+                }
+                keys = moved;
+            }
+            if step == 1 {
+                break;
+            }
+        }
+        (keys, total)
+    }
+}
+
+/// Exact segment costs, each computed once per [`SegmentCosts::near_optimal`]
+/// call (the banded passes ask for the same segments again).
+struct Memo<'a> {
+    eval: &'a Evaluator,
+    poses: &'a Poses,
+    known: std::collections::HashMap<(usize, usize), f64>,
+    scratch: Vec<DVec3>,
+}
+
+impl Memo<'_> {
+    fn cost(&mut self, a: usize, b: usize) -> f64 {
+        if let Some(&c) = self.known.get(&(a, b)) {
+            return c;
+        }
+        let c = finite_cost(self.eval.cost(self.poses, a, b, &mut self.scratch));
+        self.known.insert((a, b), c);
+        c
+    }
+}
+
+/// A segment's cost for the programmes: an overflowing or undefined one
+/// (coordinates near f64's limits) becomes a huge finite penalty, so that
+/// a path always exists and sums of them stay finite.
+fn finite_cost(c: f64) -> f64 {
+    if c.is_finite() { c } else { f64::MAX / 1e12 }
+}
+
+/// The most banded passes [`SegmentCosts::near_optimal`] makes at one
+/// step.
+const NEAR_PASSES: usize = 6;
+
+/// One pass of the banded optimum: each key frame but the first and the
+/// last may move `step` frames either way or stay (keeping the order); the
+/// set with the least total error over those choices, by dynamic
+/// programming with exact segment costs. The current set is one of the
+/// candidates, so the error never rises. Returns the keys and their total
+/// error (mm).
+fn banded(memo: &mut Memo<'_>, keys: &[usize], step: usize) -> (Vec<usize>, f64) {
+    let frames = memo.poses.frame_count();
+    let k = keys.len();
+    if k <= 2 || frames <= 2 {
+        let total = keys.windows(2).map(|w| memo.cost(w[0], w[1])).sum();
+        return (keys.to_vec(), total);
+    }
+    // Each layer's candidates: the key frame, and a step either way.
+    let layers: Vec<Vec<usize>> = (0..k)
+        .map(|i| {
+            let at = keys[i];
+            if i == 0 || i == k - 1 {
+                vec![at]
+            } else {
+                let mut w = Vec::with_capacity(3);
+                if at > step {
+                    w.push(at - step);
+                }
+                w.push(at);
+                if at + step < frames - 1 {
+                    w.push(at + step);
+                }
+                w
+            }
+        })
+        .collect();
+    // dp[p]: least error to reach candidate p of layer i; from[i][p]: the
+    // candidate of layer i − 1 it came from.
+    let mut prev: Vec<(usize, f64)> = vec![(keys[0], 0.0)];
+    let mut from: Vec<Vec<u32>> = Vec::with_capacity(k);
+    for layer in &layers[1..] {
+        let mut next = Vec::new();
+        let mut back = Vec::new();
+        for &p in layer {
+            let mut best = (f64::INFINITY, u32::MAX);
+            for (qi, &(q, base)) in prev.iter().enumerate() {
+                if q >= p || !base.is_finite() {
+                    continue;
+                }
+                let v = base + memo.cost(q, p);
+                if v < best.0 {
+                    best = (v, qi as u32);
+                }
+            }
+            next.push((p, best.0));
+            back.push(best.1);
+        }
+        from.push(back);
+        prev = next;
+    }
+    let (mut at, total) = (0, prev[0].1);
+    let mut out = vec![prev[0].0];
+    for i in (1..k).rev() {
+        let q = from[i - 1][at];
+        if q == u32::MAX {
+            // Cannot happen: the current set is always feasible.
+            return (keys.to_vec(), f64::INFINITY);
+        }
+        at = q as usize;
+        out.push(layers[i - 1][at]);
+    }
+    out.reverse();
+    (out, total)
+}
+
+/// The segment-cost table computed a few rows at a time, so that a UI
+/// can show progress and stay responsive (the browser has no threads):
+/// row i holds the costs of every segment starting at grid point i.
+#[derive(Clone, Debug)]
+pub struct CostsBuilder {
+    frames: usize,
+    bound: usize,
+    stride: usize,
+    steps: usize,
+    next: usize,
+    costs: Vec<f64>,
+    eval: Evaluator,
+}
+
+impl CostsBuilder {
+    /// Ready to compute the table over every frame for `poses` (the same
+    /// poses must be passed to [`Self::advance`]); `bound` is clamped to
+    /// `frames − 1`.
+    #[must_use]
+    pub fn new(poses: &Poses, mode: Recovery, bound: usize) -> Self {
+        Self::with_stride(poses, mode, bound, 1)
+    }
+
+    /// Ready to compute the table over every `stride`-th frame (and the
+    /// last).
+    #[must_use]
+    pub fn with_stride(poses: &Poses, mode: Recovery, bound: usize, stride: usize) -> Self {
+        let frames = poses.frame_count();
+        let stride = stride.max(1);
+        let bound = bound.clamp(1, frames.saturating_sub(1).max(1));
+        let steps = (bound / stride).max(1);
+        let rows = grid_len(frames, stride);
+        Self {
+            frames,
+            bound,
+            stride,
+            steps,
+            next: 0,
+            costs: vec![f64::INFINITY; rows * steps],
+            eval: Evaluator::new(poses, mode),
+        }
+    }
+
+    fn rows(&self) -> usize {
+        grid_len(self.frames, self.stride)
+    }
+
+    /// The share of the work done, 0–1 (by segment-frames, not rows: the
+    /// last rows are short).
+    #[must_use]
+    pub fn progress(&self) -> f64 {
+        // Row i evaluates about m²/2 grid steps of frames, m = min(steps,
+        // rows − 1 − i): `full` rows of steps²/2, then a tail of m³/6.
+        let b = self.steps as f64;
+        let rows = self.rows();
+        let full = rows.saturating_sub(1 + self.steps) as f64;
+        let work_before = |row: usize| -> f64 {
+            let row = row as f64;
+            if row <= full {
+                row * b * b / 2.0
+            } else {
+                let m = (rows as f64 - 1.0 - row).max(0.0);
+                full * b * b / 2.0 + (b.powi(3) - m.powi(3)) / 6.0
+            }
+        };
+        let total = work_before(rows).max(1.0);
+        (work_before(self.next) / total).clamp(0.0, 1.0)
+    }
+
+    #[must_use]
+    pub fn is_done(&self) -> bool {
+        self.next >= self.rows()
+    }
+
+    /// The longest segment the table will hold.
+    #[must_use]
+    pub fn bound(&self) -> usize {
+        self.bound
+    }
+
+    /// The grid's spacing.
+    #[must_use]
+    pub fn stride(&self) -> usize {
+        self.stride
+    }
+
+    /// Computes up to `rows` more rows; returns whether the table is done.
+    pub fn advance(&mut self, poses: &Poses, rows: usize) -> bool {
+        let total_rows = self.rows();
+        let end = self.next.saturating_add(rows).min(total_rows);
+        let mut scratch = Vec::new();
+        let last = self.frames.saturating_sub(1);
+        for i in self.next..end {
+            let a = (i * self.stride).min(last);
+            for j in 1..=self.steps {
+                if i + j >= total_rows {
+                    break;
+                }
+                let b = ((i + j) * self.stride).min(last);
+                self.costs[i * self.steps + j - 1] = self.eval.cost(poses, a, b, &mut scratch);
+            }
+        }
+        self.next = end;
+        self.is_done()
+    }
+
+    /// The table, once every row is computed (`None` before: check
+    /// [`Self::is_done`]).
+    #[must_use]
+    pub fn finish(self) -> Option<SegmentCosts> {
+        if !self.is_done() {
+            return None;
+        }
+        Some(SegmentCosts {
+            frames: self.frames,
+            bound: self.bound,
+            stride: self.stride,
+            steps: self.steps,
+            costs: self.costs,
+            eval: self.eval,
+        })
+    }
+}
+
+/// The default segment bound for the optimum at `count` key frames: four
+/// times the mean spacing, at least 64 frames (see docs/decisions.md; the
+/// tests compare it with no bound on every fixture).
+#[must_use]
+pub fn default_bound(frames: usize, count: usize) -> usize {
+    let spacing = frames.div_ceil(count.max(2) - 1);
+    (4 * spacing).max(64).min(frames.saturating_sub(1).max(1))
+}
+
+/// The lowest rate whose count the near-optimum's table serves without a
+/// rebuild: every count at or above it shares one table.
+pub const NEAR_FLOOR_RATE: f64 = 0.02;
+
+/// Segment-frame-node evaluations the near-optimum's table may cost, per
+/// recovery (linear about 3 ns each natively here, slerp about 16 ns):
+/// about a second either way.
+const NEAR_BUDGET_LINEAR: f64 = 2.5e8;
+const NEAR_BUDGET_SLERP: f64 = 5.0e7;
+
+/// The table the near-optimum uses at `count` key frames on `frames`
+/// frames of `nodes` nodes, as (bound, stride): the optimum's bound for
+/// the count, or for [`NEAR_FLOOR_RATE`] when that is longer (so one
+/// table serves every rate above it), and the finest grid whose table
+/// fits the budget.
+#[must_use]
+pub fn near_table(frames: usize, nodes: usize, mode: Recovery, count: usize) -> (usize, usize) {
+    let floor = ((NEAR_FLOOR_RATE * frames as f64).round() as usize).max(2);
+    let bound = default_bound(frames, count.min(floor));
+    let budget = match mode {
+        Recovery::Linear => NEAR_BUDGET_LINEAR,
+        Recovery::Slerp => NEAR_BUDGET_SLERP,
+    };
+    let cost = |stride: usize| {
+        let steps = (bound / stride).max(1) as f64;
+        // Rows × Σ_j (j · stride) frames × nodes.
+        grid_len(frames, stride) as f64 * steps * (steps + 1.0) / 2.0 * stride as f64 * nodes as f64
+    };
+    let mut stride = 1;
+    while stride < bound && cost(stride) > budget {
+        stride += 1;
+    }
+    (bound, stride)
+}
+
+/// The optimum for `count` key frames under `mode`.
+#[must_use]
+pub fn optimal(poses: &Poses, mode: Recovery, count: usize) -> Selection {
+    let frames = poses.frame_count();
+    let table = SegmentCosts::new(poses, mode, default_bound(frames, count));
+    let (keys, _) = table.optimal(count);
+    Selection::from_keyframes(frames, &keys)
+}
+
+/// The near-optimum for `count` key frames under `mode` (the product's
+/// default; [`SegmentCosts::near_optimal`]).
+#[must_use]
+pub fn near_optimal(poses: &Poses, mode: Recovery, count: usize) -> Selection {
+    let frames = poses.frame_count();
+    let (bound, stride) = near_table(frames, poses.node_count(), mode, count);
+    let table = SegmentCosts::with_stride(poses, mode, bound, stride);
+    let (keys, _) = table.near_optimal(poses, count);
+    Selection::from_keyframes(frames, &keys)
+}
