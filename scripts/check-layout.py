@@ -23,7 +23,6 @@ import sys
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 LIMIT = 700
 SHRINKING = {
-    "core/src/trc/read.rs": 1989,
     "core/src/keyfile.rs": 884,
     "core/src/pose.rs": 964,
     "core/src/skeleton.rs": 872,
