@@ -30,7 +30,10 @@
 
 // The one crate of the workspace with unsafe code: implementing
 // `GlobalAlloc` is unsafe by definition, and so is calling madvise.
-#![allow(unsafe_code)]
+#![expect(
+    unsafe_code,
+    reason = "GlobalAlloc and madvise are unsafe by definition"
+)]
 
 use std::alloc::{GlobalAlloc, Layout, System};
 

@@ -92,14 +92,14 @@ impl AnchorRef<'_> {
 
 /// Slerp between two fixed rotations, with the arc worked out once.
 #[derive(Clone, Copy, Debug)]
-struct Arc {
+struct SlerpArc {
     q1: DQuat,
     q2: DQuat,
     theta: f64,
     inv_sin: f64,
 }
 
-impl Arc {
+impl SlerpArc {
     fn new(q1: DQuat, q2: DQuat) -> Self {
         let dot = q1.dot(q2);
         // The short arc (thesis §7.2): −q2 is the same rotation as q2.
@@ -141,7 +141,7 @@ pub struct Segment<'a> {
     a: AnchorRef<'a>,
     b: AnchorRef<'a>,
     mode: Recovery,
-    arcs: Vec<Arc>,
+    arcs: Vec<SlerpArc>,
     /// Per arc, sin(j·θ/steps) for j = 0..=steps, `steps + 1` apart.
     sines: Vec<f64>,
     xa: Vec<DVec3>,
@@ -183,7 +183,7 @@ impl<'a> Segment<'a> {
             }
             Recovery::Slerp => {
                 arcs = (0..n)
-                    .map(|i| Arc::new(a.rotations[i], b.rotations[i]))
+                    .map(|i| SlerpArc::new(a.rotations[i], b.rotations[i]))
                     .collect();
                 // The angles of a segment are j·θ/steps, evenly spaced: a
                 // rotation by θ/steps, applied step after step (error
