@@ -566,10 +566,7 @@ fn swing_columns(
         let q_len = (cx * cx + cy * cy + cz * cz + w * w).sqrt();
         // Negated comparisons, so that NaN (an infinite position) counts
         // as odd too.
-        #[expect(
-            clippy::neg_cmp_op_on_partial_ord,
-            reason = "NaN must fail the test, which the negation gives"
-        )]
+        #[expect(clippy::neg_cmp_op_on_partial_ord, reason = "NaN must fail")]
         let bad = !(l > MIN_BONE)
             | (cos_l < (-1.0 + 1e-6) * l)
             | !((q_len > 1e-12) & (q_len < f64::INFINITY));
