@@ -5,27 +5,13 @@
     reason = "helpers outside #[test] fns fail loudly too"
 )]
 
-use std::path::PathBuf;
-use std::process::{Command, Output};
-
+mod common;
+use common::{mokey, scratch};
 use mokey_tests::{fixture, fixtures_dir};
 use serde_json::Value;
 
-fn mokey(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_mokey"))
-        .args(args)
-        .output()
-        .expect("mokey runs")
-}
-
 fn fixture_path(name: &str) -> String {
     fixtures_dir().join(name).display().to_string()
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("cli");
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name)
 }
 
 fn info_json(path: &str, extra: &[&str]) -> Value {
@@ -456,7 +442,7 @@ fn info_reads_a_pipe_as_it_reads_the_file() {
     let path = scratch("pipe_take.trc");
     std::fs::write(&path, &text).unwrap();
     let from_file = info_json(&path.display().to_string(), &[]);
-    let mut child = Command::new(env!("CARGO_BIN_EXE_mokey"))
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_mokey"))
         .args(["info", "/dev/stdin", "--json"])
         .stdin(std::process::Stdio::piped())
         .stdout(std::process::Stdio::piped())

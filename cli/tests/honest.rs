@@ -7,26 +7,14 @@
     reason = "helpers outside #[test] fns fail loudly too"
 )]
 
-use std::path::PathBuf;
-use std::process::{Command, Output};
+use std::process::Output;
 
+mod common;
+use common::{mokey, scratch};
 use mokey_core::presence::Presence;
 use mokey_core::trc;
 use mokey_tests::{expected_presence, fixture, fixtures_dir, fixtures_with_gaps};
 use serde_json::Value;
-
-fn mokey(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_mokey"))
-        .args(args)
-        .output()
-        .expect("mokey runs")
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("honest");
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name)
-}
 
 fn ok(out: &Output) -> Value {
     assert!(
@@ -55,7 +43,7 @@ fn refused(out: &Output, file: &str, parts: &[&str]) {
     }
 }
 
-fn read_trc(path: &PathBuf) -> mokey_core::Motion {
+fn read_trc(path: &std::path::Path) -> mokey_core::Motion {
     trc::read(&std::fs::read(path).unwrap(), &trc::ReadOptions::default())
         .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
         .motion
@@ -183,6 +171,21 @@ fn fill_gaps_fills_every_sample_and_says_so() {
     ok(&out);
     assert!(stderr(&out).contains("--fill-gaps"), "{}", stderr(&out));
     assert_eq!(read_trc(&again).missing_count(), 0);
+}
+
+/// The real `mass-snu/walk.bvh` converted to HTR by `mokey convert` (the
+/// HTR fixture is an excerpt without frames), as text.
+fn walk_as_htr(name: &str) -> String {
+    let htr = scratch(name);
+    ok(&mokey(&[
+        "convert",
+        &fixtures_dir()
+            .join("mass-snu/walk.bvh")
+            .display()
+            .to_string(),
+        htr.to_str().unwrap(),
+    ]));
+    std::fs::read_to_string(&htr).unwrap()
 }
 
 /// A TRC made by code: `rows` rows of `names`, each sample from `value`.
@@ -335,16 +338,7 @@ fn not_a_number_is_missing_where_the_format_allows_it_and_refused_elsewhere() {
         );
     }
     // HTR: its only missing mark is 9999999; `nan` and `inf` are refused.
-    let htr = scratch("walk.htr");
-    ok(&mokey(&[
-        "convert",
-        &fixtures_dir()
-            .join("mass-snu/walk.bvh")
-            .display()
-            .to_string(),
-        htr.to_str().unwrap(),
-    ]));
-    let text = std::fs::read_to_string(&htr).unwrap();
+    let text = walk_as_htr("walk.htr");
     let lines: Vec<&str> = text.lines().collect();
     let data = lines
         .iter()
@@ -579,16 +573,7 @@ fn knobs_out_of_range_exit_2_naming_the_flag() {
 
 #[test]
 fn an_htr_no_data_mark_is_a_gap_in_every_output() {
-    let htr = scratch("nodata_source.htr");
-    ok(&mokey(&[
-        "convert",
-        &fixtures_dir()
-            .join("mass-snu/walk.bvh")
-            .display()
-            .to_string(),
-        htr.to_str().unwrap(),
-    ]));
-    let text = std::fs::read_to_string(&htr).unwrap();
+    let text = walk_as_htr("nodata_source.htr");
     // Frame 10 of the first spine segment: Motion Analysis' no-data mark.
     let block = text.find("[Character1_Spine]").unwrap();
     let row = block + text[block..].find("\n10\t").unwrap() + 1;
