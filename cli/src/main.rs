@@ -981,7 +981,7 @@ fn extract_command(
         outcome.recovered_as_source()
     };
     if let Some(out) = outputs.recovered_trc {
-        let m = motion_from(&loaded.motion, recovered.clone());
+        let m = loaded.motion.with_positions(recovered.clone());
         write_trc(out, &m)?;
     }
     if let Some(out) = outputs.keyframes_trc {
@@ -1110,20 +1110,6 @@ fn measure_warnings(m: &mokey_core::measure::Measures, names: &[String]) -> Vec<
         ));
     }
     out
-}
-
-/// A motion like `like` with other positions.
-fn motion_from(like: &mokey_core::Motion, positions: Vec<glam::DVec3>) -> mokey_core::Motion {
-    let mut m = mokey_core::Motion::new(
-        like.marker_names.clone(),
-        like.frame_rate_hz,
-        like.units.clone(),
-        like.frame_numbers.clone(),
-        like.times_secs.clone(),
-        positions,
-    );
-    m.trc_header = like.trc_header.clone();
-    m
 }
 
 fn write_trc(path: &Path, motion: &mokey_core::Motion) -> Result<()> {

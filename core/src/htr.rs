@@ -592,16 +592,7 @@ impl HtrFile {
                 }
             }
         }
-        let mut blanked = Motion::new(
-            motion.marker_names.clone(),
-            motion.frame_rate_hz,
-            motion.units.clone(),
-            motion.frame_numbers.clone(),
-            motion.times_secs.clone(),
-            positions,
-        );
-        blanked.trc_header = motion.trc_header.clone();
-        blanked
+        motion.with_positions(positions)
     }
 
     /// The figure: each segment's base-then-frame transform, plus a tip node

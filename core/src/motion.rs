@@ -157,6 +157,25 @@ impl Motion {
         }
     }
 
+    /// This motion (names, rate, units, frames, times, TRC header) with
+    /// other positions: a recovery, or the same samples with some blanked.
+    ///
+    /// # Panics
+    /// If `positions` is not frames × markers long.
+    #[must_use]
+    pub fn with_positions(&self, positions: Vec<DVec3>) -> Self {
+        let mut m = Self::new(
+            self.marker_names.clone(),
+            self.frame_rate_hz,
+            self.units.clone(),
+            self.frame_numbers.clone(),
+            self.times_secs.clone(),
+            positions,
+        );
+        m.trc_header = self.trc_header.clone();
+        m
+    }
+
     #[must_use]
     pub fn frame_count(&self) -> usize {
         self.frame_numbers.len()

@@ -1298,20 +1298,12 @@ impl MokeyApp {
                     ));
             }
             if ui.button("Recovered motion (.trc)").clicked() {
-                let m = &doc.motion;
                 let positions = if self.settings.export_fill_gaps {
                     c.outcome.recovered.clone()
                 } else {
                     c.outcome.recovered_as_source()
                 };
-                let recovered = Motion::new(
-                    m.marker_names.clone(),
-                    m.frame_rate_hz,
-                    m.units.clone(),
-                    m.frame_numbers.clone(),
-                    m.times_secs.clone(),
-                    positions,
-                );
+                let recovered = doc.motion.with_positions(positions);
                 let text =
                     mokey_core::trc::write(&recovered, &mokey_core::trc::WriteOptions::default());
                 platform::save(&format!("{stem}_recovered.trc"), text.into_bytes());
