@@ -28,9 +28,6 @@ SHRINKING = {
     "core/src/skeleton.rs": 872,
     "core/src/htr.rs": 771,
     "core/src/c3d.rs": 745,
-    "cli/src/main.rs": 1201,
-    "cli/src/report.rs": 1031,
-    "web/src/app.rs": 2064,
     "tests/tests/extraction.rs": 1046,
 }
 

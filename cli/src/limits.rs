@@ -4,7 +4,7 @@
 use anyhow::Result;
 use clap::Args;
 
-use crate::InputError;
+use crate::input::InputError;
 
 /// How much memory and time a command may take, checked against an
 /// estimate before the work starts.

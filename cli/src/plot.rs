@@ -1,4 +1,4 @@
-//! Small SVG figures for `mokey report`: line plots (linear or log axes)
+//! Small SVG figures for `mokey report` and `mokey sweep`: line plots (linear or log axes)
 //! and heat maps. Plain text, deterministic, viewable on GitHub.
 
 use std::fmt::Write as _;

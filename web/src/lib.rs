@@ -3,12 +3,18 @@
 //! knobs. Everything but the pixels is `mokey-core`.
 
 pub mod app;
+mod compute;
+pub mod doc;
 pub mod examples;
 mod platform;
 pub mod render;
+pub mod settings;
+mod ui;
 pub mod view;
 
-pub use app::{MokeyApp, Settings};
+pub use app::MokeyApp;
+pub use doc::Doc;
+pub use settings::Settings;
 
 /// The browser entry point: starts the app on the page's canvas
 /// `#mokey_canvas`.

@@ -9,7 +9,10 @@ use mokey_core::extract::{Algorithm, Params};
 use mokey_core::pipeline::{self, Request, Target};
 use serde_json::json;
 
-use crate::{InputError, ModeArgs, ReadArgs, load, parse_recovery, poses_of};
+use crate::args::{ModeArgs, ReadArgs, parse_recovery};
+use crate::input::{InputError, load, poses_of};
+use crate::plot::{self, Series};
+use crate::progress::ProgressLine;
 
 /// One point of the sweep.
 #[derive(Debug, Clone)]
@@ -54,7 +57,7 @@ pub fn run(
     let mut loaded = load(path, read)?;
     let (poses, mode) = poses_of(path, &mut loaded, mode)?;
     let mut rows = Vec::new();
-    let mut progress = super::ProgressLine::new(as_json);
+    let mut progress = ProgressLine::new(as_json);
     let total = algorithms.len() * rates.len();
     for &algorithm in &algorithms {
         for &rate in rates {
@@ -149,118 +152,34 @@ pub fn to_csv(rows: &[Row], recovery: &str) -> String {
     out
 }
 
-const COLOURS: [&str; 7] = [
-    "#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#17becf",
-];
-
-/// Mean error (mm) against key-frame rate (%), one polyline per algorithm.
+/// Mean error (mm) against key-frame rate (%), one line per algorithm, drawn
+/// by the experiments' own plotter.
 #[must_use]
 pub fn to_svg(rows: &[Row], title: &str) -> String {
-    let (w, h) = (720.0, 440.0);
-    let (left, right, top, bottom) = (70.0, 150.0, 40.0, 50.0);
-    let x_max = rows
-        .iter()
-        .map(|r| r.keyframe_rate * 100.0)
-        .fold(1.0, f64::max)
-        * 1.05;
-    let y_max = rows
-        .iter()
-        .map(|r| r.mean_error_mm)
-        .filter(|v| v.is_finite())
-        .fold(1e-3, f64::max)
-        * 1.1;
-    let sx = |x: f64| left + x / x_max * (w - left - right);
-    let sy = |y: f64| h - bottom - y / y_max * (h - top - bottom);
-    let mut s = String::new();
-    let _ = writeln!(
-        s,
-        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" viewBox="0 0 {w} {h}" font-family="sans-serif" font-size="12">"#
-    );
-    let _ = writeln!(s, r#"<rect width="{w}" height="{h}" fill="white"/>"#);
-    let _ = writeln!(
-        s,
-        r#"<text x="{}" y="22" text-anchor="middle" font-size="14">{}</text>"#,
-        w / 2.0,
-        escape(title)
-    );
-    // Axes and ticks.
-    let _ = writeln!(
-        s,
-        r#"<path d="M{left},{top} V{} H{}" fill="none" stroke="black"/>"#,
-        h - bottom,
-        w - right
-    );
-    for k in 0..=5 {
-        let xv = x_max * f64::from(k) / 5.0;
-        let yv = y_max * f64::from(k) / 5.0;
-        let _ = writeln!(
-            s,
-            r#"<text x="{:.1}" y="{}" text-anchor="middle">{xv:.1}</text><text x="{}" y="{:.1}" text-anchor="end">{yv:.2}</text>"#,
-            sx(xv),
-            h - bottom + 16.0,
-            left - 6.0,
-            sy(yv) + 4.0
-        );
-    }
-    let _ = writeln!(
-        s,
-        r#"<text x="{}" y="{}" text-anchor="middle">key-frame rate (%)</text>"#,
-        (left + w - right) / 2.0,
-        h - 12.0
-    );
-    let _ = writeln!(
-        s,
-        r#"<text transform="translate(18,{}) rotate(-90)" text-anchor="middle">mean error (mm)</text>"#,
-        (top + h - bottom) / 2.0
-    );
     let mut algorithms: Vec<Algorithm> = Vec::new();
     for r in rows {
         if !algorithms.contains(&r.algorithm) {
             algorithms.push(r.algorithm);
         }
     }
-    for (i, a) in algorithms.iter().enumerate() {
-        let colour = COLOURS[i % COLOURS.len()];
-        let mut pts: Vec<(f64, f64)> = rows
-            .iter()
-            .filter(|r| r.algorithm == *a && r.mean_error_mm.is_finite())
-            .map(|r| (r.keyframe_rate * 100.0, r.mean_error_mm))
-            .collect();
-        pts.sort_by(|p, q| p.0.total_cmp(&q.0));
-        let d: Vec<String> = pts
-            .iter()
-            .map(|(x, y)| format!("{:.1},{:.1}", sx(*x), sy(*y)))
-            .collect();
-        let _ = writeln!(
-            s,
-            r#"<polyline points="{}" fill="none" stroke="{colour}" stroke-width="2"/>"#,
-            d.join(" ")
-        );
-        for (x, y) in &pts {
-            let _ = writeln!(
-                s,
-                r#"<circle cx="{:.1}" cy="{:.1}" r="3" fill="{colour}"/>"#,
-                sx(*x),
-                sy(*y)
-            );
-        }
-        let ly = top + 10.0 + 18.0 * i as f64;
-        let _ = writeln!(
-            s,
-            r#"<line x1="{}" y1="{ly}" x2="{}" y2="{ly}" stroke="{colour}" stroke-width="2"/><text x="{}" y="{}">{}</text>"#,
-            w - right + 12.0,
-            w - right + 32.0,
-            w - right + 38.0,
-            ly + 4.0,
-            a.as_str()
-        );
-    }
-    s.push_str("</svg>\n");
-    s
-}
-
-fn escape(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
+    let series: Vec<Series> = algorithms
+        .iter()
+        .map(|a| {
+            Series::new(
+                a.as_str(),
+                rows.iter()
+                    .filter(|r| r.algorithm == *a)
+                    .map(|r| (r.keyframe_rate * 100.0, r.mean_error_mm))
+                    .collect(),
+            )
+        })
+        .collect();
+    plot::lines(
+        &series,
+        title,
+        "key-frame rate (%)",
+        "mean error (mm)",
+        false,
+        false,
+    )
 }

@@ -1,0 +1,262 @@
+//! The command line: clap's types for each command and the knobs they share.
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+use clap::{Args, Parser, Subcommand};
+use mokey_core::LoadOptions;
+use mokey_core::extract::{self, Algorithm};
+use mokey_core::pipeline;
+use mokey_core::recover::Recovery;
+
+use crate::input::InputError;
+use crate::limits::LimitArgs;
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "mokey",
+    version,
+    about = "Key frames from motion capture, and back."
+)]
+pub(crate) struct Cli {
+    #[command(subcommand)]
+    pub(crate) command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+pub(crate) enum Command {
+    /// What a file holds: frames, markers, rate, units, gaps, the skeleton tree, warnings.
+    Info {
+        file: PathBuf,
+        /// Print one JSON object instead of text.
+        #[arg(long)]
+        json: bool,
+        #[command(flatten)]
+        read: ReadArgs,
+    },
+    /// Extract key frames, recover the motion from them and measure it.
+    Extract {
+        file: PathBuf,
+        #[command(flatten)]
+        knobs: Knobs,
+        /// Write the key-frame file here.
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        /// Write the recovered motion as TRC here.
+        #[arg(long)]
+        recovered_trc: Option<PathBuf>,
+        /// Write the key frames alone (and reference frames) as TRC here.
+        #[arg(long)]
+        keyframes_trc: Option<PathBuf>,
+        /// Write every sample in the TRC outputs, the source's gaps filled
+        /// as the representation fills them (by default a sample is written
+        /// only where the source had one).
+        #[arg(long)]
+        fill_gaps: bool,
+        /// Print one JSON object instead of text.
+        #[arg(long)]
+        json: bool,
+        #[command(flatten)]
+        mode: ModeArgs,
+        #[command(flatten)]
+        read: ReadArgs,
+        #[command(flatten)]
+        limits: LimitArgs,
+    },
+    /// Recover the full motion from a key-frame file alone, as TRC.
+    Recover {
+        keys: PathBuf,
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Write every sample, the source's gaps filled (by default a sample
+        /// is written only where the source had one).
+        #[arg(long)]
+        fill_gaps: bool,
+        #[command(flatten)]
+        limits: LimitArgs,
+    },
+    /// Rate against error for several algorithms: a CSV table and an SVG plot.
+    Sweep {
+        file: PathBuf,
+        /// Comma-separated algorithm names.
+        #[arg(
+            long,
+            value_delimiter = ',',
+            default_value = "cluster3,cluster4,uniform,simplify,optimal"
+        )]
+        algorithms: Vec<String>,
+        /// Comma-separated key-frame rates (0–1).
+        #[arg(long, value_delimiter = ',', default_value = "0.02,0.05,0.1,0.2")]
+        rates: Vec<f64>,
+        #[arg(long, default_value = "linear")]
+        recovery: String,
+        #[arg(long)]
+        csv: Option<PathBuf>,
+        #[arg(long)]
+        svg: Option<PathBuf>,
+        /// Print one JSON object instead of the table.
+        #[arg(long)]
+        json: bool,
+        #[command(flatten)]
+        mode: ModeArgs,
+        #[command(flatten)]
+        read: ReadArgs,
+    },
+    /// The thesis' experiments on the four fixture motions, as a Markdown
+    /// page with SVG figures and a CSV (docs/experiments/).
+    Report {
+        /// Where the page goes.
+        #[arg(long, default_value = "docs/experiments")]
+        out: PathBuf,
+        /// The folder of fixtures.
+        #[arg(long, default_value = "tests/fixtures")]
+        fixtures: PathBuf,
+        /// A reduced grid (2, 5, 10 % and fewer weights), as CI runs it.
+        #[arg(long)]
+        quick: bool,
+    },
+    /// Read any input format and write it as TRC (OpenSim reads it); BVH and
+    /// HTR also convert to each other (`OUT.bvh`, `OUT.htr`).
+    Convert {
+        input: PathBuf,
+        output: PathBuf,
+        /// Digits after the decimal point (default: the shortest exact text).
+        #[arg(long)]
+        decimals: Option<usize>,
+        #[command(flatten)]
+        read: ReadArgs,
+    },
+}
+
+/// The knobs of `extract` (SPEC §11).
+#[derive(Args, Debug, Clone)]
+pub(crate) struct Knobs {
+    /// near-optimal (the default) | optimal | cluster1 | cluster2 | cluster3 | cluster4 | window | uniform | simplify.
+    #[arg(long)]
+    pub(crate) algorithm: Option<String>,
+    /// Move the chosen key frames while the recovery error falls.
+    #[arg(long)]
+    pub(crate) refine: bool,
+    /// θ in degrees (clusterings).
+    #[arg(long, allow_negative_numbers = true, conflicts_with_all = ["rate", "count"])]
+    pub(crate) threshold: Option<f64>,
+    /// Target key frames / frames.
+    #[arg(long, allow_negative_numbers = true, conflicts_with = "count")]
+    pub(crate) rate: Option<f64>,
+    /// Target number of key frames.
+    #[arg(long)]
+    pub(crate) count: Option<usize>,
+    /// A: weight of the root's curvature (Cluster 4).
+    #[arg(long, allow_negative_numbers = true)]
+    pub(crate) curvature_weight: Option<f64>,
+    /// B: weight of the root's |torsion| (Cluster 4).
+    #[arg(long, allow_negative_numbers = true)]
+    pub(crate) torsion_weight: Option<f64>,
+    /// Low-pass cutoff (Hz) of the root path before differencing; 0 = none.
+    #[arg(long, allow_negative_numbers = true)]
+    pub(crate) smoothing: Option<f64>,
+    /// Fixed learning rate η for the centres (default: the mean).
+    #[arg(long, allow_negative_numbers = true)]
+    pub(crate) eta: Option<f64>,
+    /// Weights per tree level, comma-separated (depth 1, 2, …).
+    #[arg(long, allow_negative_numbers = true, value_delimiter = ',')]
+    pub(crate) level_weights: Vec<f64>,
+    /// slerp | linear.
+    #[arg(long, default_value = "linear")]
+    pub(crate) recovery: String,
+}
+
+impl Knobs {
+    pub(crate) fn request(&self) -> Result<pipeline::Request> {
+        let algorithm = match &self.algorithm {
+            None => pipeline::DEFAULT_ALGORITHM,
+            Some(a) => Algorithm::from_name(a).ok_or_else(|| {
+                let names: Vec<&str> = Algorithm::ALL.iter().map(|a| a.as_str()).collect();
+                InputError(format!(
+                    "--algorithm: expected one of {}, found {a:?}",
+                    names.join(", ")
+                ))
+            })?,
+        };
+        let recovery = parse_recovery(&self.recovery)?;
+        let target = match (self.threshold, self.rate, self.count) {
+            (Some(t), _, _) => pipeline::Target::Threshold(t),
+            (_, Some(r), _) => pipeline::Target::Rate(r),
+            (_, _, Some(k)) => pipeline::Target::Count(k),
+            _ => pipeline::DEFAULT_TARGET,
+        };
+        let mut params = extract::Params::default();
+        if let Some(a) = self.curvature_weight {
+            params.curvature_weight = a;
+        }
+        if let Some(b) = self.torsion_weight {
+            params.torsion_weight = b;
+        }
+        if let Some(s) = self.smoothing {
+            // 0 turns the low-pass off; anything else is checked as a cut-off.
+            params.smoothing_hz = (s != 0.0).then_some(s);
+        }
+        if let Some(eta) = self.eta {
+            params.centre = extract::CentreUpdate::LearningRate(eta);
+        }
+        params.level_weights.clone_from(&self.level_weights);
+        Ok(pipeline::Request {
+            algorithm,
+            target,
+            params,
+            recovery,
+            refine: self.refine,
+        })
+    }
+}
+
+pub(crate) fn parse_recovery(name: &str) -> Result<Recovery> {
+    Recovery::from_name(name).ok_or_else(|| {
+        InputError(format!(
+            "--recovery: expected slerp or linear, found {name:?}"
+        ))
+        .into()
+    })
+}
+
+/// The representation key frames are chosen on (SPEC §3).
+#[derive(Args, Debug, Clone)]
+pub(crate) struct ModeArgs {
+    /// markers | skeletal (default: skeletal for BVH and HTR, markers otherwise).
+    #[arg(long)]
+    pub(crate) mode: Option<String>,
+}
+
+impl ModeArgs {
+    pub(crate) fn mode(&self) -> Result<Option<mokey_core::Mode>> {
+        self.mode
+            .as_deref()
+            .map(|m| {
+                mokey_core::Mode::from_name(m).ok_or_else(|| {
+                    InputError(format!("--mode: expected markers or skeletal, found {m:?}")).into()
+                })
+            })
+            .transpose()
+    }
+}
+
+#[derive(Args, Debug, Clone, Copy)]
+pub(crate) struct ReadArgs {
+    /// Treat samples written as exactly (0, 0, 0) as missing markers.
+    #[arg(long)]
+    pub(crate) zeros_missing: bool,
+    /// Threads that read a long TRC (default: one per core, at most 8).
+    /// `info` reads on one thread: it keeps no positions, which is quicker.
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=64))]
+    pub(crate) threads: Option<u64>,
+}
+
+impl ReadArgs {
+    pub(crate) fn options(self) -> LoadOptions {
+        LoadOptions {
+            trc: mokey_core::trc::ReadOptions {
+                zeros_are_missing: self.zeros_missing,
+            },
+        }
+    }
+}

@@ -1,0 +1,176 @@
+//! `mokey extract`: key frames from a capture, their measures, and the files asked for.
+
+use std::path::Path;
+
+use anyhow::{Context as _, Result};
+use mokey_core::Warning;
+use mokey_core::pipeline;
+use serde_json::{Value, json};
+
+use crate::args::{Knobs, ModeArgs, ReadArgs};
+use crate::commands::write_trc;
+use crate::input::{InputError, load, poses_of};
+use crate::progress::ProgressLine;
+use crate::warnings::{measure_warnings, warnings_json};
+
+/// Where `extract` writes, and how.
+pub(crate) struct Outputs<'a> {
+    pub(crate) keys: Option<&'a Path>,
+    pub(crate) recovered_trc: Option<&'a Path>,
+    pub(crate) keyframes_trc: Option<&'a Path>,
+    pub(crate) fill_gaps: bool,
+}
+
+pub(crate) fn run(
+    path: &Path,
+    knobs: &Knobs,
+    outputs: &Outputs<'_>,
+    as_json: bool,
+    mode: &ModeArgs,
+    read: ReadArgs,
+    limits: mokey_core::cost::Limits,
+) -> Result<()> {
+    let request = knobs.request()?;
+    let mut loaded = load(path, read)?;
+    let start = std::time::Instant::now();
+    let (poses, mode) = poses_of(path, &mut loaded, mode)?;
+    let refused = |e: pipeline::RequestError| InputError(format!("{}: {e}", path.display()));
+    request.validate(poses.rate_hz()).map_err(refused)?;
+    mokey_core::cost::check_cost(&poses, &request, &limits).map_err(refused)?;
+    let mut progress = ProgressLine::new(as_json);
+    let (selection, threshold) =
+        pipeline::select_reporting(&poses, &request, &mut None, &mut |p| progress.report(p))
+            .map_err(refused)?;
+    drop(progress);
+    let outcome = pipeline::finish(&poses, &loaded.motion, &request, selection, threshold);
+    let elapsed_ms = start.elapsed().as_secs_f64() * 1e3;
+    let m = &outcome.measures;
+    let names = &poses.skeleton().names();
+    let mut notes = measure_warnings(m, names);
+    let writes_trc = outputs.recovered_trc.is_some() || outputs.keyframes_trc.is_some();
+    if outputs.fill_gaps && writes_trc {
+        let missing = outcome
+            .keyfile
+            .presence
+            .as_ref()
+            .map_or(0, mokey_core::presence::Presence::missing_count);
+        notes.push(Warning::new(
+            mokey_core::WarningCode::FilledGaps,
+            format!(
+                "--fill-gaps: the TRC outputs hold {missing} samples the source does not have, filled by the representation"
+            ),
+        ));
+    }
+    for w in &notes {
+        eprintln!("mokey: warning: {}: {w}", path.display());
+    }
+    if let Some(out) = outputs.keys {
+        std::fs::write(out, &outcome.keyfile_bytes)
+            .with_context(|| format!("{}: cannot write", out.display()))?;
+    }
+    let recovered = if outputs.fill_gaps {
+        outcome.recovered.clone()
+    } else {
+        outcome.recovered_as_source()
+    };
+    if let Some(out) = outputs.recovered_trc {
+        let m = loaded.motion.with_positions(recovered.clone());
+        write_trc(out, &m)?;
+    }
+    if let Some(out) = outputs.keyframes_trc {
+        let anchors = outcome.keyfile.anchors();
+        let frames: Vec<usize> = anchors.iter().map(|a| a.frame).collect();
+        let n = loaded.motion.marker_count();
+        let mut positions = Vec::with_capacity(frames.len() * n);
+        for &f in &frames {
+            positions.extend_from_slice(&recovered[f * n..(f + 1) * n]);
+        }
+        let m = mokey_core::Motion::new(
+            loaded.motion.marker_names.clone(),
+            loaded.motion.frame_rate_hz,
+            loaded.motion.units.clone(),
+            frames
+                .iter()
+                .map(|&f| loaded.motion.frame_numbers[f])
+                .collect(),
+            frames
+                .iter()
+                .map(|&f| loaded.motion.times_secs[f])
+                .collect(),
+            positions,
+        );
+        write_trc(out, &m)?;
+    }
+    loaded.warnings.extend(notes);
+    let keyframes = outcome.selection.keyframes();
+    if as_json {
+        let worst = m
+            .worst
+            .map(|w| json!({"frame": w.frame, "marker": names[w.marker], "error_mm": w.error_mm}));
+        let per_marker: Vec<Value> = names
+            .iter()
+            .zip(m.per_marker_mm.iter().zip(&m.per_marker_samples))
+            .map(|(name, (e, n))| json!({"marker": name, "mean_error_mm": e, "samples": n}))
+            .collect();
+        let out = json!({
+            "frames": m.frames,
+            "keyframes": keyframes,
+            "reference_frames": m.reference_frames,
+            "keyframe_rate": m.keyframe_rate,
+            "mean_error_mm": m.mean_error(),
+            "max_error_mm": m.measured().then_some(m.max_error_mm),
+            "payload_bytes": outcome.payload_bytes,
+            "elapsed_ms": elapsed_ms,
+            "algorithm": request.algorithm.as_str(),
+            "recovery": request.recovery.as_str(),
+            "mode": mode.as_str(),
+            "threshold_deg": outcome.threshold_deg,
+            "max_error_frame": m.measured().then_some(m.max_error_frame),
+            "worst_sample": worst,
+            "raw_bytes": outcome.raw_bytes,
+            "measured_samples": m.measured_samples,
+            "measured_frames": m.frames - m.frames_without_markers,
+            "per_marker": per_marker,
+            "warnings": warnings_json(&loaded.warnings),
+        });
+        outln!("{out}");
+    } else {
+        outln!(
+            "{}: {} with {} recovery{}",
+            path.display(),
+            request.algorithm.as_str(),
+            request.recovery.as_str(),
+            outcome
+                .threshold_deg
+                .map_or_else(String::new, |t| format!(", θ = {t:.4}°"))
+        );
+        outln!(
+            "  key frames {} of {} ({:.2}%), reference frames {}",
+            keyframes.len(),
+            m.frames,
+            100.0 * m.keyframe_rate,
+            m.reference_frames
+        );
+        if m.measured() {
+            outln!(
+                "  error: mean {:.3} mm, max {:.3} mm (frame {}), over {} samples",
+                m.mean_error_mm,
+                m.max_error_mm,
+                m.max_error_frame,
+                m.measured_samples
+            );
+        } else {
+            outln!("  error: none measured (the take has no position to measure against)");
+        }
+        outln!(
+            "  payload {} bytes ({:.2}% of {} raw f32 bytes), {elapsed_ms:.1} ms",
+            outcome.payload_bytes,
+            100.0 * outcome.payload_bytes as f64 / outcome.raw_bytes.max(1) as f64,
+            outcome.raw_bytes
+        );
+        for w in &loaded.warnings {
+            outln!("  warning: {w}");
+        }
+    }
+    Ok(())
+}

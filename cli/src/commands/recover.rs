@@ -1,0 +1,77 @@
+//! `mokey recover`: the full-rate motion from a key-frame file.
+
+use std::path::Path;
+
+use anyhow::{Context as _, Result};
+
+use crate::commands::write_trc;
+use crate::input::{InputError, sidecar_path};
+
+pub(crate) fn run(
+    keys: &Path,
+    output: &Path,
+    fill_gaps: bool,
+    limits: mokey_core::cost::Limits,
+) -> Result<()> {
+    let bytes = std::fs::read(keys)
+        .map_err(|e| InputError(format!("{}: cannot read: {e}", keys.display())))?;
+    let file = mokey_core::keyfile::KeyFile::from_bytes(&bytes)
+        .map_err(|e| InputError(format!("{}: {e}", keys.display())))?;
+    // The recovered positions, and the TRC text of them: refused before
+    // either is allocated when they would pass the limit.
+    let need = file.recovery_bytes().saturating_mul(4);
+    if need > limits.max_bytes {
+        return Err(InputError(format!(
+            "{}: {} frames × {} nodes need about {} to recover, above the limit of {} (--max-memory)",
+            keys.display(),
+            file.frames,
+            file.rig.node_count(),
+            mokey_core::cost::human_bytes(need),
+            mokey_core::cost::human_bytes(limits.max_bytes)
+        ))
+        .into());
+    }
+    let positions = if fill_gaps {
+        file.recover()
+    } else {
+        file.recover_as_source()
+    };
+    match &file.presence {
+        None => eprintln!(
+            "mokey: warning: {}: a key-frame file of version 1 to 3 does not record which samples the source had; every sample is written",
+            keys.display()
+        ),
+        Some(mask) if fill_gaps && !mask.is_full() => eprintln!(
+            "mokey: warning: {}: --fill-gaps: {} holds {} samples the source does not have, filled by the representation",
+            keys.display(),
+            output.display(),
+            mask.missing_count()
+        ),
+        Some(_) => {}
+    }
+    let frames = file.frames;
+    let motion = mokey_core::Motion::new(
+        file.rig.skeleton.names().to_vec(),
+        file.rate_hz,
+        mokey_core::Units::new(file.units.clone()),
+        // The reader checked that these do not overflow.
+        (0..frames as i64)
+            .map(|k| file.first_frame_number.saturating_add(k))
+            .collect(),
+        (0..frames)
+            .map(|k| file.first_time_secs + k as f64 / file.rate_hz)
+            .collect(),
+        positions,
+    );
+    write_trc(output, &motion)?;
+    let sidecar = sidecar_path(output);
+    std::fs::write(&sidecar, file.rig.skeleton.to_hierarchy_text())
+        .with_context(|| format!("{}: cannot write", sidecar.display()))?;
+    let (keys_n, refs) = file.counts();
+    outln!(
+        "wrote {}: {frames} frames from {keys_n} key frames and {refs} reference frames ({})",
+        output.display(),
+        file.algorithm
+    );
+    Ok(())
+}

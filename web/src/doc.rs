@@ -1,0 +1,148 @@
+//! A loaded file and what is derived from it once (the poses, the root's
+//! curvature and torsion, the bounds, the optimum's tables), and the results
+//! shown for it.
+
+use std::sync::{Arc, Mutex};
+
+use glam::{DVec3, Vec3};
+use mokey_core::extract::{self, Algorithm};
+use mokey_core::pipeline::{self, Outcome, Request};
+use mokey_core::pose::Poses;
+use mokey_core::{LoadOptions, Loaded, Mode, Motion};
+
+use crate::settings::Settings;
+use crate::view::UpAxis;
+
+/// A loaded file and what is derived from it once.
+pub struct Doc {
+    pub name: String,
+    pub loaded: Loaded,
+    pub motion: Arc<Motion>,
+    pub poses: Arc<Poses>,
+    pub mode: Mode,
+    /// The root's curvature and torsion per frame, for the low-pass
+    /// cut-off in `geometry_hz` (what Cluster 4 uses with it).
+    pub kappa: Vec<f64>,
+    pub tau: Vec<f64>,
+    pub(crate) geometry_hz: Option<f64>,
+    pub detected_up: UpAxis,
+    pub lo: Vec3,
+    pub hi: Vec3,
+    pub depth: usize,
+    pub mode_warnings: Vec<String>,
+    /// The optimum's segment-cost table, kept while the knobs move.
+    pub(crate) optimal_cache: Arc<Mutex<pipeline::Tables>>,
+}
+
+impl std::fmt::Debug for Doc {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Doc")
+            .field("name", &self.name)
+            .finish_non_exhaustive()
+    }
+}
+
+impl Doc {
+    /// Reads a file; the reader's error, naming the file and the place, if
+    /// it is not one Mokey can read.
+    ///
+    /// # Errors
+    /// The file does not load.
+    pub fn load(name: &str, bytes: &[u8], settings: &Settings) -> Result<Self, String> {
+        let loaded = mokey_core::load(name, bytes, None, &LoadOptions::default())
+            .map_err(|e| format!("{name}: {e}"))?;
+        if loaded.motion.frame_count() == 0 {
+            return Err(format!("{name}: the file has no frames"));
+        }
+        Self::from_loaded(name.to_owned(), loaded, settings)
+    }
+
+    pub(crate) fn from_loaded(
+        name: String,
+        loaded: Loaded,
+        settings: &Settings,
+    ) -> Result<Self, String> {
+        let mode = if loaded.figure.is_some() && settings.skeletal {
+            Mode::Skeletal
+        } else {
+            Mode::Markers
+        };
+        let (poses, mode, warnings) = loaded
+            .poses(Some(mode))
+            .map_err(|e| format!("{name}: {e}"))?;
+        let motion = &loaded.motion;
+        let nodes = motion.marker_count();
+        let frames = motion.frame_count();
+        let detected_up = UpAxis::detect(motion.positions(), nodes, frames);
+        let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+        for p in motion.positions().iter().filter(|p| p.is_finite()) {
+            lo = lo.min(*p);
+            hi = hi.max(*p);
+        }
+        let params = settings.request().params;
+        let (kappa, tau) = extract::root_geometry(&poses, &params);
+        let s = poses.skeleton();
+        let depth = (0..s.len()).map(|i| s.depth(i)).max().unwrap_or(0);
+        Ok(Self {
+            name,
+            motion: Arc::new(loaded.motion.clone()),
+            poses: Arc::new(poses),
+            mode,
+            kappa,
+            tau,
+            geometry_hz: params.smoothing_hz,
+            detected_up,
+            lo: lo.as_vec3(),
+            hi: hi.as_vec3(),
+            depth,
+            mode_warnings: warnings.iter().map(ToString::to_string).collect(),
+            optimal_cache: Arc::new(Mutex::new(pipeline::Tables::default())),
+            loaded,
+        })
+    }
+
+    /// The scene's up axis: the user's, else the detected one.
+    #[must_use]
+    pub fn up(&self, settings: &Settings) -> UpAxis {
+        settings.up.unwrap_or(self.detected_up)
+    }
+
+    /// File units per metre (1000 for mm).
+    pub(crate) fn units_per_metre(&self) -> f64 {
+        1.0 / self.poses.metres_per_unit()
+    }
+}
+
+/// A result of the pipeline, with what it was asked and what it cost.
+#[derive(Debug)]
+pub struct Computed {
+    pub request: Request,
+    pub mode: Mode,
+    pub outcome: Outcome,
+    pub elapsed_ms: f64,
+    /// The largest single-marker error (mm): red on the tint scale.
+    pub red_mm: f64,
+}
+
+/// One point of the rate-distortion plot.
+#[derive(Clone, Debug)]
+pub struct SweepPoint {
+    pub algorithm: Algorithm,
+    pub rate: f64,
+    pub anchors_rate: f64,
+    pub mean_error_mm: f64,
+    pub max_error_mm: f64,
+}
+
+impl Doc {
+    /// Recomputes κ and τ when the low-pass cut-off has changed since they
+    /// were computed (a few milliseconds on a long take), so the plot shows
+    /// what Cluster 4 uses.
+    pub fn follow_geometry(&mut self, settings: &Settings) {
+        let params = settings.request().params;
+        if params.smoothing_hz != self.geometry_hz {
+            (self.kappa, self.tau) = extract::root_geometry(&self.poses, &params);
+            self.geometry_hz = params.smoothing_hz;
+        }
+    }
+}

@@ -1,0 +1,128 @@
+//! The knobs and how the view is shown: what the user set, kept between
+//! visits, and the pipeline request it stands for.
+
+use mokey_core::extract::{Algorithm, CentreUpdate, Params};
+use mokey_core::pipeline::{self, Request, Target};
+use mokey_core::recover::Recovery;
+use mokey_core::{Loaded, Mode};
+
+use crate::view::UpAxis;
+
+/// The knobs, and how the view is shown: kept between visits.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
+pub struct Settings {
+    /// An algorithm name (`cluster1` ... `optimal`).
+    pub algorithm: String,
+    /// Clusterings: aim at θ instead of a rate.
+    pub by_threshold: bool,
+    pub threshold_deg: f64,
+    pub rate: f64,
+    pub fixed_eta: bool,
+    pub eta: f64,
+    pub curvature_weight: f64,
+    pub torsion_weight: f64,
+    pub level_weights: Vec<f64>,
+    pub smoothing: bool,
+    pub smoothing_hz: f64,
+    pub slerp: bool,
+    /// Move the key frames while the error falls (not for the optimum).
+    pub refine: bool,
+    /// Rotation formats: the skeletal mode (else markers).
+    pub skeletal: bool,
+    pub side_by_side: bool,
+    /// `None`: detected from the motion.
+    pub up: Option<UpAxis>,
+    pub speed: f64,
+    pub looping: bool,
+    pub follow_root: bool,
+    /// The exported recovered motion holds every sample, the source's
+    /// gaps filled (else a sample only where the source had one).
+    pub export_fill_gaps: bool,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        let p = Params::default();
+        Self {
+            algorithm: pipeline::DEFAULT_ALGORITHM.as_str().to_owned(),
+            by_threshold: false,
+            threshold_deg: p.threshold_deg,
+            rate: 0.05,
+            fixed_eta: false,
+            eta: 0.1,
+            curvature_weight: p.curvature_weight,
+            torsion_weight: p.torsion_weight,
+            level_weights: Vec::new(),
+            smoothing: p.smoothing_hz.is_some(),
+            smoothing_hz: p.smoothing_hz.unwrap_or(2.0),
+            slerp: false,
+            refine: false,
+            skeletal: true,
+            side_by_side: false,
+            up: None,
+            speed: 1.0,
+            looping: true,
+            follow_root: false,
+            export_fill_gaps: false,
+        }
+    }
+}
+
+impl Settings {
+    #[must_use]
+    pub fn algorithm(&self) -> Algorithm {
+        Algorithm::from_name(&self.algorithm).unwrap_or(pipeline::DEFAULT_ALGORITHM)
+    }
+
+    #[must_use]
+    pub fn recovery(&self) -> Recovery {
+        if self.slerp {
+            Recovery::Slerp
+        } else {
+            Recovery::Linear
+        }
+    }
+
+    /// The mode these settings give a file: skeletal when asked and the
+    /// file has rotations.
+    #[must_use]
+    pub fn mode_for(&self, loaded: &Loaded) -> Mode {
+        if loaded.figure.is_some() && self.skeletal {
+            Mode::Skeletal
+        } else {
+            Mode::Markers
+        }
+    }
+
+    /// The request these settings make.
+    #[must_use]
+    pub fn request(&self) -> Request {
+        let algorithm = self.algorithm();
+        let target = if self.by_threshold && algorithm.is_clustering() {
+            Target::Threshold(self.threshold_deg)
+        } else {
+            Target::Rate(self.rate)
+        };
+        let params = Params {
+            threshold_deg: self.threshold_deg,
+            curvature_weight: self.curvature_weight,
+            torsion_weight: self.torsion_weight,
+            centre: if self.fixed_eta {
+                CentreUpdate::LearningRate(self.eta)
+            } else {
+                CentreUpdate::Mean
+            },
+            level_weights: self.level_weights.clone(),
+            smoothing_hz: self.smoothing.then_some(self.smoothing_hz),
+            ..Params::default()
+        };
+        Request {
+            algorithm,
+            target,
+            params,
+            recovery: self.recovery(),
+            refine: self.refine && algorithm != Algorithm::Optimal,
+        }
+    }
+}

@@ -1,0 +1,121 @@
+//! The left panel: the algorithm, the target, the knobs, the recovery.
+
+use eframe::egui::{self};
+use mokey_core::extract::Algorithm;
+
+use crate::app::MokeyApp;
+use crate::ui::{ALGORITHMS, algorithm_hint, algorithm_label};
+
+impl MokeyApp {
+    pub(crate) fn controls_ui(&mut self, ui: &mut egui::Ui) {
+        let s = &mut self.settings;
+        ui.heading("Key frames");
+        let mut algorithm = s.algorithm();
+        // The label above the box, which takes the panel's width: beside a
+        // long name it was squeezed to a column of single letters.
+        ui.label("Algorithm");
+        let combo = egui::ComboBox::from_id_salt("algorithm")
+            .width(ui.available_width())
+            .selected_text(algorithm_label(algorithm))
+            .show_ui(ui, |ui| {
+                for a in ALGORITHMS {
+                    ui.selectable_value(&mut algorithm, a, algorithm_label(a))
+                        .on_hover_text(algorithm_hint(a));
+                }
+            });
+        combo.response.on_hover_text(algorithm_hint(algorithm));
+        s.algorithm = algorithm.as_str().to_owned();
+        if algorithm.is_clustering() {
+            ui.horizontal(|ui| {
+                ui.radio_value(&mut s.by_threshold, true, "threshold θ");
+                ui.radio_value(&mut s.by_threshold, false, "target rate");
+            });
+        }
+        if s.by_threshold && algorithm.is_clustering() {
+            ui.add(
+                egui::Slider::new(&mut s.threshold_deg, 0.1..=60.0)
+                    .logarithmic(true)
+                    .text("θ (°)"),
+            );
+        } else {
+            let mut percent = s.rate * 100.0;
+            ui.add(
+                egui::Slider::new(&mut percent, 0.5..=50.0)
+                    .logarithmic(true)
+                    .text("key frames (%)"),
+            );
+            s.rate = percent / 100.0;
+        }
+        if algorithm.is_clustering() {
+            ui.checkbox(&mut s.fixed_eta, "fixed learning rate η");
+            if s.fixed_eta {
+                ui.add(
+                    egui::Slider::new(&mut s.eta, 0.001..=1.0)
+                        .logarithmic(true)
+                        .text("η"),
+                );
+            }
+        }
+        if algorithm == Algorithm::Cluster4 {
+            ui.add(egui::Slider::new(&mut s.curvature_weight, 0.0..=50.0).text("A (curvature)"));
+            ui.add(egui::Slider::new(&mut s.torsion_weight, 0.0..=50.0).text("B (torsion)"));
+            ui.checkbox(&mut s.smoothing, "low-pass the root path");
+            if s.smoothing {
+                // Up to 20 Hz, and always below the take's Nyquist frequency.
+                let top = self
+                    .doc
+                    .as_ref()
+                    .map_or(20.0, |d| (0.49 * d.poses.rate_hz()).min(20.0));
+                s.smoothing_hz = s.smoothing_hz.min(top);
+                ui.add(
+                    egui::Slider::new(&mut s.smoothing_hz, 0.2..=top)
+                        .logarithmic(true)
+                        .text("cutoff (Hz)"),
+                );
+            }
+        }
+        if algorithm.is_clustering()
+            && let Some(doc) = &self.doc
+        {
+            let levels = doc.depth.clamp(1, 8);
+            egui::CollapsingHeader::new("Joint weights per tree level").show(ui, |ui| {
+                if s.level_weights.len() < levels {
+                    s.level_weights.resize(levels, 1.0);
+                }
+                for k in 0..levels {
+                    let before = s.level_weights[k];
+                    let w = &mut s.level_weights[k];
+                    ui.add(egui::Slider::new(w, 0.0..=5.0).text(format!("level {}", k + 1)));
+                    // At least one level must weigh something (the frame
+                    // distance is a weighted mean): the last one to go to 0
+                    // is refused.
+                    if s.level_weights.iter().all(|w| *w == 0.0) {
+                        s.level_weights[k] = before;
+                    }
+                }
+                if ui.small_button("all 1").clicked() {
+                    s.level_weights.clear();
+                }
+            });
+        }
+        ui.separator();
+        ui.heading("Recovery");
+        ui.horizontal(|ui| {
+            ui.radio_value(&mut s.slerp, false, "linear");
+            ui.radio_value(&mut s.slerp, true, "slerp");
+        });
+        if s.algorithm() != Algorithm::Optimal {
+            ui.checkbox(&mut s.refine, "refine key frames")
+                .on_hover_text("Move each key frame between its neighbours while the error falls (same count).");
+        }
+        if self.doc.as_ref().is_some_and(|d| d.loaded.figure.is_some()) {
+            ui.horizontal(|ui| {
+                ui.label("Frame:");
+                ui.radio_value(&mut s.skeletal, true, "skeletal");
+                ui.radio_value(&mut s.skeletal, false, "markers");
+            });
+        }
+        ui.separator();
+        self.numbers_ui(ui);
+    }
+}

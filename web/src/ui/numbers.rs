@@ -1,0 +1,156 @@
+//! The numbers: key frames, errors, warnings, timings.
+
+use eframe::egui::{self, RichText};
+use mokey_core::extract::Algorithm;
+
+use crate::app::MokeyApp;
+
+impl MokeyApp {
+    pub(crate) fn numbers_ui(&self, ui: &mut egui::Ui) {
+        ui.heading("Result");
+        let Some(doc) = &self.doc else {
+            ui.label("Drop a file to begin.");
+            return;
+        };
+        ui.label(format!(
+            "{}: {} {} frames at {} Hz, {} {} in {}",
+            doc.name,
+            doc.loaded.format.as_str().to_uppercase(),
+            doc.poses.frame_count(),
+            doc.poses.rate_hz(),
+            doc.poses.node_count(),
+            if doc.loaded.figure.is_some() {
+                "joints"
+            } else {
+                "markers"
+            },
+            doc.motion.units.name
+        ));
+        if let Some((need, builder)) = &self.precompute {
+            let grid = if need.stride > 1 {
+                format!(", every {}th frame", need.stride)
+            } else {
+                String::new()
+            };
+            ui.add(
+                egui::ProgressBar::new(builder.progress() as f32)
+                    .show_percentage()
+                    .text(format!(
+                        "segment costs (once per file{grid}) {:.0} %",
+                        builder.progress() * 100.0
+                    )),
+            );
+        }
+        if let Some((_, _, refiner)) = &self.refining {
+            ui.add(
+                egui::ProgressBar::new(refiner.progress() as f32).text(format!(
+                    "refining key frames: pass {}",
+                    refiner.passes() + 1
+                )),
+            );
+        }
+        if let Some((request, search)) = &self.search {
+            // How near the count is: 1 − ln(1 + gap) / ln(1 + frames), so
+            // the bar fills as the search closes on the target.
+            let (target, nearest) = search.nearest();
+            let frames = self.doc.as_ref().map_or(1, |d| d.poses.frame_count());
+            let gap = nearest.map_or(frames, |c| c.abs_diff(target));
+            let filled = 1.0 - (1.0 + gap as f64).ln() / (1.0 + frames as f64).ln();
+            let knob = if request.algorithm == Algorithm::Window {
+                "tolerance"
+            } else {
+                "θ"
+            };
+            ui.add(egui::ProgressBar::new(filled as f32).text(format!(
+                "{knob} search: run {}, nearest {} key frames for {target}",
+                search.runs() + 1,
+                nearest.map_or_else(|| "-".to_owned(), |c| c.to_string())
+            )));
+        }
+        if let Some(job) = &self.job {
+            let elapsed = ui.ctx().input(|i| i.time) - job.started_s;
+            ui.horizontal(|ui| {
+                ui.spinner();
+                ui.label(format!("computing... {elapsed:.1} s"));
+            });
+        }
+        if let Some(c) = &self.computed {
+            let m = &c.outcome.measures;
+            egui::Grid::new("numbers").num_columns(2).show(ui, |ui| {
+                ui.label("Key frames");
+                ui.label(format!("{}", m.keyframes));
+                ui.end_row();
+                ui.label("Reference frames");
+                ui.label(format!("{}", m.reference_frames));
+                ui.end_row();
+                ui.label("Key-frame rate");
+                ui.label(format!("{:.2} %", 100.0 * m.keyframe_rate));
+                ui.end_row();
+                if let Some(t) = c.outcome.threshold_deg {
+                    ui.label("θ");
+                    ui.label(format!("{t:.3}°"));
+                    ui.end_row();
+                }
+                if m.measured() {
+                    ui.label("Mean error");
+                    ui.label(format!("{:.2} mm", m.mean_error_mm));
+                    ui.end_row();
+                    ui.label("Max error");
+                    ui.label(format!(
+                        "{:.2} mm (frame {})",
+                        m.max_error_mm, m.max_error_frame
+                    ));
+                    ui.end_row();
+                    let unmeasured = m.per_marker_samples.iter().filter(|n| **n == 0).count();
+                    if unmeasured > 0 {
+                        ui.label("Not measured");
+                        ui.label(format!("{unmeasured} markers never in the file"));
+                        ui.end_row();
+                    }
+                } else {
+                    ui.label("Error");
+                    ui.label("none measured: no sample has a position");
+                    ui.end_row();
+                }
+                ui.label("Measured");
+                ui.label(format!("{} samples", m.measured_samples));
+                ui.end_row();
+                ui.label("Payload");
+                ui.label(format!(
+                    "{} B of {} B raw ({:.1}x)",
+                    c.outcome.payload_bytes,
+                    c.outcome.raw_bytes,
+                    c.outcome.raw_bytes as f64 / c.outcome.payload_bytes.max(1) as f64
+                ));
+                ui.end_row();
+                ui.label("Compute");
+                ui.label(format!("{:.1} ms", c.elapsed_ms));
+                ui.end_row();
+                ui.label("Mode");
+                ui.label(c.mode.as_str());
+                ui.end_row();
+            });
+            ui.label(
+                RichText::new(format!(
+                    "recovered tint: green 0 mm to red {:.1} mm",
+                    c.red_mm
+                ))
+                .weak(),
+            );
+        }
+        let warnings: Vec<String> = doc
+            .loaded
+            .warnings
+            .iter()
+            .map(ToString::to_string)
+            .chain(doc.mode_warnings.iter().cloned())
+            .collect();
+        if !warnings.is_empty() {
+            egui::CollapsingHeader::new(format!("{} warnings", warnings.len())).show(ui, |ui| {
+                for w in &warnings {
+                    ui.label(RichText::new(w).small());
+                }
+            });
+        }
+    }
+}

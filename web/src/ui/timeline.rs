@@ -1,0 +1,102 @@
+//! Playback and the timeline with its key and reference frames.
+
+use eframe::egui::{self, Color32};
+use mokey_core::extract::FrameKind;
+
+use crate::app::MokeyApp;
+
+impl MokeyApp {
+    pub(crate) fn timeline_ui(&mut self, ui: &mut egui::Ui) {
+        let n = self.frame_count();
+        ui.horizontal(|ui| {
+            let label = if self.playing { "Pause" } else { "Play" };
+            if ui
+                .button(label)
+                .on_hover_text("play / pause (space)")
+                .clicked()
+            {
+                self.playing = !self.playing;
+            }
+            if ui
+                .button("|<")
+                .on_hover_text("first frame (Home)")
+                .clicked()
+            {
+                self.frame = 0.0;
+            }
+            if ui
+                .button("<")
+                .on_hover_text("step back (left arrow)")
+                .clicked()
+            {
+                self.playing = false;
+                self.frame = self.current_frame().saturating_sub(1) as f64;
+            }
+            if ui.button(">").on_hover_text("step (right arrow)").clicked() {
+                self.playing = false;
+                self.frame = (self.current_frame() + 1).min(n.saturating_sub(1)) as f64;
+            }
+            ui.add(
+                egui::Slider::new(&mut self.settings.speed, 0.1..=4.0)
+                    .logarithmic(true)
+                    .text("speed"),
+            );
+            ui.checkbox(&mut self.settings.looping, "loop");
+            if let Some(doc) = &self.doc {
+                let f = self.current_frame();
+                let number = doc.motion.frame_numbers.get(f).copied().unwrap_or(0);
+                let t = f as f64 / doc.poses.rate_hz();
+                ui.label(format!("frame {} / {n} (#{number}), {t:.3} s", f + 1));
+            }
+        });
+        // The scrubbable bar with key frames and reference frames on it.
+        let (rect, response) = ui.allocate_exact_size(
+            egui::vec2(ui.available_width(), 26.0),
+            egui::Sense::click_and_drag(),
+        );
+        let painter = ui.painter_at(rect);
+        painter.rect_filled(rect, 3.0, ui.visuals().extreme_bg_color);
+        if n > 1 {
+            let x = |f: usize| rect.left() + rect.width() * f as f32 / (n - 1) as f32;
+            if let Some(c) = &self.computed {
+                for (f, kind) in c.outcome.selection.kinds.iter().enumerate() {
+                    match kind {
+                        FrameKind::Key { .. } => {
+                            painter.line_segment(
+                                [
+                                    egui::pos2(x(f), rect.top()),
+                                    egui::pos2(x(f), rect.bottom()),
+                                ],
+                                egui::Stroke::new(2.0, Color32::from_rgb(240, 170, 60)),
+                            );
+                        }
+                        FrameKind::Reference { .. } => {
+                            painter.line_segment(
+                                [
+                                    egui::pos2(x(f), rect.center().y),
+                                    egui::pos2(x(f), rect.bottom()),
+                                ],
+                                egui::Stroke::new(1.0, Color32::from_rgb(170, 120, 220)),
+                            );
+                        }
+                        FrameKind::Interpolated => {}
+                    }
+                }
+            }
+            let cx = x(self.current_frame());
+            painter.line_segment(
+                [egui::pos2(cx, rect.top()), egui::pos2(cx, rect.bottom())],
+                // The theme's strongest text colour: white on dark, black
+                // on light (egui follows the system's theme).
+                egui::Stroke::new(2.0, ui.visuals().strong_text_color()),
+            );
+            if (response.dragged() || response.clicked())
+                && let Some(p) = response.interact_pointer_pos()
+            {
+                let u = ((p.x - rect.left()) / rect.width()).clamp(0.0, 1.0);
+                self.frame = (u * (n - 1) as f32).round() as f64;
+            }
+        }
+        response.on_hover_text("key frames (orange), reference frames (purple); drag to scrub");
+    }
+}
