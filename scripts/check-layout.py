@@ -22,14 +22,7 @@ import sys
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 LIMIT = 700
-SHRINKING = {
-    "core/src/keyfile.rs": 884,
-    "core/src/pose.rs": 964,
-    "core/src/skeleton.rs": 872,
-    "core/src/htr.rs": 771,
-    "core/src/c3d.rs": 745,
-    "tests/tests/extraction.rs": 1046,
-}
+SHRINKING: dict[str, int] = {}
 
 
 def code_lines(path):

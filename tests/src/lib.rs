@@ -225,3 +225,55 @@ pub fn fixtures_with_gaps() -> Vec<String> {
     out.sort();
     out
 }
+
+/// The two recoveries, for tests that try both.
+pub const RECOVERIES: [mokey_core::recover::Recovery; 2] = [
+    mokey_core::recover::Recovery::Linear,
+    mokey_core::recover::Recovery::Slerp,
+];
+
+/// The thesis' four clusterings.
+pub const CLUSTERINGS: [mokey_core::extract::Algorithm; 4] = [
+    mokey_core::extract::Algorithm::Cluster1,
+    mokey_core::extract::Algorithm::Cluster2,
+    mokey_core::extract::Algorithm::Cluster3,
+    mokey_core::extract::Algorithm::Cluster4,
+];
+
+/// Fixtures small enough for the optimum in a debug test run.
+pub const SMALL_FIXTURES: [&str; 6] = [
+    "opensim-core/walk_free_01.trc",
+    "opensim-core/init100.trc",
+    "opensim-core/hist_walk1.trc",
+    "pose2sim/S00_P00_T01_BalancingTrial_0-100.trc",
+    "opensim-core/std_walking2_markers.trc",
+    "trc-data-reader/test_file_03.trc",
+];
+
+/// The measures of recovering `selection` through its key-frame file.
+#[must_use]
+pub fn recover_selection(
+    poses: &mokey_core::pose::Poses,
+    selection: &mokey_core::extract::Selection,
+    recovery: mokey_core::recover::Recovery,
+) -> mokey_core::measure::Measures {
+    let file =
+        mokey_core::keyfile::KeyFile::new(poses, selection, 1, 0.0, "mm", "test", recovery, "");
+    mokey_core::measure::measure(
+        poses,
+        &file.recover(),
+        selection.keyframe_count(),
+        selection.reference_count(),
+    )
+}
+
+/// The total error (mm, summed over frames) of that recovery: what the
+/// optimum minimises.
+#[must_use]
+pub fn total_error(
+    poses: &mokey_core::pose::Poses,
+    selection: &mokey_core::extract::Selection,
+    recovery: mokey_core::recover::Recovery,
+) -> f64 {
+    recover_selection(poses, selection, recovery).total_error_mm
+}

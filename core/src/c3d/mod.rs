@@ -18,12 +18,17 @@
 //! `InvalidDataType`) and panics on some inputs with a few bytes changed (its
 //! parameter parser indexes slices unchecked) — see `docs/decisions.md`.
 
-use std::collections::HashMap;
-
 use glam::DVec3;
 
 use crate::motion::{MISSING, Motion, Units};
-use crate::report::{Location, ParseError, Warning, WarningCode};
+use crate::report::{ParseError, Warning, WarningCode};
+
+mod bytes;
+pub use bytes::Processor;
+use bytes::{BLOCK, Bytes, err, warning};
+
+mod params;
+use params::read_params;
 
 /// Choices the file cannot settle by itself.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -31,28 +36,6 @@ pub struct ReadOptions {
     /// Treat a valid sample at exactly (0, 0, 0) as missing (some writers
     /// mark gaps with zeros but a non-negative residual).
     pub zeros_are_missing: bool,
-}
-
-/// How the file stores numbers.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Processor {
-    /// Little-endian IEEE (processor byte 84).
-    Intel,
-    /// Little-endian integers, VAX F-floats (85).
-    Dec,
-    /// Big-endian IEEE (86).
-    Mips,
-}
-
-impl Processor {
-    #[must_use]
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Self::Intel => "Intel",
-            Self::Dec => "DEC",
-            Self::Mips => "MIPS",
-        }
-    }
 }
 
 /// A read C3D file: its points as a motion, and what else it held.
@@ -65,289 +48,6 @@ pub struct C3dFile {
     /// Analog samples per 3D frame (all channels), not loaded.
     pub analog_per_frame: usize,
     pub warnings: Vec<Warning>,
-}
-
-const BLOCK: usize = 512;
-
-fn err(at: usize, message: impl Into<String>) -> ParseError {
-    ParseError {
-        location: Location::Byte(at as u64),
-        message: message.into(),
-    }
-}
-
-fn warning(code: WarningCode, at: Option<usize>, message: String) -> Warning {
-    Warning {
-        code,
-        location: at.map(|b| Location::Byte(b as u64)),
-        message,
-    }
-}
-
-/// The file's bytes with reads checked and decoded for its processor.
-struct Bytes<'a> {
-    b: &'a [u8],
-    processor: Processor,
-}
-
-impl Bytes<'_> {
-    fn get<const N: usize>(&self, at: usize, what: &str) -> Result<[u8; N], ParseError> {
-        at.checked_add(N)
-            .and_then(|end| self.b.get(at..end))
-            .and_then(|s| <[u8; N]>::try_from(s).ok())
-            .ok_or_else(|| {
-                err(
-                    at,
-                    format!(
-                        "the file ends (at {} bytes) inside {what}, which needs {N} bytes here",
-                        self.b.len()
-                    ),
-                )
-            })
-    }
-
-    fn u8(&self, at: usize, what: &str) -> Result<u8, ParseError> {
-        Ok(self.get::<1>(at, what)?[0])
-    }
-
-    fn i8(&self, at: usize, what: &str) -> Result<i8, ParseError> {
-        Ok(i8::from_ne_bytes(self.get::<1>(at, what)?))
-    }
-
-    fn i16(&self, at: usize, what: &str) -> Result<i16, ParseError> {
-        let b = self.get::<2>(at, what)?;
-        Ok(self.decode_i16(b))
-    }
-
-    fn u16(&self, at: usize, what: &str) -> Result<u16, ParseError> {
-        Ok(self.i16(at, what)?.cast_unsigned())
-    }
-
-    fn f32(&self, at: usize, what: &str) -> Result<f32, ParseError> {
-        let b = self.get::<4>(at, what)?;
-        Ok(self.decode_f32(b))
-    }
-
-    #[inline]
-    fn decode_i16(&self, b: [u8; 2]) -> i16 {
-        match self.processor {
-            Processor::Intel | Processor::Dec => i16::from_le_bytes(b),
-            Processor::Mips => i16::from_be_bytes(b),
-        }
-    }
-
-    #[inline]
-    fn decode_f32(&self, b: [u8; 4]) -> f32 {
-        match self.processor {
-            Processor::Intel => f32::from_le_bytes(b),
-            Processor::Mips => f32::from_be_bytes(b),
-            Processor::Dec => dec_f32(b),
-        }
-    }
-}
-
-/// A VAX F-float: two little-endian 16-bit words, the first holding sign,
-/// exponent and the fraction's top; exponent bias 128 with the hidden bit
-/// at 0.1, so the IEEE number with the same bits (words swapped) is 4× it.
-#[inline]
-fn dec_f32(b: [u8; 4]) -> f32 {
-    let bits = u32::from_le_bytes([b[2], b[3], b[0], b[1]]);
-    f32::from_bits(bits) / 4.0
-}
-
-/// A parameter: its type, dimensions and where its data lies.
-#[derive(Clone, Debug)]
-struct Param {
-    kind: i8,
-    dims: Vec<usize>,
-    data: usize,
-    /// Byte offset of the parameter's record, for messages.
-    at: usize,
-}
-
-impl Param {
-    fn elem_size(&self) -> usize {
-        usize::from(self.kind.unsigned_abs())
-    }
-
-    /// Elements: 1 for a scalar (no dimensions), else their product
-    /// (saturating: a lying product fails the bounds check that follows).
-    fn count(&self) -> usize {
-        self.dims.iter().fold(1usize, |a, &d| a.saturating_mul(d))
-    }
-}
-
-/// The parameter section, by `GROUP:NAME` in upper case.
-struct Params {
-    map: HashMap<String, Param>,
-}
-
-impl Params {
-    fn get(&self, group: &str, name: &str) -> Option<&Param> {
-        self.map.get(&format!("{group}:{name}"))
-    }
-
-    /// The parameter's values as numbers, whatever their stored type.
-    fn numbers(&self, f: &Bytes<'_>, group: &str, name: &str) -> Option<Vec<f64>> {
-        let p = self.get(group, name)?;
-        (0..p.count())
-            .map(|k| {
-                let at = p.data + k * p.elem_size();
-                match p.kind {
-                    1 => f.u8(at, "a parameter").ok().map(f64::from),
-                    2 => f.i16(at, "a parameter").ok().map(f64::from),
-                    4 => f.f32(at, "a parameter").ok().map(f64::from),
-                    _ => None,
-                }
-            })
-            .collect()
-    }
-
-    fn number(&self, f: &Bytes<'_>, group: &str, name: &str) -> Option<f64> {
-        self.numbers(f, group, name)?.first().copied()
-    }
-
-    /// A 16-bit count that writers store as signed: read as unsigned.
-    fn count16(&self, f: &Bytes<'_>, group: &str, name: &str) -> Option<u64> {
-        let p = self.get(group, name)?;
-        match p.kind {
-            2 => f.u16(p.data, "a parameter").ok().map(u64::from),
-            _ => self
-                .number(f, group, name)
-                .filter(|v| v.is_finite() && *v >= 0.0)
-                .map(|v| {
-                    #[expect(
-                        clippy::cast_possible_truncation,
-                        clippy::cast_sign_loss,
-                        reason = "checked finite and not negative; saturates"
-                    )]
-                    let n = v as u64;
-                    n
-                }),
-        }
-    }
-
-    /// A character parameter as strings: dims `[len, n]` give n strings.
-    fn strings(&self, f: &Bytes<'_>, group: &str, name: &str) -> Option<Vec<String>> {
-        let p = self.get(group, name)?;
-        if p.kind != -1 {
-            return None;
-        }
-        let (len, n) = match p.dims[..] {
-            [] => (1, 1),
-            [len] => (len, 1),
-            [len, n, ..] => (len, n),
-        };
-        (0..n)
-            .map(|k| {
-                let at = p.data + k * len;
-                let raw = f.b.get(at..at.checked_add(len)?)?;
-                let text: String = match std::str::from_utf8(raw) {
-                    Ok(s) => s.to_owned(),
-                    Err(_) => raw.iter().map(|&c| char::from(c)).collect(),
-                };
-                Some(text.trim_end_matches(['\0', ' ']).trim_start().to_owned())
-            })
-            .collect()
-    }
-}
-
-fn read_params(
-    f: &Bytes<'_>,
-    start: usize,
-    warnings: &mut Vec<Warning>,
-) -> Result<Params, ParseError> {
-    let mut groups: HashMap<u8, String> = HashMap::new();
-    let mut raw: Vec<(u8, String, Param)> = Vec::new();
-    let mut at = start + 4;
-    loop {
-        // A zero name length, the file's end, or a zero offset ends it.
-        let Ok(name_len) = f.i8(at, "a parameter record") else {
-            warnings.push(warning(
-                WarningCode::HeaderValue,
-                Some(at),
-                "the parameter section runs to the end of the file without its terminator; the parameters read so far are used".to_owned(),
-            ));
-            break;
-        };
-        if name_len == 0 {
-            break;
-        }
-        let id = f.i8(at + 1, "a parameter record")?;
-        let name_len = usize::from(name_len.unsigned_abs());
-        let name_bytes =
-            f.b.get(at + 2..at + 2 + name_len)
-                .ok_or_else(|| err(at + 2, "the file ends inside a parameter name"))?;
-        let name: String = name_bytes
-            .iter()
-            .map(|&c| char::from(c).to_ascii_uppercase())
-            .collect();
-        let next_at = at + 2 + name_len;
-        let offset = f.i16(next_at, "a parameter record's offset")?;
-        if id < 0 {
-            groups.insert(id.unsigned_abs(), name);
-        } else if id > 0 {
-            let kind = f.i8(next_at + 2, "a parameter's type")?;
-            if !matches!(kind, -1 | 1 | 2 | 4) {
-                return Err(err(
-                    next_at + 2,
-                    format!(
-                        "parameter {name}: expected a data type of -1 (char), 1 (byte), 2 (integer) or 4 (float), found {kind}"
-                    ),
-                ));
-            }
-            let ndims = usize::from(f.u8(next_at + 3, "a parameter's dimensions")?);
-            let dims_at = next_at + 4;
-            let dims: Vec<usize> =
-                f.b.get(dims_at..dims_at + ndims)
-                    .ok_or_else(|| {
-                        err(
-                            dims_at,
-                            format!("parameter {name}: the file ends inside its dimensions"),
-                        )
-                    })?
-                    .iter()
-                    .map(|&d| usize::from(d))
-                    .collect();
-            let param = Param {
-                kind,
-                dims,
-                data: dims_at + ndims,
-                at,
-            };
-            let size = param.count().saturating_mul(param.elem_size());
-            if param.data.saturating_add(size) > f.b.len() {
-                return Err(err(
-                    param.data,
-                    format!(
-                        "parameter {name}: its {size} bytes of data run past the end of the file"
-                    ),
-                ));
-            }
-            raw.push((id.unsigned_abs(), name, param));
-        }
-        if offset <= 0 {
-            // 0 marks the last record; a negative offset would loop.
-            if offset < 0 {
-                warnings.push(warning(
-                    WarningCode::HeaderValue,
-                    Some(next_at),
-                    format!("a parameter record points backwards (offset {offset}); the parameters read so far are used"),
-                ));
-            }
-            break;
-        }
-        at = next_at + usize::from(offset.cast_unsigned());
-    }
-    let mut map = HashMap::new();
-    for (id, name, param) in raw {
-        let group = groups
-            .get(&id)
-            .cloned()
-            .unwrap_or_else(|| format!("GROUP{id}"));
-        map.insert(format!("{group}:{name}"), param);
-    }
-    Ok(Params { map })
 }
 
 /// Reads a C3D file from its bytes.
@@ -718,7 +418,9 @@ pub fn read(bytes: &[u8], options: &ReadOptions) -> Result<C3dFile, ParseError> 
 
 #[cfg(test)]
 mod tests {
+    use super::bytes::dec_f32;
     use super::*;
+    use crate::report::Location;
 
     #[test]
     fn dec_floats_decode() {

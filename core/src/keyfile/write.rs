@@ -1,0 +1,155 @@
+//! Writing a key-frame file (version 4): the body's fields in order, the
+//! columns as byte planes, DEFLATE at level 1.
+
+use glam::{DQuat, DVec3};
+
+use super::{KeyFile, MAGIC, StoredAnchor, anchor_frame};
+use crate::pose::{Pose, canonical};
+use crate::presence::Presence;
+
+impl KeyFile {
+    /// The file's bytes (version 4).
+    ///
+    /// # Panics
+    /// If a centre or a key frame has fewer rotations or lengths than the
+    /// rig has nodes (a [`KeyFile`] built by hand; [`KeyFile::new`] and
+    /// [`KeyFile::from_bytes`] never make one).
+    #[must_use]
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let mut w = Writer(Vec::new());
+        w.u32(self.frames);
+        w.f64(self.rate_hz);
+        w.0.extend_from_slice(&self.first_frame_number.to_le_bytes());
+        w.f64(self.first_time_secs);
+        w.str(&self.units);
+        w.str(&self.algorithm);
+        w.str(self.recovery.as_str());
+        w.str(&self.params);
+        let s = &self.rig.skeleton;
+        w.u32(s.len());
+        w.0.push(u8::from(self.rig.local));
+        for i in 0..s.len() {
+            w.str(&s.names()[i]);
+            let parent = s
+                .parent(i)
+                .map_or(-1i32, |p| i32::try_from(p).unwrap_or(i32::MAX));
+            w.0.extend_from_slice(&parent.to_le_bytes());
+            w.vec3(self.rig.reference[i]);
+        }
+        let keys: Vec<&Pose> = self
+            .anchors
+            .iter()
+            .filter_map(|a| match a {
+                StoredAnchor::Key { pose, .. } => Some(pose),
+                StoredAnchor::Reference { .. } => None,
+            })
+            .collect();
+        w.u32(self.centres.len());
+        w.u32(self.anchors.len());
+        w.u32(keys.len());
+        let mut previous: Option<usize> = None;
+        for a in &self.anchors {
+            let frame = anchor_frame(a);
+            w.uvar(previous.map_or(frame, |p| frame.saturating_sub(p + 1)));
+            previous = Some(frame);
+        }
+        for a in &self.anchors {
+            w.0.push(match a {
+                StoredAnchor::Key { .. } => 0,
+                StoredAnchor::Reference { .. } => 1,
+            });
+        }
+        for a in &self.anchors {
+            if let StoredAnchor::Reference { centre, .. } = a {
+                w.uvar(*centre);
+            }
+        }
+        let roots: Vec<DVec3> = self
+            .anchors
+            .iter()
+            .map(|a| match a {
+                StoredAnchor::Key { pose, .. } => pose.root,
+                StoredAnchor::Reference { root, .. } => *root,
+            })
+            .collect();
+        w.columns(roots.len(), 3, |r, c| roots[r][c]);
+        // Per node: rotation x, y, z (w ≥ 0 left out) and length.
+        let value = |rotations: &[DQuat], lengths: &[f64], column: usize| {
+            let (node, part) = (column / 4, column % 4);
+            let q = canonical(rotations[node]);
+            [q.x, q.y, q.z, lengths[node]][part]
+        };
+        let columns = s.len() * 4;
+        w.columns(self.centres.len(), columns, |r, c| {
+            value(&self.centres[r].0, &self.centres[r].1, c)
+        });
+        w.columns(keys.len(), columns, |r, c| {
+            value(&keys[r].rotations, &keys[r].lengths, c)
+        });
+        let full = Presence::all(self.frames, s.len());
+        let presence = self.presence.as_ref().unwrap_or(&full);
+        w.uvar(presence.runs().len());
+        for &run in presence.runs() {
+            w.uvar(run);
+        }
+        let mut out = MAGIC.to_vec();
+        out.extend_from_slice(&miniz_oxide::deflate::compress_to_vec(&w.0, 1));
+        out
+    }
+}
+
+pub(super) struct Writer(Vec<u8>);
+
+impl Writer {
+    pub(super) fn u32(&mut self, v: usize) {
+        self.0
+            .extend_from_slice(&u32::try_from(v).unwrap_or(u32::MAX).to_le_bytes());
+    }
+    pub(super) fn f64(&mut self, v: f64) {
+        self.0.extend_from_slice(&v.to_le_bytes());
+    }
+    pub(super) fn vec3(&mut self, v: DVec3) {
+        for x in v.to_array() {
+            self.f64(x);
+        }
+    }
+    pub(super) fn str(&mut self, s: &str) {
+        self.u32(s.len());
+        self.0.extend_from_slice(s.as_bytes());
+    }
+    /// Unsigned LEB128: seven bits a byte, low first, the top bit set on
+    /// all but the last.
+    pub(super) fn uvar(&mut self, mut v: usize) {
+        while v >= 0x80 {
+            self.0.push((v as u8 & 0x7f) | 0x80);
+            v >>= 7;
+        }
+        self.0.push(v as u8);
+    }
+    /// A `rows × columns` table of f64, column after column, each column
+    /// as its 8 byte planes (see the module's documentation).
+    pub(super) fn columns(
+        &mut self,
+        rows: usize,
+        columns: usize,
+        value: impl Fn(usize, usize) -> f64,
+    ) {
+        if rows == 0 {
+            return;
+        }
+        let start = self.0.len();
+        self.0.resize(start + rows * columns * 8, 0);
+        let mut bits = vec![0u64; rows];
+        for (c, column) in self.0[start..].chunks_exact_mut(rows * 8).enumerate() {
+            for (r, b) in bits.iter_mut().enumerate() {
+                *b = value(r, c).to_bits();
+            }
+            // Plane by plane, each written in order.
+            for (p, plane) in column.chunks_exact_mut(rows).enumerate() {
+                for (byte, b) in plane.iter_mut().zip(&bits) {
+                    *byte = (b >> (8 * p)) as u8;
+                }
+            }
+        }
+    }
+}
