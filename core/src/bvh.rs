@@ -18,8 +18,8 @@
 use glam::{DQuat, DVec3};
 
 use crate::articulated::{Articulated, EulerOrder};
+use crate::diagnostics::{ParseError, Warning, WarningCode};
 use crate::motion::{Motion, Units};
-use crate::report::{ParseError, Warning, WarningCode};
 use crate::skeleton::{Skeleton, SkeletonSource};
 
 /// One channel of a joint.

@@ -5,7 +5,7 @@
 //! limits a caller sets (`--max-memory`, `--max-time`).
 
 use crate::extract::Algorithm;
-use crate::pipeline::{Request, RequestError, optimal_needs};
+use crate::pipeline::{Request, RequestError, table_need};
 use crate::pose::Poses;
 use crate::recover::Recovery;
 
@@ -62,7 +62,7 @@ pub fn estimate(poses: &Poses, request: &Request) -> Cost {
     // measures: a few frames × nodes vectors.
     let mut bytes = 4.0 * frames * nodes * 24.0;
     let mut seconds = 0.0;
-    if let Some(need) = optimal_needs(request, poses) {
+    if let Some(need) = table_need(request, poses) {
         let stride = need.stride.max(1);
         let rows = if frames <= 1.0 {
             frames

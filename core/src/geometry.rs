@@ -82,15 +82,16 @@ pub struct Guards {
     /// and marker noise over a vanishing speed (up to 2.6·10⁴ 1/m on the
     /// static trial, a 0.04 mm radius), which in Cluster 4 turned most of a
     /// still take into reference frames. Measured in `docs/decisions.md`.
-    pub min_speed: f64,
-    pub min_cross: f64,
+    pub min_speed_m_per_s: f64,
+    /// |r′ × r″| below which the curve is straight and τ is 0 (m²/s³).
+    pub min_cross_m2_per_s3: f64,
 }
 
 impl Default for Guards {
     fn default() -> Self {
         Self {
-            min_speed: 0.05,
-            min_cross: 1e-9,
+            min_speed_m_per_s: 0.05,
+            min_cross_m2_per_s3: 1e-9,
         }
     }
 }
@@ -107,13 +108,13 @@ pub fn curvature_torsion(r: &[DVec3], h: f64, guards: Guards) -> (Vec<f64>, Vec<
     for i in 0..r.len() {
         let speed = d1[i].length();
         // NaN speeds fail this too.
-        if speed.is_nan() || speed < guards.min_speed {
+        if speed.is_nan() || speed < guards.min_speed_m_per_s {
             continue;
         }
         let c = d1[i].cross(d2[i]);
         let c_len = c.length();
         kappa[i] = c_len / (speed * speed * speed);
-        if c_len >= guards.min_cross {
+        if c_len >= guards.min_cross_m2_per_s3 {
             tau[i] = c.dot(d3[i]) / (c_len * c_len);
         }
         if !kappa[i].is_finite() {

@@ -3,8 +3,8 @@
 //! both load through here, so they agree on what a file holds.
 
 use crate::articulated::Articulated;
+use crate::diagnostics::{Location, ParseError, Warning};
 use crate::motion::Motion;
-use crate::report::{Location, ParseError, Warning};
 use crate::skeleton::{Skeleton, SkeletonError, SkeletonSource, parse_hierarchy};
 use crate::trc;
 
@@ -207,7 +207,7 @@ fn from_markers(
         })?;
         if !hierarchy.is_empty() {
             warnings.push(Warning::new(
-                crate::report::WarningCode::Skeleton,
+                crate::diagnostics::WarningCode::Skeleton,
                 format!("both the header and {sidecar_name} give a hierarchy; the sidecar is used"),
             ));
         }
@@ -363,7 +363,7 @@ impl Loaded {
                 } else {
                     let names: Vec<&str> = off.iter().map(|&i| figure.names[i].as_str()).collect();
                     vec![Warning::new(
-                        crate::report::WarningCode::Skeleton,
+                        crate::diagnostics::WarningCode::Skeleton,
                         format!(
                             "{} joints translate off their rest direction ({}); the skeletal mode keeps their length, not their direction, so even all frames as key frames leave an error",
                             off.len(),

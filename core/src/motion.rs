@@ -7,7 +7,7 @@ use std::sync::Arc;
 
 use glam::DVec3;
 
-use crate::report::{Warning, WarningCode};
+use crate::diagnostics::{Warning, WarningCode};
 
 /// Length units of the positions, as the file wrote them.
 #[derive(Clone, Debug, PartialEq)]

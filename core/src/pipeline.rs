@@ -214,11 +214,11 @@ pub fn run(poses: &Poses, motion: &Motion, request: &Request) -> Result<Outcome,
     run_cached(poses, motion, request, &mut None)
 }
 
-/// The optimum's (or the near-optimum's) segment-cost table, kept between
+/// A segment-cost table of the optimum or the near-optimum, kept between
 /// runs on one pose sequence: it does not depend on the count, so a slider
 /// over the rate re-runs only the dynamic programme.
 #[derive(Clone, Debug)]
-pub struct OptimalCache {
+pub struct CachedTable {
     recovery: Recovery,
     table: extract::SegmentCosts,
 }
@@ -242,7 +242,7 @@ impl TableNeed {
     }
 }
 
-impl OptimalCache {
+impl CachedTable {
     /// A table computed elsewhere (by a [`extract::CostsBuilder`], a few
     /// rows per UI frame) for `recovery`.
     #[must_use]
@@ -285,7 +285,7 @@ impl TableNeed {
 /// that switching the recovery or the algorithm back does not recompute.
 #[derive(Clone, Debug, Default)]
 pub struct Tables {
-    slots: [Option<OptimalCache>; 4],
+    slots: [Option<CachedTable>; 4],
 }
 
 impl Tables {
@@ -295,7 +295,7 @@ impl Tables {
     }
 
     /// The slot [`run_cached`] reads and fills for `request`.
-    pub fn slot(&mut self, request: &Request) -> &mut Option<OptimalCache> {
+    pub fn slot(&mut self, request: &Request) -> &mut Option<CachedTable> {
         &mut self.slots[Self::index(request)]
     }
 
@@ -308,7 +308,7 @@ impl Tables {
     }
 
     /// Keeps `table` (computed elsewhere, for `request`).
-    pub fn insert(&mut self, request: &Request, table: OptimalCache) {
+    pub fn insert(&mut self, request: &Request, table: CachedTable) {
         self.slots[Self::index(request)] = Some(table);
     }
 }
@@ -316,7 +316,7 @@ impl Tables {
 /// The segment-cost table a request needs when it asks for the optimum or
 /// the near-optimum by count or rate; `None` otherwise.
 #[must_use]
-pub fn optimal_needs(request: &Request, poses: &Poses) -> Option<TableNeed> {
+pub fn table_need(request: &Request, poses: &Poses) -> Option<TableNeed> {
     let frames = poses.frame_count();
     let count = request.target.count(frames)?;
     let (bound, stride) = match request.algorithm {
@@ -344,7 +344,7 @@ pub fn run_cached(
     poses: &Poses,
     motion: &Motion,
     request: &Request,
-    cache: &mut Option<OptimalCache>,
+    cache: &mut Option<CachedTable>,
 ) -> Result<Outcome, RequestError> {
     let (selection, threshold) = select(poses, request, cache)?;
     Ok(finish(poses, motion, request, selection, threshold))
@@ -358,7 +358,7 @@ pub fn run_cached(
 pub fn select(
     poses: &Poses,
     request: &Request,
-    cache: &mut Option<OptimalCache>,
+    cache: &mut Option<CachedTable>,
 ) -> Result<(Selection, Option<f64>), RequestError> {
     select_reporting(poses, request, cache, &mut |_| {})
 }
@@ -380,7 +380,7 @@ pub enum Progress {
 pub fn select_reporting(
     poses: &Poses,
     request: &Request,
-    cache: &mut Option<OptimalCache>,
+    cache: &mut Option<CachedTable>,
     progress: &mut dyn FnMut(Progress),
 ) -> Result<(Selection, Option<f64>), RequestError> {
     let frames = poses.frame_count();
@@ -431,7 +431,7 @@ pub fn select_reporting(
                     search.finish(poses).1
                 }
                 _ => {
-                    let need = optimal_needs(request, poses)
+                    let need = table_need(request, poses)
                         .unwrap_or_else(|| unreachable!("the optimum by count"));
                     let table = match cache.take() {
                         Some(c) if c.fits(&need) => c.table,
@@ -452,7 +452,7 @@ pub fn select_reporting(
                     } else {
                         table.optimal(count)
                     };
-                    *cache = Some(OptimalCache {
+                    *cache = Some(CachedTable {
                         recovery: request.recovery,
                         table,
                     });

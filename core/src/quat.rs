@@ -90,34 +90,80 @@ fn asin_series(x2: f64) -> f64 {
 }
 
 /// Spherical linear interpolation on the short arc: `t = 0` gives `q1`,
-/// `t = 1` gives `q2` (or `−q2`, the same rotation).
+/// `t = 1` gives `q2` (or `−q2`, the same rotation). The same arc the
+/// recovery walks ([`SlerpArc`]).
 ///
 /// # Preconditions
 /// `q1` and `q2` are unit quaternions.
 #[must_use]
 pub fn slerp(q1: DQuat, q2: DQuat, t: f64) -> DQuat {
-    let mut dot = q1.dot(q2);
-    // The short arc: q2 and −q2 are the same rotation, take the nearer one.
-    let q2 = if dot < 0.0 {
-        dot = -dot;
-        -q2
-    } else {
-        q2
-    };
-    let theta = dot.min(1.0).acos();
-    if theta < SLERP_EPSILON {
-        // sin θ ≈ 0: lim sin(tθ)/sin θ = t, so slerp is lerp (thesis §7.2).
-        return nlerp_aligned(q1, q2, t);
+    SlerpArc::new(q1, q2).at(t)
+}
+
+/// Slerp between two fixed rotations, with the arc worked out once.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct SlerpArc {
+    q1: DQuat,
+    q2: DQuat,
+    /// The arc's angle (radians), on the short side.
+    pub(crate) theta: f64,
+    /// 1 / sin θ, or 0 where θ is below [`SLERP_EPSILON`] (then nlerp).
+    inv_sin: f64,
+}
+
+impl SlerpArc {
+    pub(crate) fn new(q1: DQuat, q2: DQuat) -> Self {
+        let dot = q1.dot(q2);
+        // The short arc (thesis §7.2): −q2 is the same rotation as q2.
+        let (q2, dot) = if dot < 0.0 { (-q2, -dot) } else { (q2, dot) };
+        let theta = dot.min(1.0).acos();
+        let inv_sin = if theta < SLERP_EPSILON {
+            0.0
+        } else {
+            1.0 / theta.sin()
+        };
+        Self {
+            q1,
+            q2,
+            theta,
+            inv_sin,
+        }
     }
-    let sin_theta = theta.sin();
-    let a = ((1.0 - t) * theta).sin() / sin_theta;
-    let b = (t * theta).sin() / sin_theta;
-    DQuat::from_xyzw(
-        a * q1.x + b * q2.x,
-        a * q1.y + b * q2.y,
-        a * q1.z + b * q2.z,
-        a * q1.w + b * q2.w,
-    )
+
+    /// The rotation at step k of `steps` (t = k / steps), given
+    /// `sines[j] = sin(j·θ/steps)` for j = 0..=steps: sin((1 − t)θ) is
+    /// `sines[steps − k]`, so one table serves both weights.
+    /// The rotation at `t` (0 gives `q1`, 1 gives `q2` or `−q2`).
+    pub(crate) fn at(&self, t: f64) -> DQuat {
+        if self.inv_sin == 0.0 {
+            // sin θ ≈ 0: lim sin(tθ)/sin θ = t, so slerp is lerp (thesis §7.2).
+            return nlerp(self.q1, self.q2, t);
+        }
+        let a = ((1.0 - t) * self.theta).sin() * self.inv_sin;
+        let b = (t * self.theta).sin() * self.inv_sin;
+        self.weighted(a, b)
+    }
+
+    #[inline]
+    pub(crate) fn at_step(&self, k: usize, steps: usize, sines: &[f64]) -> DQuat {
+        if self.inv_sin == 0.0 {
+            // Nearly equal: lerp, the limit of slerp (thesis §7.2).
+            return nlerp(self.q1, self.q2, k as f64 / steps as f64);
+        }
+        let a = sines[steps - k] * self.inv_sin;
+        let b = sines[k] * self.inv_sin;
+        self.weighted(a, b)
+    }
+
+    #[inline]
+    fn weighted(&self, a: f64, b: f64) -> DQuat {
+        DQuat::from_xyzw(
+            a * self.q1.x + b * self.q2.x,
+            a * self.q1.y + b * self.q2.y,
+            a * self.q1.z + b * self.q2.z,
+            a * self.q1.w + b * self.q2.w,
+        )
+    }
 }
 
 /// Normalised linear interpolation on the short arc.
@@ -243,6 +289,30 @@ pub fn swing_to(a: DVec3, b: DVec3, l: f64) -> DQuat {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The recovery's stepping (a table of sines) lands where slerp at
+    /// t = k / steps does, on short, long and near-zero arcs.
+    #[test]
+    fn stepping_an_arc_is_slerp_at_each_step() {
+        let axis = DVec3::new(1.0, 2.0, -0.5).normalize_or_zero();
+        for angle in [1e-9, 0.01, 1.0, 3.0] {
+            let q1 = DQuat::from_axis_angle(DVec3::new(0.0, 0.0, 1.0), 0.3);
+            let q2 = q1 * DQuat::from_axis_angle(axis, angle);
+            let arc = SlerpArc::new(q1, q2);
+            let steps = 7;
+            let sines: Vec<f64> = (0..=steps)
+                .map(|j| (j as f64 * arc.theta / steps as f64).sin())
+                .collect();
+            for k in 0..=steps {
+                let a = arc.at_step(k, steps, &sines);
+                let b = slerp(q1, q2, k as f64 / steps as f64);
+                assert!(
+                    (a - b).length() < 1e-12,
+                    "angle {angle}, step {k}: {a} against {b}"
+                );
+            }
+        }
+    }
 
     /// Numbers in [−1, 1) from a fixed seed (a linear congruential
     /// generator, so the tests need no dependency).

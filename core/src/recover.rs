@@ -11,6 +11,7 @@ use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
 
 use crate::pose::{Pose, Rig, place, reconstruct, reconstruct_relative};
+use crate::quat::SlerpArc;
 
 /// How frames between anchors are filled in.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -87,50 +88,6 @@ impl AnchorRef<'_> {
                 lengths: self.lengths.to_vec(),
             },
         }
-    }
-}
-
-/// Slerp between two fixed rotations, with the arc worked out once.
-#[derive(Clone, Copy, Debug)]
-struct SlerpArc {
-    q1: DQuat,
-    q2: DQuat,
-    theta: f64,
-    inv_sin: f64,
-}
-
-impl SlerpArc {
-    fn new(q1: DQuat, q2: DQuat) -> Self {
-        let dot = q1.dot(q2);
-        // The short arc (thesis §7.2): −q2 is the same rotation as q2.
-        let (q2, dot) = if dot < 0.0 { (-q2, -dot) } else { (q2, dot) };
-        let theta = dot.min(1.0).acos();
-        let inv_sin = if theta < 1e-6 { 0.0 } else { 1.0 / theta.sin() };
-        Self {
-            q1,
-            q2,
-            theta,
-            inv_sin,
-        }
-    }
-
-    /// The rotation at step k of `steps` (t = k / steps), given
-    /// `sines[j] = sin(j·θ/steps)` for j = 0..=steps: sin((1 − t)θ) is
-    /// `sines[steps − k]`, so one table serves both weights.
-    #[inline]
-    fn at_step(&self, k: usize, steps: usize, sines: &[f64]) -> DQuat {
-        if self.inv_sin == 0.0 {
-            // Nearly equal: lerp, the limit of slerp (thesis §7.2).
-            return crate::quat::nlerp(self.q1, self.q2, k as f64 / steps as f64);
-        }
-        let a = sines[steps - k] * self.inv_sin;
-        let b = sines[k] * self.inv_sin;
-        DQuat::from_xyzw(
-            a * self.q1.x + b * self.q2.x,
-            a * self.q1.y + b * self.q2.y,
-            a * self.q1.z + b * self.q2.z,
-            a * self.q1.w + b * self.q2.w,
-        )
     }
 }
 

@@ -37,7 +37,7 @@ pub fn refine(poses: &Poses, mode: Recovery, selection: &Selection) -> Selection
 /// (a segment set up afresh for each, every frame measured up to the
 /// bar), with none of linear recovery's shortcuts: what they must not
 /// change, for the tests.
-#[doc(hidden)]
+#[cfg(any(test, feature = "testing"))]
 #[must_use]
 pub fn refine_exhaustive(poses: &Poses, mode: Recovery, selection: &Selection) -> Selection {
     let mut r = Refiner::new(poses, mode, selection);

@@ -32,7 +32,7 @@ pub fn window(poses: &Poses, mode: Recovery, tolerance_mm: f64) -> Selection {
 
 /// [`window`] measuring every frame of the segment at every end, with none
 /// of the bounds: what the bounds must not change, for the tests.
-#[doc(hidden)]
+#[cfg(any(test, feature = "testing"))]
 #[must_use]
 pub fn window_exhaustive(poses: &Poses, mode: Recovery, tolerance_mm: f64) -> Selection {
     let frames = Reconstructed::new(poses, mode);
@@ -52,7 +52,12 @@ pub fn window_exhaustive(poses: &Poses, mode: Recovery, tolerance_mm: f64) -> Se
 enum Check<'a> {
     Linear(LinearWindow<'a>),
     Slerp(Box<SlerpWindow<'a>>),
-    /// Every frame measured at every end, through a [`Segment`].
+    /// Every frame measured at every end, through a [`Segment`]: the
+    /// oracle's way (only the tests' build constructs it).
+    #[cfg_attr(
+        not(any(test, feature = "testing")),
+        expect(dead_code, reason = "the oracle is built for the tests only")
+    )]
     Plain,
 }
 

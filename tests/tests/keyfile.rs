@@ -220,7 +220,10 @@ fn a_version_4_file_that_contradicts_itself_is_an_error() {
     wrong[at..at + 4].copy_from_slice(&(keys as u32 + 1).to_le_bytes());
     let e = wrap(&wrong).unwrap_err();
     assert!(e.message.contains("key anchors"), "{}", e.message);
-    assert_eq!(e.location, mokey_core::report::Location::Byte(at as u64));
+    assert_eq!(
+        e.location,
+        mokey_core::diagnostics::Location::Byte(at as u64)
+    );
     // A reference to a centre past the last one: the first centre index
     // follows the anchors' frame gaps (a byte each here) and kinds.
     let mut wrong = body.clone();

@@ -113,11 +113,8 @@ impl SlicedSweep {
                 };
                 let stage = if let Some(search) = pipeline::search_for(poses, &request) {
                     PointStage::Search(Box::new(search))
-                } else if let Some(need) = pipeline::optimal_needs(&request, poses)
-                    && !doc
-                        .optimal_cache
-                        .lock()
-                        .is_ok_and(|c| c.fits(&request, &need))
+                } else if let Some(need) = pipeline::table_need(&request, poses)
+                    && !doc.tables.lock().is_ok_and(|c| c.fits(&request, &need))
                 {
                     PointStage::Table(need.recovery, need.builder(poses))
                 } else {
@@ -154,10 +151,9 @@ impl SlicedSweep {
                         let PointStage::Table(_, builder) = stage else {
                             unreachable!("matched above")
                         };
-                        if let (Some(table), Ok(mut cache)) =
-                            (builder.finish(), doc.optimal_cache.lock())
+                        if let (Some(table), Ok(mut cache)) = (builder.finish(), doc.tables.lock())
                         {
-                            cache.insert(&request, pipeline::OptimalCache::new(recovery, table));
+                            cache.insert(&request, pipeline::CachedTable::new(recovery, table));
                         }
                         self.current = Some((request.clone(), PointStage::Direct));
                     } else {
@@ -165,7 +161,7 @@ impl SlicedSweep {
                     }
                     None
                 }
-                PointStage::Direct => Some(match doc.optimal_cache.lock() {
+                PointStage::Direct => Some(match doc.tables.lock() {
                     Ok(mut cache) => {
                         pipeline::run_cached(poses, &doc.motion, &request, cache.slot(&request))
                     }
@@ -260,7 +256,7 @@ impl MokeyApp {
         let Some(doc) = &self.doc else { return };
         let poses = Arc::clone(&doc.poses);
         let motion = Arc::clone(&doc.motion);
-        let cache = Arc::clone(&doc.optimal_cache);
+        let cache = Arc::clone(&doc.tables);
         let mode = doc.mode;
         let work = move || {
             if let Some((theta, selection)) = selected {
@@ -292,12 +288,12 @@ impl MokeyApp {
     /// table is ready (or not needed).
     pub(crate) fn precompute_optimal(&mut self, ctx: &egui::Context, request: &Request) -> bool {
         let Some(doc) = &self.doc else { return true };
-        let Some(need) = pipeline::optimal_needs(request, &doc.poses) else {
+        let Some(need) = pipeline::table_need(request, &doc.poses) else {
             self.precompute = None;
             return true;
         };
         let fits = doc
-            .optimal_cache
+            .tables
             .lock()
             .map(|c| c.fits(request, &need))
             .unwrap_or(false);
@@ -325,9 +321,9 @@ impl MokeyApp {
         }
         if let Some((need, builder)) = self.precompute.take()
             && let Some(table) = builder.finish()
-            && let Ok(mut cache) = doc.optimal_cache.lock()
+            && let Ok(mut cache) = doc.tables.lock()
         {
-            cache.insert(request, pipeline::OptimalCache::new(need.recovery, table));
+            cache.insert(request, pipeline::CachedTable::new(need.recovery, table));
         }
         true
     }
@@ -435,7 +431,7 @@ impl MokeyApp {
         let poses = Arc::clone(&doc.poses);
         let motion = Arc::clone(&doc.motion);
         let base = self.settings.request();
-        let cache = Arc::clone(&doc.optimal_cache);
+        let cache = Arc::clone(&doc.tables);
         if self.synchronous && self.sliced {
             self.sliced_sweep = Some(SlicedSweep::new(&base));
             ctx.request_repaint();

@@ -30,8 +30,9 @@ pub struct Doc {
     pub hi: Vec3,
     pub depth: usize,
     pub mode_warnings: Vec<String>,
-    /// The optimum's segment-cost table, kept while the knobs move.
-    pub(crate) optimal_cache: Arc<Mutex<pipeline::Tables>>,
+    /// The optimum's and the near-optimum's segment-cost tables, kept
+    /// while the knobs move.
+    pub(crate) tables: Arc<Mutex<pipeline::Tables>>,
 }
 
 impl std::fmt::Debug for Doc {
@@ -96,7 +97,7 @@ impl Doc {
             hi: hi.as_vec3(),
             depth,
             mode_warnings: warnings.iter().map(ToString::to_string).collect(),
-            optimal_cache: Arc::new(Mutex::new(pipeline::Tables::default())),
+            tables: Arc::new(Mutex::new(pipeline::Tables::default())),
             loaded,
         })
     }

@@ -1,7 +1,7 @@
 //! Cluster 4's mean recovery error (mm, linear, θ searched for 5 % and 10 %
 //! key frames) on the real fixtures for several root-speed guards (m/s; below
 //! the guard κ and τ are 0), or with `--lowpass` several root low-pass
-//! cutoffs (Hz, 0 for none): how `Guards::default().min_speed` and
+//! cutoffs (Hz, 0 for none): how `Guards::default().min_speed_m_per_s` and
 //! `Params::default().smoothing_hz` were chosen (`docs/decisions.md`).
 //! `guard-grid [--lowpass] [VALUE …]`; the defaults are 0.001 0.02 0.05 0.1
 //! m/s and 2 0 4 6 Hz. The last line gives, per value, the geometric mean
@@ -101,7 +101,7 @@ fn main() {
                 if lowpass {
                     request.params.smoothing_hz = (v > 0.0).then_some(v);
                 } else {
-                    request.params.guards.min_speed = v;
+                    request.params.guards.min_speed_m_per_s = v;
                 }
                 let out = pipeline::run(&poses, &loaded.motion, &request).expect("runs");
                 let e = out.measures.mean_error_mm;

@@ -13,7 +13,7 @@ static ALLOCATOR: mokey_alloc::HugePages = mokey_alloc::HugePages;
 use std::time::Instant;
 
 use mokey_core::LoadOptions;
-use mokey_core::pipeline::{self, OptimalCache, Request, Target};
+use mokey_core::pipeline::{self, CachedTable, Request, Target};
 use mokey_core::recover::Recovery;
 use mokey_core::trc::ReadOptions;
 
@@ -89,7 +89,7 @@ fn main() {
                     ..Request::default()
                 };
                 // The table for the lowest rate the slider starts from.
-                let need = pipeline::optimal_needs(&request(0.02), &poses)
+                let need = pipeline::table_need(&request(0.02), &poses)
                     .unwrap_or_else(|| unreachable!("the optimum by rate"));
                 let (ms, table) = best(|| {
                     let mut b = need.builder(&poses);
@@ -104,7 +104,7 @@ fn main() {
                     need.bound,
                     need.stride
                 );
-                let cache = Some(OptimalCache::new(recovery, table));
+                let cache = Some(CachedTable::new(recovery, table));
                 for rate in [0.02, 0.05, 0.10] {
                     let (ms, out) = best(|| {
                         let mut c = cache.clone();

@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context as _, Result};
 use mokey_core::extract::{Algorithm, Params};
-use mokey_core::pipeline::{self, OptimalCache, Outcome, Request, Target};
+use mokey_core::pipeline::{self, CachedTable, Outcome, Request, Target};
 use mokey_core::pose::Poses;
 use mokey_core::recover::Recovery;
 use mokey_core::{Loaded, Motion};
@@ -203,7 +203,7 @@ fn load_motion(fixtures: &Path, spec: MotionSpec) -> Result<Loaded4> {
     })
 }
 
-fn run_one(m: &Loaded4, request: &Request, cache: &mut Option<OptimalCache>) -> Result<Outcome> {
+fn run_one(m: &Loaded4, request: &Request, cache: &mut Option<CachedTable>) -> Result<Outcome> {
     pipeline::run_cached(&m.poses, &m.motion, request, cache)
         .map_err(|e| InputError(format!("{}: {e}", m.spec.path)).into())
 }

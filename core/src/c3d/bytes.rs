@@ -1,7 +1,7 @@
 //! Bounds-checked reading of a C3D file's bytes in its processor's byte order
 //! (Intel, DEC/VAX, MIPS), and the errors and warnings that name the byte.
 
-use crate::report::{Location, ParseError, Warning, WarningCode};
+use crate::diagnostics::{Location, ParseError, Warning, WarningCode};
 
 /// How the file stores numbers.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -20,8 +20,8 @@
 
 use glam::DVec3;
 
+use crate::diagnostics::{ParseError, Warning, WarningCode};
 use crate::motion::{MISSING, Motion, Units};
-use crate::report::{ParseError, Warning, WarningCode};
 
 mod bytes;
 pub use bytes::Processor;
@@ -295,7 +295,7 @@ pub fn read(bytes: &[u8], options: &ReadOptions) -> Result<C3dFile, ParseError> 
             _ => format!("M{:03}", k + 1),
         })
         .collect();
-    if let Some(w) = crate::report::make_unique(&mut names, None) {
+    if let Some(w) = crate::diagnostics::make_unique(&mut names, None) {
         warnings.push(w);
     }
     // Units.
@@ -420,7 +420,7 @@ pub fn read(bytes: &[u8], options: &ReadOptions) -> Result<C3dFile, ParseError> 
 mod tests {
     use super::bytes::dec_f32;
     use super::*;
-    use crate::report::Location;
+    use crate::diagnostics::Location;
 
     #[test]
     fn dec_floats_decode() {

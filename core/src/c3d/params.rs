@@ -4,7 +4,7 @@
 use std::collections::HashMap;
 
 use super::bytes::{Bytes, err, warning};
-use crate::report::{ParseError, Warning, WarningCode};
+use crate::diagnostics::{ParseError, Warning, WarningCode};
 
 /// A parameter: its type, dimensions and where its data lies.
 #[derive(Clone, Debug)]

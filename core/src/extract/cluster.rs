@@ -161,7 +161,7 @@ pub fn cluster(poses: &Poses, algorithm: Algorithm, params: &Params) -> Selectio
 
 /// [`cluster`] comparing every frame with every centre in full, with none
 /// of the pruning: what the pruning must not change, for the tests.
-#[doc(hidden)]
+#[cfg(any(test, feature = "testing"))]
 #[must_use]
 pub fn cluster_exhaustive(poses: &Poses, algorithm: Algorithm, params: &Params) -> Selection {
     cluster_uncapped(poses, algorithm, params, false)

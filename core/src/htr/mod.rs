@@ -23,8 +23,8 @@
 use glam::{DQuat, DVec3};
 
 use crate::articulated::{Articulated, EulerOrder};
+use crate::diagnostics::Warning;
 use crate::motion::{Motion, Units};
-use crate::report::Warning;
 
 mod read;
 pub use read::read;

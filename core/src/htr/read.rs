@@ -8,8 +8,8 @@ use glam::DVec3;
 
 use super::{FrameValues, Header, HtrFile, NO_DATA, Segment};
 use crate::articulated::EulerOrder;
+use crate::diagnostics::{ParseError, Warning, WarningCode};
 use crate::motion::Units;
-use crate::report::{ParseError, Warning, WarningCode};
 
 /// Words of a section with the line each is on.
 type Tokens = Vec<(String, usize)>;

@@ -54,14 +54,13 @@
 
 use glam::{DQuat, DVec3};
 
-use crate::extract::{FrameKind, Selection};
+use crate::extract::{Centre, FrameKind, Selection};
 use crate::pose::{Pose, Poses, Rig, canonical};
 use crate::presence::Presence;
 use crate::recover::{Anchor, AnchorRef, Recovery};
 use crate::skeleton::SkeletonSource;
 
 mod read;
-
 mod write;
 
 const MAGIC: &[u8; 8] = b"MOKEYKF4";
@@ -93,7 +92,7 @@ pub struct KeyFile {
     pub params: String,
     pub rig: Rig,
     /// Per centre: rotations and lengths per node.
-    pub centres: Vec<(Vec<DQuat>, Vec<f64>)>,
+    pub centres: Vec<Centre>,
     pub anchors: Vec<StoredAnchor>,
     /// Which samples the source had (version 4); `None` for files of
     /// versions 1 to 3, which did not record it.
@@ -151,10 +150,10 @@ impl KeyFile {
             .iter()
             .map(|&c| {
                 let centre = &selection.centres[c];
-                (
-                    centre.rotations.iter().map(|q| stored(*q)).collect(),
-                    centre.lengths.clone(),
-                )
+                Centre {
+                    rotations: centre.rotations.iter().map(|q| stored(*q)).collect(),
+                    lengths: centre.lengths.clone(),
+                }
             })
             .collect();
         let anchors = selection
@@ -245,7 +244,7 @@ impl KeyFile {
                     root,
                     centre,
                 } => {
-                    let (rotations, lengths) = &self.centres[*centre];
+                    let Centre { rotations, lengths } = &self.centres[*centre];
                     AnchorRef {
                         frame: *frame,
                         root: *root,
@@ -286,6 +285,3 @@ impl KeyFile {
         )
     }
 }
-
-/// A centre as stored: rotations and lengths per node.
-type Centre = (Vec<DQuat>, Vec<f64>);

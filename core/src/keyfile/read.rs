@@ -4,11 +4,12 @@
 
 use glam::{DQuat, DVec3};
 
-use super::{Centre, KeyFile, StoredAnchor, anchor_frame, stored};
+use super::{KeyFile, StoredAnchor, anchor_frame, stored};
+use crate::diagnostics::ParseError;
+use crate::extract::Centre;
 use crate::pose::{Pose, Rig};
 use crate::presence::Presence;
 use crate::recover::Recovery;
-use crate::report::ParseError;
 use crate::skeleton::{Skeleton, SkeletonSource};
 
 impl KeyFile {
@@ -229,7 +230,7 @@ pub(super) fn records_v2(
         let root = r.vec3()?;
         anchors.push(match kind {
             0 => {
-                let (rotations, lengths) = r.pose(nodes)?;
+                let Centre { rotations, lengths } = r.pose(nodes)?;
                 StoredAnchor::Key {
                     frame,
                     pose: Pose {
@@ -328,12 +329,20 @@ pub(super) fn columns_v3(
     let key_values = r.columns(keys, per_pose)?;
     // A pose from its row of values: per node, rotation x, y, z and length.
     let pose = |row: &[f64]| -> Centre {
-        row.chunks_exact(4)
+        let (rotations, lengths) = row
+            .chunks_exact(4)
             .map(|v| (stored(DQuat::from_xyzw(v[0], v[1], v[2], 0.0)), v[3]))
-            .unzip()
+            .unzip();
+        Centre { rotations, lengths }
     };
     let centres: Vec<Centre> = if per_pose == 0 {
-        vec![(Vec::new(), Vec::new()); centre_count]
+        vec![
+            Centre {
+                rotations: Vec::new(),
+                lengths: Vec::new(),
+            };
+            centre_count
+        ]
     } else {
         centre_values.chunks_exact(per_pose).map(pose).collect()
     };
@@ -346,7 +355,13 @@ pub(super) fn columns_v3(
         .map(|((&frame, &kind), root)| {
             let root = DVec3::new(root[0], root[1], root[2]);
             if kind == 0 {
-                let (rotations, lengths) = key_rows.next().map_or_else(|| (vec![], vec![]), pose);
+                let Centre { rotations, lengths } = key_rows.next().map_or_else(
+                    || Centre {
+                        rotations: vec![],
+                        lengths: vec![],
+                    },
+                    pose,
+                );
                 StoredAnchor::Key {
                     frame,
                     pose: Pose {
@@ -370,7 +385,7 @@ pub(super) fn columns_v3(
 /// An error at a byte of the decompressed body.
 pub(super) fn err(offset: usize, message: String) -> ParseError {
     ParseError {
-        location: crate::report::Location::Byte(offset as u64),
+        location: crate::diagnostics::Location::Byte(offset as u64),
         message,
     }
 }
@@ -455,7 +470,7 @@ impl<'a> Reader<'a> {
         }
         Ok(out)
     }
-    /// Version 2's pose: per node, rotation x, y, z and length.
+    /// Version 2's pose without its root: per node, rotation x, y, z and length.
     pub(super) fn pose(&mut self, nodes: usize) -> Result<Centre, ParseError> {
         let mut rotations = Vec::with_capacity(nodes);
         let mut lengths = Vec::with_capacity(nodes);
@@ -463,7 +478,7 @@ impl<'a> Reader<'a> {
             rotations.push(self.rotation()?);
             lengths.push(self.f64()?);
         }
-        Ok((rotations, lengths))
+        Ok(Centre { rotations, lengths })
     }
     pub(super) fn str(&mut self) -> Result<String, ParseError> {
         let n = self.u32()?;

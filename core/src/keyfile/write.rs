@@ -81,7 +81,7 @@ impl KeyFile {
         };
         let columns = s.len() * 4;
         w.columns(self.centres.len(), columns, |r, c| {
-            value(&self.centres[r].0, &self.centres[r].1, c)
+            value(&self.centres[r].rotations, &self.centres[r].lengths, c)
         });
         w.columns(keys.len(), columns, |r, c| {
             value(&keys[r].rotations, &keys[r].lengths, c)

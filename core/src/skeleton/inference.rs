@@ -4,8 +4,8 @@
 //! the tree's centre, and the orientation from it.
 
 use super::{Skeleton, SkeletonSource};
+use crate::diagnostics::{Warning, WarningCode};
 use crate::motion::{Motion, is_present};
-use crate::report::{Warning, WarningCode};
 
 /// At most this many frames, evenly spaced, are looked at by the inference:
 /// a long take adds no information about which markers share a segment.

@@ -10,8 +10,8 @@
 
 use std::collections::HashMap;
 
+use crate::diagnostics::{ParseError, Warning};
 use crate::motion::Motion;
-use crate::report::{ParseError, Warning};
 
 mod inference;
 pub use inference::INFER_MAX_MARKERS;

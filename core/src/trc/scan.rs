@@ -13,7 +13,7 @@
 //! which is the reference: [`scan_row`] either counts exactly what that path
 //! would count or counts nothing and says so.
 
-use crate::report::LineTally;
+use crate::diagnostics::LineTally;
 
 /// The masks of a row, block by block, kept between rows so a row costs no
 /// allocation.

@@ -146,7 +146,7 @@ impl Parser {
                     .to_owned(),
             );
         }
-        if let Some(w) = crate::report::make_unique(&mut names, Some(n)) {
+        if let Some(w) = crate::diagnostics::make_unique(&mut names, Some(n)) {
             self.warnings.push(w);
         }
         self.names = names;

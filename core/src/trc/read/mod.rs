@@ -4,8 +4,8 @@
 
 use glam::DVec3;
 
+use crate::diagnostics::{LineTally, Location, ParseError, Warning, WarningCode};
 use crate::motion::{MISSING, Motion, TrcHeaderInfo, Units};
-use crate::report::{LineTally, Location, ParseError, Warning, WarningCode};
 use crate::skeleton::HierarchyEntry;
 
 mod finish;
