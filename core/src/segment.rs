@@ -1,9 +1,9 @@
-//! The error of a segment under a recovery: what the window and the
-//! refinement both measure. The cost of the frames strictly between two
-//! anchors (summed, cut short past a bound), whether they all recover
-//! within a tolerance, and, for linear recovery, every frame's own pose
-//! reconstructed once, with the per-frame quantities the bounded checks
-//! need (`Reconstructed`).
+//! The error of a segment under a recovery, which every method measures:
+//! the one walk over its frames ([`walk_segment`]), the cost of the frames
+//! strictly between two anchors (summed, cut short past a bound), whether
+//! they all recover within a tolerance, and, for linear recovery, every
+//! frame's own pose reconstructed once, with the per-frame quantities the
+//! bounded checks need (`Reconstructed`).
 
 use glam::DVec3;
 
@@ -11,6 +11,37 @@ use crate::measure::frame_error_mm;
 use crate::motion::is_present;
 use crate::pose::{Poses, reconstruct};
 use crate::recover::{Anchor, Recovery, Segment};
+
+/// The one walk over a segment: each frame strictly between anchors `a`
+/// and `b`, recovered under `mode`, and its error (mm) handed to
+/// `each(frame, error)`, which says whether to go on (frames with no
+/// marker are skipped). Every method that measures a segment as recovered
+/// goes through here (the optimum's slerp costs, simplify, the refiner, the
+/// window's plain check, its ceiling): the place a new recovery plugs in.
+/// Whether it went to the end.
+pub(crate) fn walk_segment(
+    poses: &Poses,
+    a: &Anchor,
+    b: &Anchor,
+    mode: Recovery,
+    scratch: &mut Vec<DVec3>,
+    mut each: impl FnMut(usize, f64) -> bool,
+) -> bool {
+    if b.frame <= a.frame + 1 {
+        return true;
+    }
+    let mut seg = Segment::new(poses.rig(), a, b, mode);
+    scratch.resize(poses.node_count(), DVec3::ZERO);
+    for t in a.frame + 1..b.frame {
+        seg.frame_into(t, scratch);
+        if let Some(e) = frame_error_mm(poses, t, scratch)
+            && !each(t, e)
+        {
+            return false;
+        }
+    }
+    true
+}
 
 /// Total error (mm, summed over frames) of the frames strictly between two
 /// anchors; stops and returns +∞ once past `bound`.
@@ -22,22 +53,12 @@ pub(crate) fn segment_cost(
     scratch: &mut Vec<DVec3>,
     bound: f64,
 ) -> f64 {
-    if b.frame <= a.frame + 1 {
-        return 0.0;
-    }
-    let mut seg = Segment::new(poses.rig(), a, b, mode);
-    scratch.resize(poses.node_count(), DVec3::ZERO);
     let mut total = 0.0;
-    for t in a.frame + 1..b.frame {
-        seg.frame_into(t, scratch);
-        if let Some(e) = frame_error_mm(poses, t, scratch) {
-            total += e;
-            if total > bound {
-                return f64::INFINITY;
-            }
-        }
-    }
-    total
+    let complete = walk_segment(poses, a, b, mode, scratch, |_, e| {
+        total += e;
+        total <= bound
+    });
+    if complete { total } else { f64::INFINITY }
 }
 
 /// Whether every frame strictly between key frames `a` and `b` recovers
@@ -50,15 +71,11 @@ pub(crate) fn segment_within(
     scratch: &mut Vec<DVec3>,
     tolerance_mm: f64,
 ) -> bool {
-    let mut seg = Segment::new(poses.rig(), a, b, mode);
-    scratch.resize(poses.node_count(), DVec3::ZERO);
-    for t in a.frame + 1..b.frame {
-        seg.frame_into(t, scratch);
-        if frame_error_mm(poses, t, scratch).is_some_and(|e| e > tolerance_mm) {
-            return false;
-        }
-    }
-    true
+    // A frame fails only where its error is above the tolerance (a NaN
+    // error does not fail it).
+    walk_segment(poses, a, b, mode, scratch, |_, e| {
+        e.partial_cmp(&tolerance_mm) != Some(std::cmp::Ordering::Greater)
+    })
 }
 
 pub(crate) fn key(poses: &Poses, frame: usize) -> Anchor {

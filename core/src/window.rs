@@ -20,7 +20,7 @@ use crate::measure::frame_error_mm;
 use crate::pose::Poses;
 use crate::quat;
 use crate::recover::{Anchor, AnchorRef, Recovery, Segment};
-use crate::segment::{Reconstructed, key, lerp_into, segment_within, velocity_step};
+use crate::segment::{Reconstructed, key, lerp_into, segment_within, velocity_step, walk_segment};
 
 /// The opening window at a tolerance (mm, per frame): key frames where a
 /// segment could grow no further.
@@ -444,14 +444,10 @@ pub fn window_ceiling_mm(poses: &Poses, mode: Recovery) -> f64 {
         return 1.0;
     }
     let (a, b) = (key(poses, 0), key(poses, frames - 1));
-    let mut seg = Segment::new(poses.rig(), &a, &b, mode);
-    let mut scratch = vec![DVec3::ZERO; poses.node_count()];
     let mut worst: f64 = 0.0;
-    for t in 1..frames - 1 {
-        seg.frame_into(t, &mut scratch);
-        if let Some(e) = frame_error_mm(poses, t, &scratch) {
-            worst = worst.max(e);
-        }
-    }
+    walk_segment(poses, &a, &b, mode, &mut Vec::new(), |_, e| {
+        worst = worst.max(e);
+        true
+    });
     worst.max(1e-6) * 1.001
 }

@@ -3,9 +3,9 @@
 
 use glam::DVec3;
 
-use crate::measure::frame_error_mm;
 use crate::pose::Poses;
-use crate::recover::{Anchor, Recovery, Segment};
+use crate::recover::Recovery;
+use crate::segment::{key, walk_segment};
 
 use super::selection::Selection;
 
@@ -31,8 +31,8 @@ fn uniform_frames(frames: usize, count: usize) -> Vec<usize> {
 }
 
 /// Per-frame errors (mm) of the frames strictly between key frames `a` and
-/// `b` when only those two are anchors; `None` entries where the file has no
-/// marker. Calls `each(frame, error)`.
+/// `b` when only those two are anchors, skipping frames where the file has
+/// no marker. Calls `each(frame, error)`.
 pub(super) fn segment_errors(
     poses: &Poses,
     a: usize,
@@ -44,24 +44,17 @@ pub(super) fn segment_errors(
     if b <= a + 1 {
         return;
     }
-    let anchors = [
-        Anchor {
-            frame: a,
-            pose: poses.pose(a),
-        },
-        Anchor {
-            frame: b,
-            pose: poses.pose(b),
-        },
-    ];
-    let mut seg = Segment::new(poses.rig(), &anchors[0], &anchors[1], mode);
-    scratch.resize(poses.node_count(), DVec3::ZERO);
-    for t in a + 1..b {
-        seg.frame_into(t, scratch);
-        if let Some(e) = frame_error_mm(poses, t, scratch) {
+    walk_segment(
+        poses,
+        &key(poses, a),
+        &key(poses, b),
+        mode,
+        scratch,
+        |t, e| {
             each(t, e);
-        }
-    }
+            true
+        },
+    );
 }
 
 /// Curve simplification (Lim & Thalmann 2001): from the first and last
