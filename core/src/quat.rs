@@ -91,7 +91,7 @@ fn asin_series(x2: f64) -> f64 {
 
 /// Spherical linear interpolation on the short arc: `t = 0` gives `q1`,
 /// `t = 1` gives `q2` (or `−q2`, the same rotation). The same arc the
-/// recovery walks ([`SlerpArc`]).
+/// recovery walks (`SlerpArc`).
 ///
 /// # Preconditions
 /// `q1` and `q2` are unit quaternions.

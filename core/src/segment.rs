@@ -1,5 +1,5 @@
 //! The error of a segment under a recovery, which every method measures:
-//! the one walk over its frames ([`walk_segment`]), the cost of the frames
+//! the one walk over its frames (`walk_segment`), the cost of the frames
 //! strictly between two anchors (summed, cut short past a bound), whether
 //! they all recover within a tolerance, and, for linear recovery, every
 //! frame's own pose reconstructed once, with the per-frame quantities the
