@@ -41,6 +41,9 @@ RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --locked --quiet
 step "experiments (reduced grid; the README's table must match it)"
 bash scripts/experiments.sh --quick
 
+step "glTF exports: the Khronos validator and three.js's playback (npm, pinned)"
+bash scripts/gltf-check.sh
+
 step "benchmarks compile"
 cargo bench --workspace --no-run --locked --quiet
 

@@ -63,6 +63,26 @@ pub(crate) enum Command {
         #[command(flatten)]
         limits: LimitArgs,
     },
+    /// Key frames out as glTF 2.0 (`.glb` or `.gltf`), for Blender, three.js
+    /// and game engines: one node per marker (or joint), one animation that
+    /// holds only the key frames. Takes extract's flags; linear recovery.
+    Export {
+        file: PathBuf,
+        /// The asset: `.glb` (binary) or `.gltf` (JSON with the buffer inside).
+        out: PathBuf,
+        #[command(flatten)]
+        knobs: Knobs,
+        /// Print one JSON object instead of text (extract's, with the
+        /// error of the animation as written, and a `gltf` object).
+        #[arg(long)]
+        json: bool,
+        #[command(flatten)]
+        mode: ModeArgs,
+        #[command(flatten)]
+        read: ReadArgs,
+        #[command(flatten)]
+        limits: LimitArgs,
+    },
     /// Recover the full motion from a key-frame file alone, as TRC.
     Recover {
         keys: PathBuf,

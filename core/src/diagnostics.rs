@@ -124,6 +124,9 @@ pub enum WarningCode {
     UnmeasuredMarker,
     /// An output holds samples the source lacks, filled on request.
     FilledGaps,
+    /// A marker the source has, but at no key frame: the glTF has no keys
+    /// for it.
+    KeylessMarker,
 }
 
 impl WarningCode {
@@ -157,6 +160,7 @@ impl WarningCode {
             Self::NoMeasuredSample => "no_measured_sample",
             Self::UnmeasuredMarker => "unmeasured_marker",
             Self::FilledGaps => "filled_gaps",
+            Self::KeylessMarker => "keyless_marker",
         }
     }
 }

@@ -5,10 +5,12 @@
 //! browser. See `README.md` beside this crate for the module map.
 
 pub mod articulated;
+pub mod axes;
 pub mod bvh;
 pub mod c3d;
 pub mod cost;
 pub mod diagnostics;
+pub mod export;
 pub mod extract;
 pub mod geometry;
 pub mod htr;

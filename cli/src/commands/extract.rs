@@ -4,7 +4,9 @@ use std::path::Path;
 
 use anyhow::{Context as _, Result};
 use mokey_core::Warning;
+use mokey_core::export::{Container, ExportError};
 use mokey_core::pipeline;
+use mokey_core::recover::Recovery;
 use serde_json::{Value, json};
 
 use crate::args::{Knobs, ModeArgs, ReadArgs};
@@ -19,6 +21,25 @@ pub(crate) struct Outputs<'a> {
     pub(crate) recovered_trc: Option<&'a Path>,
     pub(crate) keyframes_trc: Option<&'a Path>,
     pub(crate) fill_gaps: bool,
+    /// `export`: the glTF asset's path.
+    pub(crate) gltf: Option<&'a Path>,
+}
+
+/// The glTF container a path asks for, by its extension.
+fn container(path: &Path) -> Result<Container, InputError> {
+    match path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+        .as_deref()
+    {
+        Some("glb") => Ok(Container::Binary),
+        Some("gltf") => Ok(Container::Json),
+        _ => Err(InputError(format!(
+            "{}: expected a .glb or .gltf path for the glTF asset",
+            path.display()
+        ))),
+    }
 }
 
 pub(crate) fn run(
@@ -31,6 +52,15 @@ pub(crate) fn run(
     limits: mokey_core::cost::Limits,
 ) -> Result<()> {
     let request = knobs.request()?;
+    let gltf_container = outputs.gltf.map(container).transpose()?;
+    if outputs.gltf.is_some() && request.recovery != Recovery::Linear {
+        return Err(InputError(format!(
+            "{}: {}",
+            path.display(),
+            ExportError::Recovery(request.recovery)
+        ))
+        .into());
+    }
     let mut loaded = load(path, read)?;
     let start = std::time::Instant::now();
     let (poses, mode) = poses_of(path, &mut loaded, mode)?;
@@ -61,9 +91,26 @@ pub(crate) fn run(
             ),
         ));
     }
+    let exported = match (outputs.gltf, gltf_container) {
+        (Some(out), Some(c)) => {
+            let stem = path
+                .file_stem()
+                .map_or_else(|| "take".to_owned(), |s| s.to_string_lossy().into_owned());
+            let e =
+                mokey_core::export::gltf(&poses, &outcome.keyfile, &outcome.recovered, &stem, c)
+                    .map_err(|e| InputError(format!("{}: {e}", path.display())))?;
+            std::fs::write(out, &e.bytes)
+                .with_context(|| format!("{}: cannot write", out.display()))?;
+            notes.extend(e.warnings.iter().cloned());
+            Some((out, e))
+        }
+        _ => None,
+    };
     for w in &notes {
         eprintln!("mokey: warning: {}: {w}", path.display());
     }
+    // An export reports the error of the animation as written.
+    let m = exported.as_ref().map_or(m, |(_, e)| &e.measures);
     if let Some(out) = outputs.keys {
         std::fs::write(out, &outcome.keyfile_bytes)
             .with_context(|| format!("{}: cannot write", out.display()))?;
@@ -133,6 +180,22 @@ pub(crate) fn run(
             "per_marker": per_marker,
             "warnings": warnings_json(&loaded.warnings),
         });
+        let mut out = out;
+        if let (Some((file, e)), Some(map)) = (&exported, out.as_object_mut()) {
+            let source_bytes = std::fs::metadata(path).map_or(0, |m| m.len());
+            map.insert(
+                "gltf".to_owned(),
+                json!({
+                    "file": file.display().to_string(),
+                    "nodes": e.nodes,
+                    "channels": e.channels,
+                    "keys": e.keys,
+                    "bytes": e.bytes.len(),
+                    "source_bytes": source_bytes,
+                    "turned_from_z_up": e.turned_from_z_up,
+                }),
+            );
+        }
         outln!("{out}");
     } else {
         outln!(
@@ -168,6 +231,22 @@ pub(crate) fn run(
             100.0 * outcome.payload_bytes as f64 / outcome.raw_bytes.max(1) as f64,
             outcome.raw_bytes
         );
+        if let Some((file, e)) = &exported {
+            let source_bytes = std::fs::metadata(path).map_or(0, |m| m.len());
+            outln!(
+                "  glTF {}: {} bytes ({:.1}% of the source's {source_bytes}), {} channels, {} keys{}; the error above is the animation's as written",
+                file.display(),
+                e.bytes.len(),
+                100.0 * e.bytes.len() as f64 / source_bytes.max(1) as f64,
+                e.channels,
+                e.keys,
+                if e.turned_from_z_up {
+                    ", turned from +Z up to +Y up"
+                } else {
+                    ""
+                }
+            );
+        }
         for w in &loaded.warnings {
             outln!("  warning: {w}");
         }

@@ -404,6 +404,25 @@ impl Poses {
         self.missing_per_node = motion.missing_per_marker().to_vec();
     }
 
+    /// The same poses measured as if the file lacked every sample of
+    /// `nodes` (what an output that cannot hold them is measured on).
+    #[must_use]
+    pub(crate) fn without_nodes(&self, nodes: &[usize]) -> Self {
+        let mut out = self.clone();
+        let n = self.node_count();
+        let mut original = self.original.to_vec();
+        for row in original.chunks_exact_mut(n.max(1)) {
+            for &m in nodes {
+                row[m] = crate::motion::MISSING;
+            }
+        }
+        for &m in nodes {
+            out.missing_per_node[m] = self.frames;
+        }
+        out.original = Arc::new(original);
+        out
+    }
+
     /// Samples of each node the file lacks.
     #[must_use]
     pub fn missing_per_node(&self) -> &[usize] {

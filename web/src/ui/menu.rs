@@ -86,6 +86,24 @@ impl MokeyApp {
                 platform::save(&format!("{stem}_recovered.trc"), text.into_bytes());
                 ui.close();
             }
+            let linear = c.outcome.keyfile.recovery == mokey_core::recover::Recovery::Linear;
+            let button = ui
+                .add_enabled(linear, egui::Button::new("Key frames as glTF (.glb)"))
+                .on_hover_text("One node per marker and an animation holding only the key frames, for Blender, three.js and game engines (metres, +Y up).")
+                .on_disabled_hover_text("glTF export writes linear recovery for now: choose linear.");
+            if button.clicked() {
+                match mokey_core::export::gltf(
+                    &doc.poses,
+                    &c.outcome.keyfile,
+                    &c.outcome.recovered,
+                    &stem,
+                    mokey_core::export::Container::Binary,
+                ) {
+                    Ok(e) => platform::save(&format!("{stem}.glb"), e.bytes),
+                    Err(e) => self.error = Some(format!("{}: {e}", doc.name)),
+                }
+                ui.close();
+            }
         }
         if !self.sweep.is_empty() && ui.button("Rate-distortion sweep (.csv)").clicked() {
             let mut csv =

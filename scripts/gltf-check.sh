@@ -1,0 +1,47 @@
+#!/usr/bin/env bash
+# The glTF exports checked by tools nobody here wrote (issue 25): every
+# fixture exported with `mokey export --json` (the default request: the
+# near-optimum at 5 %, linear recovery), then
+#   - the Khronos glTF-Validator (npm gltf-validator, pinned) must report
+#     no error;
+#   - three.js (npm three, pinned: GLTFLoader, AnimationMixer and its own
+#     LINEAR interpolant) plays each asset at every source frame, and the
+#     error of what it plays against the source (the source as `mokey
+#     convert` writes it to TRC, gaps kept) must equal the mean_error_mm
+#     Mokey reported, within 0.01 mm.
+# Also prints each asset's size against its source's. Installs the two npm
+# packages into target/tools/gltf when missing.
+#
+#   scripts/gltf-check.sh
+set -euo pipefail
+cd "$(dirname "$0")/.."
+tools=target/tools/gltf
+if [ ! -d "$tools/node_modules/three" ] || [ ! -d "$tools/node_modules/gltf-validator" ]; then
+  mkdir -p "$tools"
+  npm install --silent --no-audit --no-fund --prefix "$tools" gltf-validator@2.0.0-dev.3.10 three@0.187.0
+fi
+cargo build --release -p mokey-cli --locked --quiet
+mokey=target/release/mokey
+out=target/gltf-check
+rm -rf "$out"
+mkdir -p "$out"
+manifest="$out/manifest.json"
+echo "[" >"$manifest"
+sep=""
+while read -r f; do
+  s=$(echo "${f#tests/fixtures/}" | tr '/' '_')
+  ext=glb
+  # One asset of each kind as .gltf (JSON, the buffer as a data URI).
+  case "$f" in *walk_free_01.trc | *mass-snu/walk.bvh) ext=gltf ;; esac
+  "$mokey" export --json "$f" "$out/$s.$ext" >"$out/$s.json" 2>/dev/null
+  "$mokey" convert "$f" "$out/$s.source.trc" >/dev/null 2>&1
+  src=$(stat -c %s "$f")
+  asset=$(stat -c %s "$out/$s.$ext")
+  printf '%s: %s bytes, %.1f%% of the source (%s bytes)\n' "$f" "$asset" \
+    "$(python3 -c "print(100 * $asset / $src)")" "$src"
+  printf '%s{"glb": "%s", "report": "%s", "source": "%s"}\n' "$sep" "$out/$s.$ext" \
+    "$out/$s.json" "$out/$s.source.trc" >>"$manifest"
+  sep=","
+done < <(find tests/fixtures -type f \( -name '*.trc' -o -name '*.c3d' -o -name '*.bvh' \) | sort)
+echo "]" >>"$manifest"
+GLTF_TOOLS="$PWD/$tools" node scripts/gltf-check.mjs "$manifest"
