@@ -15,6 +15,9 @@
 #   scripts/gltf-check.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
+if ! command -v node >/dev/null || ! command -v npm >/dev/null; then
+  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq nodejs npm >/dev/null
+fi
 tools=target/tools/gltf
 if [ ! -d "$tools/node_modules/three" ] || [ ! -d "$tools/node_modules/gltf-validator" ]; then
   mkdir -p "$tools"
