@@ -223,6 +223,35 @@ fn document(
         }
         value_blocks.push(offset);
     }
+    // The marker sphere: vertices (positions, which are also its normals
+    // scaled), then triangle indices.
+    let (vertices, triangles) = icosahedron();
+    let values_len = bin.len() - times_len;
+    let sphere_at = bin.len();
+    // The accessor's bounds must be the written values' own.
+    let mut bounds = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
+    for v in &vertices {
+        for (k, x) in v.iter().enumerate() {
+            let x = x * MARKER_RADIUS_M;
+            bounds.0[k] = bounds.0[k].min(x);
+            bounds.1[k] = bounds.1[k].max(x);
+            bin.extend_from_slice(&x.to_le_bytes());
+        }
+    }
+    let normals_at = bin.len();
+    for v in &vertices {
+        for x in v {
+            bin.extend_from_slice(&x.to_le_bytes());
+        }
+    }
+    let indices_at = bin.len();
+    for i in triangles.iter().flatten() {
+        bin.extend_from_slice(&i.to_le_bytes());
+    }
+    let indices_len = bin.len() - indices_at;
+    while !bin.len().is_multiple_of(4) {
+        bin.push(0);
+    }
     if u32::try_from(bin.len()).is_err() {
         return Err(ExportError::TooLarge(bin.len()));
     }
@@ -233,7 +262,7 @@ fn document(
         name: None,
         uri: None,
     });
-    let view = |root: &mut json::Root, offset: usize, length: usize| {
+    let view = |root: &mut json::Root, offset: usize, length: usize, target| {
         root.push(json::buffer::View {
             buffer,
             byte_length: USize64::from(length),
@@ -242,11 +271,20 @@ fn document(
             extensions: None,
             extras: None,
             name: None,
-            target: None,
+            target,
         })
     };
-    let times_view = view(&mut root, 0, times_len);
-    let values_view = view(&mut root, times_len, bin.len() - times_len);
+    let times_view = view(&mut root, 0, times_len, None);
+    let values_view = view(&mut root, times_len, values_len, None);
+    let array = Some(Valid(json::buffer::Target::ArrayBuffer));
+    let positions_view = view(&mut root, sphere_at, normals_at - sphere_at, array);
+    let normals_view = view(&mut root, normals_at, indices_at - normals_at, array);
+    let indices_view = view(
+        &mut root,
+        indices_at,
+        indices_len,
+        Some(Valid(json::buffer::Target::ElementArrayBuffer)),
+    );
     let f32_type = Valid(json::accessor::GenericComponentType(
         json::accessor::ComponentType::F32,
     ));
@@ -267,6 +305,12 @@ fn document(
         });
         times.insert(key, index);
     }
+    let mesh = sphere_mesh(
+        &mut root,
+        (positions_view, normals_view),
+        (indices_view, triangles.len() * 3),
+        (vertices.len(), bounds),
+    );
     let mut node_of = HashMap::new();
     let mut children = Vec::new();
     for (i, marker) in names.iter().enumerate() {
@@ -274,6 +318,8 @@ fn document(
         let node = root.push(json::Node {
             name: Some(marker.clone()),
             translation: channel.map(|c| channels[c].values[0]),
+            // Shown only where it has keys: a marker without any stays empty.
+            mesh: channel.map(|_| mesh),
             ..Default::default()
         });
         node_of.insert(i, node);
@@ -361,6 +407,133 @@ fn document(
         version: "2.0".to_owned(),
     };
     Ok((root, bin))
+}
+
+/// The radius of the sphere each marker is drawn with (m).
+const MARKER_RADIUS_M: f32 = 0.012;
+
+/// A unit icosahedron: 12 vertices, 20 triangles (counter-clockwise seen
+/// from outside): the sphere viewers draw each marker with.
+fn icosahedron() -> (Vec<[f32; 3]>, Vec<[u16; 3]>) {
+    let t = (1.0 + 5f32.sqrt()) / 2.0;
+    let raw = [
+        [-1.0, t, 0.0],
+        [1.0, t, 0.0],
+        [-1.0, -t, 0.0],
+        [1.0, -t, 0.0],
+        [0.0, -1.0, t],
+        [0.0, 1.0, t],
+        [0.0, -1.0, -t],
+        [0.0, 1.0, -t],
+        [t, 0.0, -1.0],
+        [t, 0.0, 1.0],
+        [-t, 0.0, -1.0],
+        [-t, 0.0, 1.0],
+    ];
+    let norm = (1.0 + t * t).sqrt();
+    let vertices = raw.iter().map(|v: &[f32; 3]| v.map(|x| x / norm)).collect();
+    let triangles = vec![
+        [0, 11, 5],
+        [0, 5, 1],
+        [0, 1, 7],
+        [0, 7, 10],
+        [0, 10, 11],
+        [1, 5, 9],
+        [5, 11, 4],
+        [11, 10, 2],
+        [10, 7, 6],
+        [7, 1, 8],
+        [3, 9, 4],
+        [3, 4, 2],
+        [3, 2, 6],
+        [3, 6, 8],
+        [3, 8, 9],
+        [4, 9, 5],
+        [2, 4, 11],
+        [6, 2, 10],
+        [8, 6, 7],
+        [9, 8, 1],
+    ];
+    (vertices, triangles)
+}
+
+/// The marker sphere's mesh and its material.
+fn sphere_mesh(
+    root: &mut json::Root,
+    (positions_view, normals_view): (
+        json::Index<json::buffer::View>,
+        json::Index<json::buffer::View>,
+    ),
+    (indices_view, index_count): (json::Index<json::buffer::View>, usize),
+    (vertex_count, (lo, hi)): (usize, ([f32; 3], [f32; 3])),
+) -> json::Index<json::Mesh> {
+    let f32_type = Valid(json::accessor::GenericComponentType(
+        json::accessor::ComponentType::F32,
+    ));
+    let accessor = |root: &mut json::Root, view, bounds: Option<([f32; 3], [f32; 3])>| {
+        root.push(json::Accessor {
+            buffer_view: Some(view),
+            byte_offset: Some(USize64(0)),
+            count: USize64::from(vertex_count),
+            component_type: f32_type,
+            extensions: None,
+            extras: None,
+            type_: Valid(json::accessor::Type::Vec3),
+            min: bounds.map(|(lo, _)| json::Value::from(lo.to_vec())),
+            max: bounds.map(|(_, hi)| json::Value::from(hi.to_vec())),
+            name: None,
+            normalized: false,
+            sparse: None,
+        })
+    };
+    let positions = accessor(root, positions_view, Some((lo, hi)));
+    let normals = accessor(root, normals_view, None);
+    let indices = root.push(json::Accessor {
+        buffer_view: Some(indices_view),
+        byte_offset: Some(USize64(0)),
+        count: USize64::from(index_count),
+        component_type: Valid(json::accessor::GenericComponentType(
+            json::accessor::ComponentType::U16,
+        )),
+        extensions: None,
+        extras: None,
+        type_: Valid(json::accessor::Type::Scalar),
+        min: None,
+        max: None,
+        name: None,
+        normalized: false,
+        sparse: None,
+    });
+    let material = root.push(json::Material {
+        name: Some("marker".to_owned()),
+        pbr_metallic_roughness: json::material::PbrMetallicRoughness {
+            base_color_factor: json::material::PbrBaseColorFactor([0.95, 0.55, 0.15, 1.0]),
+            metallic_factor: json::material::StrengthFactor(0.0),
+            roughness_factor: json::material::StrengthFactor(0.6),
+            ..Default::default()
+        },
+        ..Default::default()
+    });
+    root.push(json::Mesh {
+        extensions: None,
+        extras: None,
+        name: Some("marker".to_owned()),
+        primitives: vec![json::mesh::Primitive {
+            attributes: [
+                (Valid(json::mesh::Semantic::Positions), positions),
+                (Valid(json::mesh::Semantic::Normals), normals),
+            ]
+            .into_iter()
+            .collect(),
+            extensions: None,
+            extras: None,
+            indices: Some(indices),
+            material: Some(material),
+            mode: Valid(json::mesh::Mode::Triangles),
+            targets: None,
+        }],
+        weights: None,
+    })
 }
 
 /// The document in its container.
