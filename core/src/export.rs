@@ -49,7 +49,7 @@ pub enum Container {
     Json,
 }
 
-/// What [`gltf`] wrote.
+/// What [`gltf()`] wrote.
 #[derive(Clone, Debug)]
 pub struct Exported {
     pub bytes: Vec<u8>,
