@@ -57,7 +57,6 @@ for (const c of JSON.parse(readFileSync(process.argv[2], 'utf8'))) {
   const nodes = await gltf.parser.getDependencies('node');
   const source = readTrc(c.source);
   const mixer = new THREE.AnimationMixer(gltf.scene);
-  const animated = new Set();
   const actions = [];
   for (const clip of gltf.animations) {
     const action = mixer.clipAction(clip);
@@ -65,8 +64,9 @@ for (const c of JSON.parse(readFileSync(process.argv[2], 'utf8'))) {
     action.setLoop(THREE.LoopOnce, 1);
     action.clampWhenFinished = true;
     action.play();
-    for (const track of clip.tracks) animated.add(track.name.split('.')[0]);
   }
+  // Measured: the nodes Mokey draws (a marker with keys, every joint).
+  const drawn = gltf.parser.json.nodes.map((n) => n.mesh !== undefined);
   const k = extras.metres_per_source_unit;
   const turn = extras.turned_from_z_up;
   const toGltf = ([x, y, z]) => (turn ? [x * k, z * k, -y * k] : [x * k, y * k, z * k]);
@@ -84,7 +84,7 @@ for (const c of JSON.parse(readFileSync(process.argv[2], 'utf8'))) {
     let count = 0;
     source.rows[f].forEach((p, m) => {
       const node = nodes[m];
-      if (p === null || !animated.has(node.name)) return;
+      if (p === null || !drawn[m]) return;
       node.getWorldPosition(position);
       const s = toGltf(p);
       frameSum += Math.hypot(position.x - s[0], position.y - s[1], position.z - s[2]);

@@ -1,11 +1,12 @@
 #!/usr/bin/env bash
 # The glTF exports checked by tools nobody here wrote (issue 25): every
 # fixture exported with `mokey export --json` (the default request: the
-# near-optimum at 5 %, linear recovery), then
+# near-optimum at 5 %, linear recovery; each BVH also with slerp, as the
+# joint tree with rotation channels), then
 #   - the Khronos glTF-Validator (npm gltf-validator, pinned) must report
 #     no error;
 #   - three.js (npm three, pinned: GLTFLoader, AnimationMixer and its own
-#     LINEAR interpolant) plays each asset at every source frame, and the
+#     LINEAR interpolants, slerp on rotations) plays each asset at every source frame, and the
 #     error of what it plays against the source (the source as `mokey
 #     convert` writes it to TRC, gaps kept) must equal the mean_error_mm
 #     Mokey reported, within 0.01 mm.
@@ -45,6 +46,14 @@ while read -r f; do
   printf '%s{"glb": "%s", "report": "%s", "source": "%s"}\n' "$sep" "$out/$s.$ext" \
     "$out/$s.json" "$out/$s.source.trc" >>"$manifest"
   sep=","
+  # A skeleton's slerp recovery: the joint tree with rotation channels.
+  case "$f" in
+    *.bvh)
+      "$mokey" export --json --recovery slerp "$f" "$out/$s.slerp.glb" >"$out/$s.slerp.json" 2>/dev/null
+      printf ',{"glb": "%s", "report": "%s", "source": "%s"}\n' "$out/$s.slerp.glb" \
+        "$out/$s.slerp.json" "$out/$s.source.trc" >>"$manifest"
+      ;;
+  esac
 done < <(find tests/fixtures -type f \( -name '*.trc' -o -name '*.c3d' -o -name '*.bvh' \) | sort)
 echo "]" >>"$manifest"
 GLTF_TOOLS="$PWD/$tools" node scripts/gltf-check.mjs "$manifest"

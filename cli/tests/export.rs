@@ -195,3 +195,78 @@ fn what_cannot_be_exported_is_refused_with_exit_2() {
     assert_eq!(obj.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&obj.stderr).contains(".glb or .gltf"));
 }
+
+#[test]
+fn a_skeleton_with_slerp_exports_as_its_joint_tree_and_plays_mokeys_recovery() {
+    let name = "pybvh/cmu_12_01_walk.bvh";
+    let file = fixtures_dir().join(name);
+    let out = scratch("tree.glb");
+    let run = mokey(&[
+        "export",
+        "--json",
+        "--recovery",
+        "slerp",
+        file.to_str().unwrap(),
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let report: Value = serde_json::from_slice(&run.stdout).unwrap();
+    assert_eq!(report["gltf"]["hierarchy"], true);
+    let extract = mokey(&[
+        "extract",
+        "--json",
+        "--recovery",
+        "slerp",
+        file.to_str().unwrap(),
+    ]);
+    let extracted: Value = serde_json::from_slice(&extract.stdout).unwrap();
+    // Every sample is present in a BVH, so the asset plays exactly Mokey's
+    // slerp recovery, but for f32.
+    let (written, recovered) = (
+        report["mean_error_mm"].as_f64().unwrap(),
+        extracted["mean_error_mm"].as_f64().unwrap(),
+    );
+    assert!(
+        (written - recovered).abs() < 1e-3,
+        "{written} against {recovered}"
+    );
+    let asset = gltf::Gltf::from_slice(&std::fs::read(&out).unwrap()).unwrap();
+    let blob = asset.blob.clone().unwrap();
+    let (loaded, _) = poses(name);
+    let skeleton = &loaded.skeleton;
+    let nodes: Vec<_> = asset.nodes().collect();
+    assert_eq!(nodes.len(), skeleton.len() + 1);
+    // The tree is the skeleton's: each joint's children are its own.
+    for (i, node) in nodes.iter().take(skeleton.len()).enumerate() {
+        assert_eq!(node.name(), Some(skeleton.names()[i].as_str()));
+        let mut children: Vec<usize> = node.children().map(|c| c.index()).collect();
+        children.sort_unstable();
+        let want: Vec<usize> = (0..skeleton.len())
+            .filter(|&c| skeleton.parent(c) == Some(i))
+            .collect();
+        assert_eq!(children, want, "{}", skeleton.names()[i]);
+    }
+    let animation = asset.animations().next().unwrap();
+    let mut rotations = 0;
+    for channel in animation.channels() {
+        let reader = channel.reader(|_| Some(blob.as_slice()));
+        if let Some(gltf::animation::util::ReadOutputs::Rotations(r)) = reader.read_outputs() {
+            rotations += 1;
+            let keys: Vec<[f32; 4]> = r.into_f32().collect();
+            for q in &keys {
+                let norm = q.iter().map(|x| x * x).sum::<f32>().sqrt();
+                assert!((norm - 1.0).abs() < 1e-5, "a unit quaternion: {q:?}");
+            }
+            // Consecutive keys on one side: glTF's slerp takes Mokey's arc.
+            for w in keys.windows(2) {
+                let dot: f32 = (0..4).map(|k| w[0][k] * w[1][k]).sum();
+                assert!(dot >= 0.0, "{:?} then {:?}", w[0], w[1]);
+            }
+        }
+    }
+    assert!(rotations > 10, "{rotations} rotation channels");
+}

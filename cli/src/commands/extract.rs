@@ -6,7 +6,6 @@ use anyhow::{Context as _, Result};
 use mokey_core::Warning;
 use mokey_core::export::{Container, ExportError};
 use mokey_core::pipeline;
-use mokey_core::recover::Recovery;
 use serde_json::{Value, json};
 
 use crate::args::{Knobs, ModeArgs, ReadArgs};
@@ -53,18 +52,14 @@ pub(crate) fn run(
 ) -> Result<()> {
     let request = knobs.request()?;
     let gltf_container = outputs.gltf.map(container).transpose()?;
-    if outputs.gltf.is_some() && request.recovery != Recovery::Linear {
-        return Err(InputError(format!(
-            "{}: {}",
-            path.display(),
-            ExportError::Recovery(request.recovery)
-        ))
-        .into());
-    }
     let mut loaded = load(path, read)?;
     let start = std::time::Instant::now();
     let (poses, mode) = poses_of(path, &mut loaded, mode)?;
     let refused = |e: pipeline::RequestError| InputError(format!("{}: {e}", path.display()));
+    if outputs.gltf.is_some() {
+        ExportError::check(request.recovery, mode == mokey_core::Mode::Skeletal)
+            .map_err(|e| InputError(format!("{}: {e}", path.display())))?;
+    }
     request.validate(poses.rate_hz()).map_err(refused)?;
     mokey_core::cost::check_cost(&poses, &request, &limits).map_err(refused)?;
     let mut progress = ProgressLine::new(as_json);
@@ -193,6 +188,7 @@ pub(crate) fn run(
                     "bytes": e.bytes.len(),
                     "source_bytes": source_bytes,
                     "turned_from_z_up": e.turned_from_z_up,
+                    "hierarchy": e.hierarchy,
                 }),
             );
         }

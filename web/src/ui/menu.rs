@@ -86,11 +86,14 @@ impl MokeyApp {
                 platform::save(&format!("{stem}_recovered.trc"), text.into_bytes());
                 ui.close();
             }
-            let linear = c.outcome.keyfile.recovery == mokey_core::recover::Recovery::Linear;
+            let exportable = mokey_core::export::ExportError::check(
+                c.outcome.keyfile.recovery,
+                c.outcome.keyfile.rig.local,
+            );
             let button = ui
-                .add_enabled(linear, egui::Button::new("Key frames as glTF (.glb)"))
-                .on_hover_text("One node per marker and an animation holding only the key frames, for Blender, three.js and game engines (metres, +Y up).")
-                .on_disabled_hover_text("glTF export writes linear recovery for now: choose linear.");
+                .add_enabled(exportable.is_ok(), egui::Button::new("Key frames as glTF (.glb)"))
+                .on_hover_text("One node per marker (or the joint tree, for slerp on a skeleton) and an animation holding only the key frames, for Blender, three.js and game engines (metres, +Y up).")
+                .on_disabled_hover_text(exportable.err().map_or_else(String::new, |e| e.to_string()));
             if button.clicked() {
                 match mokey_core::export::gltf(
                     &doc.poses,

@@ -1,0 +1,271 @@
+//! The glTF document and its buffer, from the nodes and channels the
+//! export chose: key times (one accessor per distinct set), key values,
+//! the marker sphere, nodes, the scene, the animation, the asset; and the
+//! container it is written in.
+
+use std::borrow::Cow;
+use std::collections::HashMap;
+
+use base64::Engine as _;
+use gltf_json as json;
+use json::validation::Checked::Valid;
+use json::validation::USize64;
+
+use super::sphere::{MARKER_RADIUS_M, icosahedron, sphere_mesh};
+use super::{Channel, Container, ExportError, Node, Path};
+
+/// The document and its binary buffer. `nodes[scene_root]` is the scene's
+/// one root; `time` turns a frame into seconds.
+pub(super) fn document(
+    nodes: &[Node],
+    scene_root: usize,
+    channels: &[Channel],
+    name: &str,
+    time: &impl Fn(usize) -> f32,
+    extras: &serde_json::Value,
+) -> Result<(json::Root, Vec<u8>), ExportError> {
+    let mut root = json::Root::default();
+    let mut bin: Vec<u8> = Vec::new();
+    // Key times first (one accessor per distinct set), then values.
+    let mut time_sets: Vec<&[usize]> = Vec::new();
+    let mut time_blocks: Vec<(usize, usize, f32, f32)> = Vec::new();
+    for c in channels {
+        if time_sets.contains(&c.frames.as_slice()) {
+            continue;
+        }
+        let offset = bin.len();
+        for &f in &c.frames {
+            bin.extend_from_slice(&time(f).to_le_bytes());
+        }
+        let (lo, hi) = (time(c.frames[0]), time(c.frames[c.frames.len() - 1]));
+        time_blocks.push((offset, c.frames.len(), lo, hi));
+        time_sets.push(c.frames.as_slice());
+    }
+    let times_len = bin.len();
+    let mut value_blocks = Vec::with_capacity(channels.len());
+    for c in channels {
+        let offset = bin.len() - times_len;
+        let width = c.path.width();
+        for v in &c.values {
+            for x in &v[..width] {
+                bin.extend_from_slice(&x.to_le_bytes());
+            }
+        }
+        value_blocks.push(offset);
+    }
+    let values_len = bin.len() - times_len;
+    // The marker sphere: positions, normals (the unit vertices), indices.
+    let (vertices, triangles) = icosahedron();
+    let sphere_at = bin.len();
+    // The accessor's bounds must be the written values' own.
+    let mut bounds = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
+    for v in &vertices {
+        for (k, x) in v.iter().enumerate() {
+            let x = x * MARKER_RADIUS_M;
+            bounds.0[k] = bounds.0[k].min(x);
+            bounds.1[k] = bounds.1[k].max(x);
+            bin.extend_from_slice(&x.to_le_bytes());
+        }
+    }
+    let normals_at = bin.len();
+    for v in &vertices {
+        for x in v {
+            bin.extend_from_slice(&x.to_le_bytes());
+        }
+    }
+    let indices_at = bin.len();
+    for i in triangles.iter().flatten() {
+        bin.extend_from_slice(&i.to_le_bytes());
+    }
+    let indices_len = bin.len() - indices_at;
+    while !bin.len().is_multiple_of(4) {
+        bin.push(0);
+    }
+    if u32::try_from(bin.len()).is_err() {
+        return Err(ExportError::TooLarge(bin.len()));
+    }
+    let buffer = root.push(json::Buffer {
+        byte_length: USize64::from(bin.len()),
+        extensions: None,
+        extras: None,
+        name: None,
+        uri: None,
+    });
+    let view = |root: &mut json::Root, offset: usize, length: usize, target| {
+        root.push(json::buffer::View {
+            buffer,
+            byte_length: USize64::from(length),
+            byte_offset: Some(USize64::from(offset)),
+            byte_stride: None,
+            extensions: None,
+            extras: None,
+            name: None,
+            target,
+        })
+    };
+    let times_view = view(&mut root, 0, times_len, None);
+    let values_view = view(&mut root, times_len, values_len, None);
+    let array = Some(Valid(json::buffer::Target::ArrayBuffer));
+    let positions_view = view(&mut root, sphere_at, normals_at - sphere_at, array);
+    let normals_view = view(&mut root, normals_at, indices_at - normals_at, array);
+    let indices_view = view(
+        &mut root,
+        indices_at,
+        indices_len,
+        Some(Valid(json::buffer::Target::ElementArrayBuffer)),
+    );
+    let f32_type = Valid(json::accessor::GenericComponentType(
+        json::accessor::ComponentType::F32,
+    ));
+    let mut times: HashMap<&[usize], json::Index<json::Accessor>> = HashMap::new();
+    for (key, &(offset, count, lo, hi)) in time_sets.iter().zip(&time_blocks) {
+        let index = root.push(json::Accessor {
+            buffer_view: Some(times_view),
+            byte_offset: Some(USize64::from(offset)),
+            count: USize64::from(count),
+            component_type: f32_type,
+            extensions: None,
+            extras: None,
+            type_: Valid(json::accessor::Type::Scalar),
+            min: Some(json::Value::from(vec![lo])),
+            max: Some(json::Value::from(vec![hi])),
+            name: None,
+            normalized: false,
+            sparse: None,
+        });
+        times.insert(key, index);
+    }
+    let mesh = sphere_mesh(
+        &mut root,
+        (positions_view, normals_view),
+        (indices_view, triangles.len() * 3),
+        (vertices.len(), bounds),
+    );
+    // Nodes in order, so node i of the export is glTF node i.
+    for node in nodes {
+        root.push(json::Node {
+            name: Some(node.name.clone()),
+            translation: node.translation,
+            rotation: node.rotation.map(json::scene::UnitQuaternion),
+            children: (!node.children.is_empty()).then(|| {
+                node.children
+                    .iter()
+                    .map(|&c| json::Index::new(c as u32))
+                    .collect()
+            }),
+            mesh: node.mesh.then_some(mesh),
+            ..Default::default()
+        });
+    }
+    root.push(json::Scene {
+        extensions: None,
+        extras: None,
+        name: Some(name.to_owned()),
+        nodes: vec![json::Index::new(scene_root as u32)],
+    });
+    root.scene = Some(json::Index::new(0));
+    let mut samplers = Vec::with_capacity(channels.len());
+    let mut animation_channels = Vec::with_capacity(channels.len());
+    for (k, (c, &offset)) in channels.iter().zip(&value_blocks).enumerate() {
+        let output = root.push(json::Accessor {
+            buffer_view: Some(values_view),
+            byte_offset: Some(USize64::from(offset)),
+            count: USize64::from(c.values.len()),
+            component_type: f32_type,
+            extensions: None,
+            extras: None,
+            type_: Valid(match c.path {
+                Path::Translation => json::accessor::Type::Vec3,
+                Path::Rotation => json::accessor::Type::Vec4,
+            }),
+            min: None,
+            max: None,
+            name: None,
+            normalized: false,
+            sparse: None,
+        });
+        samplers.push(json::animation::Sampler {
+            extensions: None,
+            extras: None,
+            input: times[c.frames.as_slice()],
+            interpolation: Valid(json::animation::Interpolation::Linear),
+            output,
+        });
+        animation_channels.push(json::animation::Channel {
+            sampler: json::Index::new(k as u32),
+            target: json::animation::Target {
+                extensions: None,
+                extras: None,
+                node: json::Index::new(c.node as u32),
+                path: Valid(match c.path {
+                    Path::Translation => json::animation::Property::Translation,
+                    Path::Rotation => json::animation::Property::Rotation,
+                }),
+            },
+            extensions: None,
+            extras: None,
+        });
+    }
+    if !animation_channels.is_empty() {
+        root.push(json::Animation {
+            extensions: None,
+            extras: None,
+            channels: animation_channels,
+            name: Some(name.to_owned()),
+            samplers,
+        });
+    }
+    root.asset = json::Asset {
+        copyright: None,
+        extensions: None,
+        extras: serde_json::value::to_raw_value(extras).ok(),
+        generator: Some(format!("Mokey {}", env!("CARGO_PKG_VERSION"))),
+        min_version: None,
+        version: "2.0".to_owned(),
+    };
+    Ok((root, bin))
+}
+
+/// The document in its container.
+pub(super) fn write(
+    root: &json::Root,
+    mut bin: Vec<u8>,
+    container: Container,
+) -> Result<Vec<u8>, ExportError> {
+    let failed = |e: &dyn std::fmt::Display| ExportError::Serialise(e.to_string());
+    match container {
+        Container::Binary => {
+            while !bin.len().is_multiple_of(4) {
+                bin.push(0);
+            }
+            let text = json::serialize::to_string(root).map_err(|e| failed(&e))?;
+            let mut json_bytes = text.into_bytes();
+            while !json_bytes.len().is_multiple_of(4) {
+                json_bytes.push(b' ');
+            }
+            let length = 12 + 8 + json_bytes.len() + if bin.is_empty() { 0 } else { 8 + bin.len() };
+            let glb = ::gltf::binary::Glb {
+                header: ::gltf::binary::Header {
+                    magic: *b"glTF",
+                    version: 2,
+                    length: u32::try_from(length).unwrap_or(u32::MAX),
+                },
+                json: Cow::Owned(json_bytes),
+                bin: (!bin.is_empty()).then_some(Cow::Owned(bin)),
+            };
+            glb.to_vec().map_err(|e| failed(&e))
+        }
+        Container::Json => {
+            let mut root = root.clone();
+            if let Some(buffer) = root.buffers.first_mut() {
+                buffer.uri = Some(format!(
+                    "data:application/octet-stream;base64,{}",
+                    base64::engine::general_purpose::STANDARD.encode(&bin)
+                ));
+            }
+            json::serialize::to_string_pretty(&root)
+                .map(String::into_bytes)
+                .map_err(|e| failed(&e))
+        }
+    }
+}

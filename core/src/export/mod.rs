@@ -1,0 +1,506 @@
+//! Key frames out as glTF 2.0 (issue 25): one asset, one animation that
+//! holds only the key frames (every anchor: key and reference frames), at
+//! their times in seconds, for Blender, three.js, Babylon, Godot and the
+//! game engines' importers.
+//!
+//! What is written:
+//! - **linear recovery** (what glTF's `LINEAR` sampler does to a
+//!   `translation`: lerp): one node per marker (or joint), named exactly as
+//!   it, under one root node named for the take, each with a `translation`
+//!   channel: the recovered position at each anchor;
+//! - **slerp recovery in the skeletal mode** (BVH, HTR): the joint
+//!   hierarchy as nodes, each with its rest offset (bone length × rest
+//!   direction) as its translation and a `rotation` channel of its local
+//!   rotation at each anchor (glTF's `LINEAR` on a rotation is slerp, and
+//!   consecutive keys are sign-aligned so it takes Mokey's short arc), the
+//!   root's `translation` channel, and a translation channel on a bone
+//!   whose length changes; that is Mokey's slerp recovery exactly;
+//!   (marker-mode slerp moves world swings, which no node tree plays: it is
+//!   refused);
+//! - a channel has a key only where the source has the sample at that
+//!   anchor (nothing invented, issue 7), so a marker's gaps at anchors are
+//!   gaps in its keys, and glTF's player interpolates across them; a marker
+//!   the source has at no anchor gets no channel (a warning names it);
+//! - metres, +Y up: a +Z-up capture (detected, [`crate::axes::Up`]) is
+//!   turned by −90° about X, (x, y, z) → (x, z, −y) (in the values for
+//!   markers, as the take's root node's rotation for a hierarchy), and
+//!   `asset.extras` says so; times are frame / rate, from 0;
+//! - keys sharing their times share one input accessor.
+//!
+//! The error reported ([`Exported::measures`]) is that of the animation as
+//! written: the f32 keys played back by glTF's rule at every source frame,
+//! turned back into the source's units and axes, measured as every other
+//! recovery is. The tests play the file back with three.js, which nobody
+//! here wrote, and find the same error.
+
+use glam::{DQuat, DVec3};
+
+use crate::axes::Up;
+use crate::diagnostics::{Warning, WarningCode};
+use crate::keyfile::KeyFile;
+use crate::measure::{Measures, measure};
+use crate::motion::is_present;
+use crate::pose::Poses;
+use crate::quat;
+use crate::recover::Recovery;
+
+mod document;
+mod sphere;
+
+/// How the asset is written.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Container {
+    /// `.glb`: the JSON and the buffer in one binary file.
+    Binary,
+    /// `.gltf`: JSON, the buffer inside it as a base64 data URI.
+    Json,
+}
+
+/// What [`gltf()`] wrote.
+#[derive(Clone, Debug)]
+pub struct Exported {
+    pub bytes: Vec<u8>,
+    /// Channels (a node's translation or rotation), and all nodes (the
+    /// take's root included).
+    pub channels: usize,
+    pub nodes: usize,
+    /// Keys over all channels.
+    pub keys: usize,
+    /// Whether the capture was +Z up and was turned to glTF's +Y.
+    pub turned_from_z_up: bool,
+    /// Whether the asset is the joint hierarchy with rotation channels
+    /// (slerp in the skeletal mode), else one translating node per marker.
+    pub hierarchy: bool,
+    /// The animation as written, played back at every source frame and
+    /// measured against the source.
+    pub measures: Measures,
+    pub warnings: Vec<Warning>,
+}
+
+/// Why a take cannot be exported (yet).
+#[derive(Debug, thiserror::Error, PartialEq, Eq)]
+pub enum ExportError {
+    #[error(
+        "glTF export writes linear recovery, and slerp in the skeletal mode (BVH, HTR: the joint hierarchy with rotation channels); {0} is not one a glTF node tree can play: ask for --recovery linear, or --mode skeletal on a BVH or HTR"
+    )]
+    Recovery(&'static str),
+    #[error("the take has no frames")]
+    Empty,
+    #[error("the glTF buffer would be {0} bytes, past the 4 GiB a .glb can hold")]
+    TooLarge(usize),
+    #[error("the glTF document does not serialise: {0}")]
+    Serialise(String),
+}
+
+impl ExportError {
+    /// Whether `recovery` in the skeletal mode (`skeletal`) or not can be
+    /// exported; the error if not.
+    ///
+    /// # Errors
+    /// Slerp on markers (world swings), or a recovery glTF has no sampler for.
+    pub fn check(recovery: Recovery, skeletal: bool) -> Result<(), Self> {
+        match (recovery, skeletal) {
+            (Recovery::Linear, _) | (Recovery::Slerp, true) => Ok(()),
+            (Recovery::Slerp, false) => Err(Self::Recovery(
+                "slerp on markers (world swings of each bone)",
+            )),
+        }
+    }
+}
+
+/// What a channel moves.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Path {
+    Translation,
+    Rotation,
+}
+
+impl Path {
+    /// Values per key.
+    fn width(self) -> usize {
+        match self {
+            Self::Translation => 3,
+            Self::Rotation => 4,
+        }
+    }
+}
+
+/// A node of the asset, as written.
+#[derive(Clone, Debug, Default)]
+struct Node {
+    name: String,
+    children: Vec<usize>,
+    translation: Option<[f32; 3]>,
+    /// x, y, z, w.
+    rotation: Option<[f32; 4]>,
+    mesh: bool,
+}
+
+/// One animation channel's keys (translations use the first three values).
+struct Channel {
+    node: usize,
+    path: Path,
+    frames: Vec<usize>,
+    values: Vec<[f32; 4]>,
+}
+
+/// The glTF asset of a take's key frames: `keyfile` holds the anchors and
+/// the recovery, `recovered` the positions it recovers (frames × nodes,
+/// file units), `name` names the root node and the animation.
+///
+/// # Errors
+/// A recovery glTF cannot play ([`ExportError::check`]), an empty take, or
+/// a buffer too large.
+pub fn gltf(
+    poses: &Poses,
+    keyfile: &KeyFile,
+    recovered: &[DVec3],
+    name: &str,
+    container: Container,
+) -> Result<Exported, ExportError> {
+    let skeletal = keyfile.rig.local;
+    ExportError::check(keyfile.recovery, skeletal)?;
+    let frames = poses.frame_count();
+    let n = poses.node_count();
+    if frames == 0 {
+        return Err(ExportError::Empty);
+    }
+    let names = poses.skeleton().names();
+    let up = Up::detect(poses.originals(), n, frames);
+    let metres = poses.metres_per_unit();
+    let hierarchy = keyfile.recovery == Recovery::Slerp;
+    let anchors = keyfile.anchors();
+    // A node's keys: the anchors where the source has its sample.
+    let keyed = |node: usize| -> Vec<usize> {
+        anchors
+            .iter()
+            .map(|a| a.frame)
+            .filter(|&f| is_present(poses.original(f)[node]))
+            .collect()
+    };
+    let (nodes, channels) = if hierarchy {
+        joint_tree(poses, keyfile, &keyed, name, up)
+    } else {
+        marker_nodes(poses, recovered, &keyed, name, up)
+    };
+    let mut keyless = Vec::new();
+    let mut keyless_nodes = Vec::new();
+    for (node, marker) in names.iter().enumerate() {
+        if keyed(node).is_empty() && (0..frames).any(|f| is_present(poses.original(f)[node])) {
+            keyless.push(marker.clone());
+            keyless_nodes.push(node);
+        }
+    }
+    let rate = poses.rate_hz();
+    let time = |f: usize| (f as f64 / rate) as f32;
+    let extras = serde_json::json!({
+        "mokey": {
+            "units": "metres",
+            "up": "+Y",
+            "source_units": keyfile.units,
+            "metres_per_source_unit": metres,
+            "turned_from_z_up": up == Up::Z,
+            "axes": if up == Up::Z { "source (x, y, z) written as (x, z, -y)" } else { "source axes kept" },
+            "recovery": keyfile.recovery.as_str(),
+            "algorithm": keyfile.algorithm,
+            "frames": keyfile.frames,
+            "rate_hz": keyfile.rate_hz,
+            "hierarchy": hierarchy,
+            "gaps": "a channel has keys only at key frames where the source has the sample",
+        }
+    });
+    let (root, bin) = document::document(&nodes, n, &channels, name, &time, &extras)?;
+    let bytes = document::write(&root, bin, container)?;
+    let written = play_back(poses, &nodes, &channels, &time, up);
+    let (keys, references) = keyfile.counts();
+    let measures = if keyless_nodes.is_empty() {
+        measure(poses, &written, keys, references)
+    } else {
+        measure(
+            &poses.without_nodes(&keyless_nodes),
+            &written,
+            keys,
+            references,
+        )
+    };
+    let mut warnings = Vec::new();
+    if !keyless.is_empty() {
+        warnings.push(Warning::new(
+            WarningCode::KeylessMarker,
+            format!(
+                "{} markers have a sample in the source but none at a key frame, so no keys in the glTF and no error measured: {}",
+                keyless.len(),
+                keyless.join(", ")
+            ),
+        ));
+    }
+    Ok(Exported {
+        bytes,
+        nodes: nodes.len(),
+        keys: channels.iter().map(|c| c.frames.len()).sum(),
+        channels: channels.len(),
+        turned_from_z_up: up == Up::Z,
+        hierarchy,
+        measures,
+        warnings,
+    })
+}
+
+/// A point of the source in glTF's metres and axes.
+fn to_gltf(p: DVec3, metres: f64, up: Up) -> [f32; 3] {
+    let m = p * metres;
+    match up {
+        Up::Y => [m.x as f32, m.y as f32, m.z as f32],
+        Up::Z => [m.x as f32, m.z as f32, (-m.y) as f32],
+    }
+}
+
+/// Linear recovery: a translating node per marker under the take's root,
+/// the recovered positions at its keys turned into glTF's space.
+fn marker_nodes(
+    poses: &Poses,
+    recovered: &[DVec3],
+    keyed: &impl Fn(usize) -> Vec<usize>,
+    name: &str,
+    up: Up,
+) -> (Vec<Node>, Vec<Channel>) {
+    let n = poses.node_count();
+    let metres = poses.metres_per_unit();
+    let names = poses.skeleton().names();
+    let mut nodes = Vec::with_capacity(n + 1);
+    let mut channels = Vec::new();
+    for (node, marker) in names.iter().enumerate() {
+        let frames = keyed(node);
+        let values: Vec<[f32; 4]> = frames
+            .iter()
+            .map(|&f| {
+                let [x, y, z] = to_gltf(recovered[f * n + node], metres, up);
+                [x, y, z, 0.0]
+            })
+            .collect();
+        nodes.push(Node {
+            name: marker.clone(),
+            translation: values.first().map(|v| [v[0], v[1], v[2]]),
+            // Shown only where it has keys: a marker without any stays empty.
+            mesh: !frames.is_empty(),
+            ..Node::default()
+        });
+        if !frames.is_empty() {
+            channels.push(Channel {
+                node,
+                path: Path::Translation,
+                frames,
+                values,
+            });
+        }
+    }
+    nodes.push(Node {
+        name: name.to_owned(),
+        children: (0..n).collect(),
+        ..Node::default()
+    });
+    (nodes, channels)
+}
+
+/// Slerp in the skeletal mode: the joint tree, each joint's rest offset as
+/// its translation (metres, source axes), its local rotation per anchor,
+/// the root's path, under the take's root node, which turns +Z up to +Y.
+fn joint_tree(
+    poses: &Poses,
+    keyfile: &KeyFile,
+    keyed: &impl Fn(usize) -> Vec<usize>,
+    name: &str,
+    up: Up,
+) -> (Vec<Node>, Vec<Channel>) {
+    let rig = &keyfile.rig;
+    let skeleton = &rig.skeleton;
+    let n = skeleton.len();
+    let metres = poses.metres_per_unit();
+    let anchors = keyfile.anchors();
+    let by_frame = |f: usize| anchors.iter().find(|a| a.frame == f).map(|a| &a.pose);
+    let names = skeleton.names();
+    let mut nodes: Vec<Node> = names
+        .iter()
+        .map(|joint| Node {
+            name: joint.clone(),
+            mesh: true,
+            ..Node::default()
+        })
+        .collect();
+    for node in 0..n {
+        if let Some(p) = skeleton.parent(node) {
+            nodes[p].children.push(node);
+        }
+    }
+    let offset = |pose: &crate::pose::Pose, node: usize| -> [f32; 4] {
+        let t = if skeleton.parent(node).is_none() {
+            pose.root * metres
+        } else {
+            rig.reference[node] * (pose.lengths[node] * metres)
+        };
+        [t.x as f32, t.y as f32, t.z as f32, 0.0]
+    };
+    let rotation = |q: DQuat| -> [f32; 4] {
+        let q = quat::normalize_or(q, DQuat::IDENTITY);
+        [q.x as f32, q.y as f32, q.z as f32, q.w as f32]
+    };
+    let mut channels = Vec::new();
+    for (node, written) in nodes.iter_mut().enumerate().take(n) {
+        let frames = keyed(node);
+        let first = frames
+            .first()
+            .and_then(|&f| by_frame(f))
+            .unwrap_or(&anchors[0].pose);
+        let t0 = offset(first, node);
+        written.translation = Some([t0[0], t0[1], t0[2]]);
+        written.rotation = Some(rotation(first.rotations[node]));
+        if frames.is_empty() {
+            continue;
+        }
+        let poses_at: Vec<_> = frames.iter().filter_map(|&f| by_frame(f)).collect();
+        let translations: Vec<[f32; 4]> = poses_at.iter().map(|p| offset(p, node)).collect();
+        if translations.iter().any(|t| *t != t0) {
+            channels.push(Channel {
+                node,
+                path: Path::Translation,
+                frames: frames.clone(),
+                values: translations,
+            });
+        }
+        // Each key on the same side as the one before: glTF's slerp then
+        // takes the short arc between them, as Mokey's does.
+        let mut previous: Option<DQuat> = None;
+        let rotations: Vec<[f32; 4]> = poses_at
+            .iter()
+            .map(|p| {
+                let mut q = p.rotations[node];
+                if previous.is_some_and(|r| r.dot(q) < 0.0) {
+                    q = -q;
+                }
+                previous = Some(q);
+                rotation(q)
+            })
+            .collect();
+        if rotations.iter().any(|r| *r != rotations[0]) {
+            channels.push(Channel {
+                node,
+                path: Path::Rotation,
+                frames,
+                values: rotations,
+            });
+        }
+    }
+    let turn = DQuat::from_rotation_x(-std::f64::consts::FRAC_PI_2);
+    nodes.push(Node {
+        name: name.to_owned(),
+        children: vec![skeleton.root()],
+        rotation: (up == Up::Z).then(|| rotation(turn)),
+        ..Node::default()
+    });
+    (nodes, channels)
+}
+
+/// The animation as a glTF player plays it (LINEAR: lerp, or slerp on a
+/// rotation, between the two keys around the time, the first key's value
+/// before it and the last's after), composed down the node tree from the
+/// take's root (node `nodes.len() − 1`), at every source frame, back in
+/// the source's units and axes; nodes the source has at no key frame are
+/// NaN (not measured).
+fn play_back(
+    poses: &Poses,
+    nodes: &[Node],
+    channels: &[Channel],
+    time: &impl Fn(usize) -> f32,
+    up: Up,
+) -> Vec<DVec3> {
+    let frames = poses.frame_count();
+    let n = poses.node_count();
+    let units = 1.0 / poses.metres_per_unit();
+    let from_gltf = |p: DVec3| -> DVec3 {
+        let p = match up {
+            Up::Y => p,
+            Up::Z => DVec3::new(p.x, -p.z, p.y),
+        };
+        p * units
+    };
+    let f64s = |v: [f32; 4]| v.map(f64::from);
+    let sample = |c: &Channel, t: f64| -> [f64; 4] {
+        let times = &c.frames;
+        let at = |k: usize| f64::from(time(times[k]));
+        let k = times.partition_point(|&f| f64::from(time(f)) <= t);
+        if k == 0 {
+            return f64s(c.values[0]);
+        }
+        if k == times.len() {
+            return f64s(c.values[k - 1]);
+        }
+        let s = (t - at(k - 1)) / (at(k) - at(k - 1));
+        let (a, b) = (f64s(c.values[k - 1]), f64s(c.values[k]));
+        match c.path {
+            Path::Translation => [0, 1, 2, 3].map(|i| a[i] + s * (b[i] - a[i])),
+            Path::Rotation => {
+                let q = quat::slerp(
+                    DQuat::from_xyzw(a[0], a[1], a[2], a[3]),
+                    DQuat::from_xyzw(b[0], b[1], b[2], b[3]),
+                    s,
+                );
+                [q.x, q.y, q.z, q.w]
+            }
+        }
+    };
+    let root = nodes.len() - 1;
+    // Parents before children, from the take's root.
+    let mut order = vec![root];
+    let mut i = 0;
+    while i < order.len() {
+        order.extend(nodes[order[i]].children.iter().copied());
+        i += 1;
+    }
+    let animated: Vec<bool> = (0..n)
+        .map(|node| channels.iter().any(|c| c.node == node) || nodes[node].mesh)
+        .collect();
+    let mut out = vec![DVec3::NAN; frames * n];
+    let mut translation = vec![DVec3::ZERO; nodes.len()];
+    let mut rotation = vec![DQuat::IDENTITY; nodes.len()];
+    let mut world = vec![(DVec3::ZERO, DQuat::IDENTITY); nodes.len()];
+    let mut parent = vec![None; nodes.len()];
+    for (p, node) in nodes.iter().enumerate() {
+        for &c in &node.children {
+            parent[c] = Some(p);
+        }
+    }
+    for f in 0..frames {
+        let t = f64::from(time(f));
+        for (k, node) in nodes.iter().enumerate() {
+            translation[k] = node
+                .translation
+                .map_or(DVec3::ZERO, |v| DVec3::from(v.map(f64::from)));
+            rotation[k] = node.rotation.map_or(DQuat::IDENTITY, |v| {
+                let v = v.map(f64::from);
+                DQuat::from_xyzw(v[0], v[1], v[2], v[3])
+            });
+        }
+        for c in channels {
+            let v = sample(c, t);
+            match c.path {
+                Path::Translation => translation[c.node] = DVec3::new(v[0], v[1], v[2]),
+                Path::Rotation => rotation[c.node] = DQuat::from_xyzw(v[0], v[1], v[2], v[3]),
+            }
+        }
+        for &k in &order {
+            world[k] = match parent[k] {
+                None => (translation[k], rotation[k]),
+                Some(p) => {
+                    let (pp, pr) = world[p];
+                    (pp + pr * translation[k], pr * rotation[k])
+                }
+            };
+        }
+        for node in 0..n {
+            if animated[node] {
+                out[f * n + node] = from_gltf(world[node].0);
+            }
+        }
+    }
+    out
+}
