@@ -11,14 +11,13 @@ use mokey_core::pipeline::{self, Request, Target};
 use mokey_core::pose::Poses;
 use mokey_core::recover::Recovery;
 use mokey_core::{LoadOptions, Mode, bvh, htr, load};
-use mokey_tests::fixture;
+use mokey_tests::{RECOVERIES, fixture};
 
 const BVH: [&str; 3] = [
     "mass-snu/backflip.bvh",
     "mass-snu/walk.bvh",
     "pybvh/cmu_12_01_walk.bvh",
 ];
-const MODES: [Recovery; 2] = [Recovery::Linear, Recovery::Slerp];
 
 fn skeletal(name: &str) -> (mokey_core::Loaded, Poses) {
     let loaded = load(name, &fixture(name), None, &LoadOptions::default()).unwrap();
@@ -71,7 +70,7 @@ fn every_frame_a_key_frame_recovers_exactly() {
         let (_, p) = skeletal(name);
         let all: Vec<usize> = (0..p.frame_count()).collect();
         let s = Selection::from_keyframes(p.frame_count(), &all);
-        for mode in MODES {
+        for mode in RECOVERIES {
             let file = KeyFile::new(&p, &s, 1, 0.0, "cm", "test", mode, "");
             let m = measure(&p, &file.recover(), s.keyframe_count(), 0);
             assert!(
@@ -88,7 +87,7 @@ fn the_optimum_is_never_beaten_at_its_count() {
     for name in ["mass-snu/walk.bvh", "mass-snu/backflip.bvh"] {
         let (_, p) = skeletal(name);
         let n = p.frame_count();
-        for mode in MODES {
+        for mode in RECOVERIES {
             let count = Target::Rate(0.1).count(n).unwrap();
             let best = total(&p, &extract::optimal(&p, mode, count), mode);
             let mut rivals = vec![
@@ -161,7 +160,7 @@ fn the_key_frame_file_recovers_bit_for_bit_in_the_skeletal_mode() {
     let name = "mass-snu/walk.bvh";
     let (loaded, p) = skeletal(name);
     for algorithm in [Algorithm::Cluster4, Algorithm::Optimal] {
-        for recovery in MODES {
+        for recovery in RECOVERIES {
             let request = Request {
                 algorithm,
                 target: Target::Rate(0.1),
@@ -193,7 +192,7 @@ fn htr_written_from_bvh_extracts_as_the_bvh_does() {
     let (from_htr, mode, _) = loaded.poses(None).unwrap();
     assert_eq!(mode, Mode::Skeletal);
     let count = Target::Rate(0.1).count(from_bvh.frame_count()).unwrap();
-    for recovery in MODES {
+    for recovery in RECOVERIES {
         let a = extract::optimal(&from_bvh, recovery, count);
         let b = extract::optimal(&from_htr, recovery, count);
         let (ea, eb) = (
@@ -223,7 +222,7 @@ fn the_windows_bounds_never_change_its_key_frames_in_the_skeletal_mode() {
     // on, the window's key frames are those of measuring every frame.
     for name in BVH {
         let (_, p) = skeletal(name);
-        for mode in MODES {
+        for mode in RECOVERIES {
             let searched = mokey_tests::searched_window_tolerances(&p, mode);
             for tolerance in [2.0, 20.0].into_iter().chain(searched) {
                 mokey_tests::assert_window_exact(&p, mode, tolerance, name);

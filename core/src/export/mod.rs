@@ -42,7 +42,7 @@ use crate::measure::{Measures, measure};
 use crate::motion::is_present;
 use crate::pose::Poses;
 use crate::quat;
-use crate::recover::Recovery;
+use crate::recover::{Anchor, Recovery};
 
 mod document;
 mod sphere;
@@ -170,23 +170,25 @@ pub fn gltf(
     let metres = poses.metres_per_unit();
     let hierarchy = keyfile.recovery == Recovery::Slerp;
     let anchors = keyfile.anchors();
-    // A node's keys: the anchors where the source has its sample.
-    let keyed = |node: usize| -> Vec<usize> {
-        anchors
-            .iter()
-            .map(|a| a.frame)
-            .filter(|&f| is_present(poses.original(f)[node]))
-            .collect()
-    };
+    // Each node's keys: the anchors where the source has its sample.
+    let keyed: Vec<Vec<usize>> = (0..n)
+        .map(|node| {
+            anchors
+                .iter()
+                .map(|a| a.frame)
+                .filter(|&f| is_present(poses.original(f)[node]))
+                .collect()
+        })
+        .collect();
     let (nodes, channels) = if hierarchy {
-        joint_tree(poses, keyfile, &keyed, name, up)
+        joint_tree(poses, keyfile, &anchors, &keyed, name, up)
     } else {
         marker_nodes(poses, recovered, &keyed, name, up)
     };
     let mut keyless = Vec::new();
     let mut keyless_nodes = Vec::new();
     for (node, marker) in names.iter().enumerate() {
-        if keyed(node).is_empty() && (0..frames).any(|f| is_present(poses.original(f)[node])) {
+        if keyed[node].is_empty() && (0..frames).any(|f| is_present(poses.original(f)[node])) {
             keyless.push(marker.clone());
             keyless_nodes.push(node);
         }
@@ -260,7 +262,7 @@ fn to_gltf(p: DVec3, metres: f64, up: Up) -> [f32; 3] {
 fn marker_nodes(
     poses: &Poses,
     recovered: &[DVec3],
-    keyed: &impl Fn(usize) -> Vec<usize>,
+    keyed: &[Vec<usize>],
     name: &str,
     up: Up,
 ) -> (Vec<Node>, Vec<Channel>) {
@@ -270,7 +272,7 @@ fn marker_nodes(
     let mut nodes = Vec::with_capacity(n + 1);
     let mut channels = Vec::new();
     for (node, marker) in names.iter().enumerate() {
-        let frames = keyed(node);
+        let frames = keyed[node].clone();
         let values: Vec<[f32; 4]> = frames
             .iter()
             .map(|&f| {
@@ -308,7 +310,8 @@ fn marker_nodes(
 fn joint_tree(
     poses: &Poses,
     keyfile: &KeyFile,
-    keyed: &impl Fn(usize) -> Vec<usize>,
+    anchors: &[Anchor],
+    keyed: &[Vec<usize>],
     name: &str,
     up: Up,
 ) -> (Vec<Node>, Vec<Channel>) {
@@ -316,8 +319,13 @@ fn joint_tree(
     let skeleton = &rig.skeleton;
     let n = skeleton.len();
     let metres = poses.metres_per_unit();
-    let anchors = keyfile.anchors();
-    let by_frame = |f: usize| anchors.iter().find(|a| a.frame == f).map(|a| &a.pose);
+    // Anchors are in frame order.
+    let by_frame = |f: usize| {
+        anchors
+            .binary_search_by_key(&f, |a| a.frame)
+            .ok()
+            .map(|k| &anchors[k].pose)
+    };
     let names = skeleton.names();
     let mut nodes: Vec<Node> = names
         .iter()
@@ -346,7 +354,7 @@ fn joint_tree(
     };
     let mut channels = Vec::new();
     for (node, written) in nodes.iter_mut().enumerate().take(n) {
-        let frames = keyed(node);
+        let frames = keyed[node].clone();
         let first = frames
             .first()
             .and_then(|&f| by_frame(f))
