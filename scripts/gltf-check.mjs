@@ -1,6 +1,6 @@
 // Plays Mokey's glTF exports back with tools nobody here wrote: the Khronos
 // glTF-Validator must report no error, and three.js (GLTFLoader and
-// AnimationMixer, its own LINEAR interpolants) must give, at every source
+// AnimationMixer, its own LINEAR and CUBICSPLINE interpolants) must give, at every source
 // frame, positions whose error against the source equals the
 // mean_error_mm that `mokey export --json` reported.
 //

@@ -1,12 +1,13 @@
 #!/usr/bin/env bash
 # The glTF exports checked by tools nobody here wrote (issue 25): every
 # fixture exported with `mokey export --json` (the default request: the
-# near-optimum at 5 %, linear recovery; each BVH also with slerp, as the
-# joint tree with rotation channels), then
+# near-optimum at 5 %, linear recovery; each fixture also with cubic
+# recovery, CUBICSPLINE channels with fitted tangents; each BVH also with
+# slerp, as the joint tree with rotation channels), then
 #   - the Khronos glTF-Validator (npm gltf-validator, pinned) must report
 #     no error;
 #   - three.js (npm three, pinned: GLTFLoader, AnimationMixer and its own
-#     LINEAR interpolants, slerp on rotations) plays each asset at every source frame, and the
+#     LINEAR and CUBICSPLINE interpolants, slerp on rotations) plays each asset at every source frame, and the
 #     error of what it plays against the source (the source as `mokey
 #     convert` writes it to TRC, gaps kept) must equal the mean_error_mm
 #     Mokey reported, within 0.01 mm.
@@ -46,6 +47,13 @@ while read -r f; do
   printf '%s{"glb": "%s", "report": "%s", "source": "%s"}\n' "$sep" "$out/$s.$ext" \
     "$out/$s.json" "$out/$s.source.trc" >>"$manifest"
   sep=","
+  # Cubic recovery: CUBICSPLINE translation channels.
+  "$mokey" export --json --recovery cubic "$f" "$out/$s.cubic.glb" >"$out/$s.cubic.json" 2>/dev/null
+  cubic=$(stat -c %s "$out/$s.cubic.glb")
+  printf '%s (cubic): %s bytes, %.1f%% of the source\n' "$f" "$cubic" \
+    "$(python3 -c "print(100 * $cubic / $src)")"
+  printf ',{"glb": "%s", "report": "%s", "source": "%s"}\n' "$out/$s.cubic.glb" \
+    "$out/$s.cubic.json" "$out/$s.source.trc" >>"$manifest"
   # A skeleton's slerp recovery: the joint tree with rotation channels.
   case "$f" in
     *.bvh)

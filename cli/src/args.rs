@@ -65,7 +65,9 @@ pub(crate) enum Command {
     },
     /// Key frames out as glTF 2.0 (`.glb` or `.gltf`), for Blender, three.js
     /// and game engines: one node per marker (or joint), one animation that
-    /// holds only the key frames. Takes extract's flags; linear recovery.
+    /// holds only the key frames. Takes extract's flags: linear recovery as
+    /// LINEAR channels, cubic as CUBICSPLINE, slerp on a skeleton as the
+    /// joint tree's rotations.
     Export {
         file: PathBuf,
         /// The asset: `.glb` (binary) or `.gltf` (JSON with the buffer inside).
@@ -181,7 +183,8 @@ pub(crate) struct Knobs {
     /// Weights per tree level, comma-separated (depth 1, 2, …).
     #[arg(long, allow_negative_numbers = true, value_delimiter = ',')]
     pub(crate) level_weights: Vec<f64>,
-    /// slerp | linear.
+    /// linear | cubic (Hermite, tangents fitted to the frames between key
+    /// frames and stored) | slerp.
     #[arg(long, default_value = "linear")]
     pub(crate) recovery: String,
 }
@@ -233,7 +236,7 @@ impl Knobs {
 pub(crate) fn parse_recovery(name: &str) -> Result<Recovery> {
     Recovery::from_name(name).ok_or_else(|| {
         InputError(format!(
-            "--recovery: expected slerp or linear, found {name:?}"
+            "--recovery: expected linear, cubic or slerp, found {name:?}"
         ))
         .into()
     })

@@ -9,6 +9,7 @@ pub mod axes;
 pub mod bvh;
 pub mod c3d;
 pub mod cost;
+pub mod cubic;
 pub mod diagnostics;
 pub mod export;
 pub mod extract;

@@ -285,13 +285,17 @@ impl TableNeed {
 /// that switching the recovery or the algorithm back does not recompute.
 #[derive(Clone, Debug, Default)]
 pub struct Tables {
-    slots: [Option<CachedTable>; 4],
+    slots: [Option<CachedTable>; 6],
 }
 
 impl Tables {
     fn index(request: &Request) -> usize {
-        usize::from(request.recovery == Recovery::Slerp) * 2
-            + usize::from(request.algorithm == Algorithm::Optimal)
+        let recovery = match request.recovery {
+            Recovery::Linear => 0,
+            Recovery::Slerp => 1,
+            Recovery::Cubic => 2,
+        };
+        recovery * 2 + usize::from(request.algorithm == Algorithm::Optimal)
     }
 
     /// The slot [`run_cached`] reads and fills for `request`.

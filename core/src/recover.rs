@@ -3,13 +3,16 @@
 //! Anchors are key frames (their own pose) and reference frames (their
 //! cluster's centre pose at their own root position). Between two anchors:
 //! - **slerp**: the root linear, each rotation by slerp, each length linear;
-//! - **linear**: every marker's position linear (the thesis' experiments).
+//! - **linear**: every marker's position linear (the thesis' experiments);
+//! - **cubic**: every marker's position on a Hermite segment whose tangents
+//!   were fitted to the source between the anchors ([`crate::cubic`]).
 
 use glam::{DQuat, DVec3};
 
 use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
 
+use crate::cubic::{Tangents, at, at_into};
 use crate::pose::{Pose, Rig, place, reconstruct, reconstruct_relative};
 use crate::quat::SlerpArc;
 
@@ -21,6 +24,8 @@ pub enum Recovery {
     /// Marker positions linear.
     #[default]
     Linear,
+    /// Marker positions on cubic Hermite segments with fitted tangents.
+    Cubic,
 }
 
 impl Recovery {
@@ -29,15 +34,24 @@ impl Recovery {
         match self {
             Self::Slerp => "slerp",
             Self::Linear => "linear",
+            Self::Cubic => "cubic",
         }
     }
 
-    /// From its name (`slerp`, `linear`).
+    /// Whether it blends marker positions (linear and cubic) rather than
+    /// the tree's rotations (slerp).
+    #[must_use]
+    pub fn on_positions(self) -> bool {
+        !matches!(self, Self::Slerp)
+    }
+
+    /// From its name (`slerp`, `linear`, `cubic`).
     #[must_use]
     pub fn from_name(name: &str) -> Option<Self> {
         match name {
             "slerp" => Some(Self::Slerp),
             "linear" => Some(Self::Linear),
+            "cubic" => Some(Self::Cubic),
             _ => None,
         }
     }
@@ -103,6 +117,8 @@ pub struct Segment<'a> {
     sines: Vec<f64>,
     xa: Vec<DVec3>,
     xb: Vec<DVec3>,
+    /// Cubic: per node, the tangent offsets.
+    tangents: Vec<Tangents>,
     rotations: Vec<DQuat>,
     lengths: Vec<f64>,
 }
@@ -123,16 +139,37 @@ impl<'a> Segment<'a> {
         Self::between(rig, a.view(), b.view(), mode)
     }
 
+    /// A cubic segment with its tangent offsets, one per node.
+    #[must_use]
+    pub fn cubic(rig: &'a Rig, a: AnchorRef<'a>, b: AnchorRef<'a>, tangents: &[Tangents]) -> Self {
+        let mut seg = Self::positions(rig, a, b, Recovery::Cubic);
+        seg.tangents = tangents.to_vec();
+        seg.tangents.resize(rig.node_count(), [DVec3::ZERO; 2]);
+        seg
+    }
+
     /// [`Segment::new`] on borrowed anchors.
+    ///
+    /// # Panics
+    /// For [`Recovery::Cubic`], whose segments need their tangents
+    /// ([`Segment::cubic`]).
     #[must_use]
     pub fn between(rig: &'a Rig, a: AnchorRef<'a>, b: AnchorRef<'a>, mode: Recovery) -> Self {
+        assert!(
+            mode != Recovery::Cubic,
+            "a cubic segment is made with its tangents (Segment::cubic)"
+        );
+        Self::positions(rig, a, b, mode)
+    }
+
+    fn positions(rig: &'a Rig, a: AnchorRef<'a>, b: AnchorRef<'a>, mode: Recovery) -> Self {
         let n = rig.node_count();
         let mut xa = Vec::new();
         let mut xb = Vec::new();
         let mut arcs = Vec::new();
         let mut sines = Vec::new();
         match mode {
-            Recovery::Linear => {
+            Recovery::Linear | Recovery::Cubic => {
                 xa = vec![DVec3::ZERO; n];
                 xb = vec![DVec3::ZERO; n];
                 reconstruct(rig, a.root, a.rotations, a.lengths, &mut xa);
@@ -166,6 +203,7 @@ impl<'a> Segment<'a> {
             sines,
             xa,
             xb,
+            tangents: Vec::new(),
             rotations: vec![DQuat::IDENTITY; n],
             lengths: vec![0.0; n],
         }
@@ -182,6 +220,7 @@ impl<'a> Segment<'a> {
                     *o = p.lerp(*q, u);
                 }
             }
+            Recovery::Cubic => at_into(out, &self.xa, &self.xb, &self.tangents, u),
             Recovery::Slerp => {
                 let tables = self.sines.chunks_exact(steps + 1);
                 for (i, (arc, sines)) in self.arcs.iter().zip(tables).enumerate() {
@@ -198,18 +237,28 @@ impl<'a> Segment<'a> {
 
 /// The whole motion recovered from its anchors (sorted by frame, the first
 /// at frame 0 and the last at frame `frames − 1`), frame-major positions.
+/// `tangents`: for cubic recovery, each segment's tangent offsets, segment
+/// after segment, one per node ([`crate::cubic`]); empty otherwise.
 ///
 /// # Panics
-/// If there are no anchors, or they do not span the motion.
+/// If there are no anchors, or they do not span the motion, or cubic
+/// recovery is not given a segment's tangents.
 #[must_use]
-pub fn recover(rig: &Rig, frames: usize, anchors: &[Anchor], mode: Recovery) -> Vec<DVec3> {
+pub fn recover(
+    rig: &Rig,
+    frames: usize,
+    anchors: &[Anchor],
+    mode: Recovery,
+    tangents: &[Tangents],
+) -> Vec<DVec3> {
     let views: Vec<AnchorRef<'_>> = anchors.iter().map(Anchor::view).collect();
-    recover_views(rig, frames, &views, mode)
+    recover_views(rig, frames, &views, mode, tangents)
 }
 
 /// [`recover`] on borrowed anchors. Each anchor is reconstructed once, into
-/// its own frame; linear recovery then blends those rows, which is what
-/// [`Segment`] gives, to the bit. Frames are written once each, in order.
+/// its own frame; linear and cubic recovery then blend those rows, which is
+/// what [`Segment`] gives, to the bit. Frames are written once each, in
+/// order.
 ///
 /// # Panics
 /// As [`recover`], and if the anchors' frames do not increase.
@@ -219,8 +268,9 @@ pub fn recover_views(
     frames: usize,
     anchors: &[AnchorRef<'_>],
     mode: Recovery,
+    tangents: &[Tangents],
 ) -> Vec<DVec3> {
-    recover_views_each(rig, frames, anchors, mode, |_, _| {})
+    recover_views_each(rig, frames, anchors, mode, tangents, |_, _| {})
 }
 
 /// [`recover_views`], handing `each(frame, positions)` every frame as soon
@@ -234,6 +284,7 @@ pub fn recover_views_each(
     frames: usize,
     anchors: &[AnchorRef<'_>],
     mode: Recovery,
+    tangents: &[Tangents],
     mut each: impl FnMut(usize, &[DVec3]),
 ) -> Vec<DVec3> {
     let n = rig.node_count();
@@ -248,6 +299,13 @@ pub fn recover_views_each(
         anchors.windows(2).all(|w| w[0].frame < w[1].frame),
         "anchors are in frame order, one per frame"
     );
+    if mode == Recovery::Cubic {
+        assert_eq!(
+            tangents.len(),
+            (anchors.len() - 1) * n,
+            "cubic recovery takes every segment's tangents"
+        );
+    }
     // Anchors themselves exactly as their pose says. A pose several
     // anchors share (a centre, at each of its reference frames) is summed
     // down the tree once and moved to each root: what `reconstruct` does
@@ -276,7 +334,7 @@ pub fn recover_views_each(
     anchor_row(&anchors[0], &mut xa);
     out.extend_from_slice(&xa);
     each(0, &xa);
-    for w in anchors.windows(2) {
+    for (i, w) in anchors.windows(2).enumerate() {
         let (fa, fb) = (w[0].frame, w[1].frame);
         anchor_row(&w[1], &mut xb);
         match mode {
@@ -285,6 +343,15 @@ pub fn recover_views_each(
                 for t in fa + 1..fb {
                     let u = (t - fa) as f64 / steps;
                     out.extend(xa.iter().zip(&xb).map(|(p, q)| p.lerp(*q, u)));
+                    each(t, &out[t * n..]);
+                }
+            }
+            Recovery::Cubic => {
+                let d = &tangents[i * n..(i + 1) * n];
+                let steps = (fb - fa) as f64;
+                for t in fa + 1..fb {
+                    let u = (t - fa) as f64 / steps;
+                    out.extend(xa.iter().zip(&xb).zip(d).map(|((p, q), d)| at(*p, *q, d, u)));
                     each(t, &out[t * n..]);
                 }
             }

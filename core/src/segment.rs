@@ -7,6 +7,7 @@
 
 use glam::DVec3;
 
+use crate::cubic::fit_into;
 use crate::measure::frame_error_mm;
 use crate::motion::is_present;
 use crate::pose::{Poses, reconstruct};
@@ -30,7 +31,11 @@ pub(crate) fn walk_segment(
     if b.frame <= a.frame + 1 {
         return true;
     }
-    let mut seg = Segment::new(poses.rig(), a, b, mode);
+    let mut seg = if mode == Recovery::Cubic {
+        fitted(poses, a, b)
+    } else {
+        Segment::new(poses.rig(), a, b, mode)
+    };
     scratch.resize(poses.node_count(), DVec3::ZERO);
     for t in a.frame + 1..b.frame {
         seg.frame_into(t, scratch);
@@ -41,6 +46,18 @@ pub(crate) fn walk_segment(
         }
     }
     true
+}
+
+/// The cubic segment between two anchors, its tangents fitted to the
+/// source's frames between them.
+fn fitted<'a>(poses: &'a Poses, a: &'a Anchor, b: &'a Anchor) -> Segment<'a> {
+    let n = poses.node_count();
+    let (mut xa, mut xb) = (vec![DVec3::ZERO; n], vec![DVec3::ZERO; n]);
+    poses.reconstruct_into(&a.pose, &mut xa);
+    poses.reconstruct_into(&b.pose, &mut xb);
+    let mut tangents = vec![[DVec3::ZERO; 2]; n];
+    fit_into(poses, a.frame, b.frame, &xa, &xb, &mut Vec::new(), &mut tangents);
+    Segment::cubic(poses.rig(), a.view(), b.view(), &tangents)
 }
 
 /// Total error (mm, summed over frames) of the frames strictly between two
@@ -157,7 +174,7 @@ impl Reconstructed {
         let nodes = poses.node_count();
         let positions = match mode {
             Recovery::Linear => poses.reconstruct_all(),
-            Recovery::Slerp => Vec::new(),
+            Recovery::Slerp | Recovery::Cubic => Vec::new(),
         };
         let mut row = vec![DVec3::ZERO; nodes];
         let own_mm = (0..frames)

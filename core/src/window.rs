@@ -42,7 +42,7 @@ pub fn window_exhaustive(poses: &Poses, mode: Recovery, tolerance_mm: f64) -> Se
             linear.bounded = false;
             Check::Linear(linear)
         }
-        Recovery::Slerp => Check::Plain,
+        Recovery::Slerp | Recovery::Cubic => Check::Plain,
     };
     window_with(poses, mode, tolerance_mm, usize::MAX, usize::MAX, check)
         .unwrap_or_else(|_| unreachable!("no cap"))
@@ -53,11 +53,7 @@ enum Check<'a> {
     Linear(LinearWindow<'a>),
     Slerp(Box<SlerpWindow<'a>>),
     /// Every frame measured at every end, through a [`Segment`]: the
-    /// oracle's way (only the tests' build constructs it).
-    #[cfg_attr(
-        not(any(test, feature = "testing")),
-        expect(dead_code, reason = "the oracle is built for the tests only")
-    )]
+    /// oracle's way, and cubic recovery's.
     Plain,
 }
 
@@ -81,6 +77,9 @@ pub(crate) fn window_capped(
     let check = match mode {
         Recovery::Linear => Check::Linear(LinearWindow::new(frames)),
         Recovery::Slerp => Check::Slerp(Box::new(SlerpWindow::new(frames))),
+        // A cubic segment's tangents change with its end: each end fits
+        // and measures the segment again.
+        Recovery::Cubic => Check::Plain,
     };
     window_with(poses, mode, tolerance_mm, cap, longest, check)
 }

@@ -227,9 +227,10 @@ pub fn fixtures_with_gaps() -> Vec<String> {
 }
 
 /// The two recoveries, for tests that try both.
-pub const RECOVERIES: [mokey_core::recover::Recovery; 2] = [
+pub const RECOVERIES: [mokey_core::recover::Recovery; 3] = [
     mokey_core::recover::Recovery::Linear,
     mokey_core::recover::Recovery::Slerp,
+    mokey_core::recover::Recovery::Cubic,
 ];
 
 /// The thesis' four clusterings.

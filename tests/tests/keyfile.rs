@@ -77,10 +77,21 @@ fn recovery_in_one_pass_equals_recovery_segment_by_segment() {
             let anchors = selection.anchors(&p);
             let n = p.node_count();
             let frames = p.frame_count();
-            let all = mokey_core::recover::recover(p.rig(), frames, &anchors, recovery);
+            let views: Vec<_> = anchors.iter().map(|a| a.view()).collect();
+            let tangents = if recovery == Recovery::Cubic {
+                mokey_core::cubic::fit(&p, &views)
+            } else {
+                Vec::new()
+            };
+            let all = mokey_core::recover::recover(p.rig(), frames, &anchors, recovery, &tangents);
             let mut expected = vec![glam::DVec3::ZERO; frames * n];
-            for w in anchors.windows(2) {
-                let mut seg = mokey_core::recover::Segment::new(p.rig(), &w[0], &w[1], recovery);
+            for (i, w) in anchors.windows(2).enumerate() {
+                let mut seg = if recovery == Recovery::Cubic {
+                    let d = &tangents[i * n..(i + 1) * n];
+                    mokey_core::recover::Segment::cubic(p.rig(), views[i], views[i + 1], d)
+                } else {
+                    mokey_core::recover::Segment::new(p.rig(), &w[0], &w[1], recovery)
+                };
                 for t in w[0].frame + 1..w[1].frame {
                     seg.frame_into(t, &mut expected[t * n..(t + 1) * n]);
                 }
@@ -147,7 +158,7 @@ fn version_2_key_frame_files_still_read_and_recover_what_they_did() {
         assert!((now - then).abs() <= 1e-9 * then, "{now} against {then}");
     }
     let new = file.to_bytes();
-    assert_eq!(&new[..8], b"MOKEYKF4");
+    assert_eq!(&new[..8], b"MOKEYKF5");
     // Version 2 did not record the source's mask: written as all present.
     let mut with_mask = file.clone();
     with_mask.presence = Some(mokey_core::presence::Presence::all(

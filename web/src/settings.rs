@@ -25,7 +25,8 @@ pub struct Settings {
     pub level_weights: Vec<f64>,
     pub smoothing: bool,
     pub smoothing_hz: f64,
-    pub slerp: bool,
+    /// A recovery name (`linear`, `cubic`, `slerp`).
+    pub recovery: String,
     /// Move the key frames while the error falls (not for the optimum).
     pub refine: bool,
     /// Rotation formats: the skeletal mode (else markers).
@@ -56,7 +57,7 @@ impl Default for Settings {
             level_weights: Vec::new(),
             smoothing: p.smoothing_hz.is_some(),
             smoothing_hz: p.smoothing_hz.unwrap_or(2.0),
-            slerp: false,
+            recovery: Recovery::default().as_str().to_owned(),
             refine: false,
             skeletal: true,
             side_by_side: false,
@@ -77,11 +78,7 @@ impl Settings {
 
     #[must_use]
     pub fn recovery(&self) -> Recovery {
-        if self.slerp {
-            Recovery::Slerp
-        } else {
-            Recovery::Linear
-        }
+        Recovery::from_name(&self.recovery).unwrap_or_default()
     }
 
     /// The mode these settings give a file: skeletal when asked and the

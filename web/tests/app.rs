@@ -101,7 +101,7 @@ fn slerp_and_linear_give_different_errors() {
         .mean_error_mm;
     h.get_by_label("slerp").click();
     h.run_steps(3);
-    assert!(h.state().settings.slerp);
+    assert_eq!(h.state().settings.recovery(), Recovery::Slerp);
     let slerp = h
         .state()
         .computed
@@ -116,6 +116,49 @@ fn slerp_and_linear_give_different_errors() {
     );
     // The error shown is the new one.
     h.get_by_label(&format!("{slerp:.2} mm"));
+}
+
+#[test]
+fn cubic_recovery_answers_with_a_fraction_of_the_linear_error() {
+    let settings = Settings {
+        rate: 0.05,
+        ..Settings::default()
+    };
+    let mut h = harness(settings);
+    open(&mut h, "opensim-core/test_walking.trc");
+    let error = |h: &Harness<'_, MokeyApp>| {
+        h.state()
+            .computed
+            .as_ref()
+            .map(|c| (c.request.recovery, c.outcome.measures.mean_error_mm))
+    };
+    let (recovery, linear) = error(&h).unwrap();
+    assert_eq!(recovery, Recovery::Linear);
+    h.get_by_label("cubic").click();
+    run_until(&mut h, "cubic", 5_000, |a| {
+        a.computed
+            .as_ref()
+            .is_some_and(|c| c.request.recovery == Recovery::Cubic)
+    });
+    let (_, cubic) = error(&h).unwrap();
+    assert!(cubic < 0.5 * linear, "linear {linear} mm, cubic {cubic} mm");
+    h.get_by_label(&format!("{cubic:.2} mm"));
+    // The key frames go out as glTF with cubic recovery too: the menu's
+    // export, on what the app computed, with CUBICSPLINE channels whose
+    // error, as written, is the one shown.
+    let app = h.state();
+    let (doc, c) = (app.doc.as_ref().unwrap(), app.computed.as_ref().unwrap());
+    let e = mokey_core::export::gltf(
+        &doc.poses,
+        &c.outcome.keyfile,
+        &c.outcome.recovered,
+        "take",
+        mokey_core::export::Container::Binary,
+    )
+    .unwrap();
+    let text = String::from_utf8_lossy(&e.bytes);
+    assert!(text.contains("CUBICSPLINE"));
+    assert!((e.measures.mean_error_mm - cubic).abs() < 0.01 + 1e-3 * cubic);
 }
 
 #[test]
@@ -197,7 +240,7 @@ fn the_default_precomputes_in_slices_with_a_progress_bar() {
         );
     }
     // Slerp needs its own table; back on linear, the first one is kept.
-    h.state_mut().settings.slerp = true;
+    h.state_mut().settings.recovery = "slerp".to_owned();
     let (frames, bar) = run_until(&mut h, "segment costs", 5_000, |a| {
         a.computed
             .as_ref()
@@ -207,7 +250,7 @@ fn the_default_precomputes_in_slices_with_a_progress_bar() {
         frames > 3 && bar,
         "slerp answered in {frames} frames: no table built"
     );
-    h.state_mut().settings.slerp = false;
+    h.state_mut().settings.recovery = "linear".to_owned();
     h.run_steps(2);
     let c = h.state().computed.as_ref().unwrap();
     assert_eq!(

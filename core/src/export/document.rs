@@ -188,7 +188,11 @@ pub(super) fn document(
             extensions: None,
             extras: None,
             input: times[c.frames.as_slice()],
-            interpolation: Valid(json::animation::Interpolation::Linear),
+            interpolation: Valid(if c.cubic {
+                json::animation::Interpolation::CubicSpline
+            } else {
+                json::animation::Interpolation::Linear
+            }),
             output,
         });
         animation_channels.push(json::animation::Channel {

@@ -36,6 +36,7 @@
 use glam::{DQuat, DVec3};
 
 use crate::axes::Up;
+use crate::cubic::Normal;
 use crate::diagnostics::{Warning, WarningCode};
 use crate::keyfile::KeyFile;
 use crate::measure::{Measures, measure};
@@ -100,7 +101,7 @@ impl ExportError {
     /// Slerp on markers (world swings), or a recovery glTF has no sampler for.
     pub fn check(recovery: Recovery, skeletal: bool) -> Result<(), Self> {
         match (recovery, skeletal) {
-            (Recovery::Linear, _) | (Recovery::Slerp, true) => Ok(()),
+            (Recovery::Linear | Recovery::Cubic, _) | (Recovery::Slerp, true) => Ok(()),
             (Recovery::Slerp, false) => Err(Self::Recovery(
                 "slerp on markers (world swings of each bone)",
             )),
@@ -141,7 +142,21 @@ struct Channel {
     node: usize,
     path: Path,
     frames: Vec<usize>,
+    /// LINEAR: a value per key. CUBICSPLINE: per key its in-tangent, value
+    /// and out-tangent (units per second), glTF's order.
     values: Vec<[f32; 4]>,
+    cubic: bool,
+}
+
+impl Channel {
+    /// Key `k`'s value.
+    fn value(&self, k: usize) -> [f32; 4] {
+        if self.cubic {
+            self.values[3 * k + 1]
+        } else {
+            self.values[k]
+        }
+    }
 }
 
 /// The glTF asset of a take's key frames: `keyfile` holds the anchors and
@@ -183,7 +198,7 @@ pub fn gltf(
     let (nodes, channels) = if hierarchy {
         joint_tree(poses, keyfile, &anchors, &keyed, name, up)
     } else {
-        marker_nodes(poses, recovered, &keyed, name, up)
+        marker_nodes(poses, keyfile, recovered, &keyed, name, up)
     };
     let mut keyless = Vec::new();
     let mut keyless_nodes = Vec::new();
@@ -209,6 +224,11 @@ pub fn gltf(
             "rate_hz": keyfile.rate_hz,
             "hierarchy": hierarchy,
             "gaps": "a channel has keys only at key frames where the source has the sample",
+            "tangents": if keyfile.recovery == Recovery::Cubic {
+                "CUBICSPLINE tangents fitted by least squares to the source between each channel's keys"
+            } else {
+                "none (LINEAR)"
+            },
         }
     });
     let (root, bin) = document::document(&nodes, n, &channels, name, &time, &extras)?;
@@ -257,10 +277,12 @@ fn to_gltf(p: DVec3, metres: f64, up: Up) -> [f32; 3] {
     }
 }
 
-/// Linear recovery: a translating node per marker under the take's root,
-/// the recovered positions at its keys turned into glTF's space.
+/// Linear or cubic recovery: a translating node per marker under the
+/// take's root, the recovered positions at its keys turned into glTF's
+/// space; for cubic, with each key's tangents (`cubic_keys`).
 fn marker_nodes(
     poses: &Poses,
+    keyfile: &KeyFile,
     recovered: &[DVec3],
     keyed: &[Vec<usize>],
     name: &str,
@@ -269,20 +291,26 @@ fn marker_nodes(
     let n = poses.node_count();
     let metres = poses.metres_per_unit();
     let names = poses.skeleton().names();
+    let cubic = keyfile.recovery == Recovery::Cubic;
     let mut nodes = Vec::with_capacity(n + 1);
     let mut channels = Vec::new();
     for (node, marker) in names.iter().enumerate() {
         let frames = keyed[node].clone();
-        let values: Vec<[f32; 4]> = frames
-            .iter()
-            .map(|&f| {
-                let [x, y, z] = to_gltf(recovered[f * n + node], metres, up);
-                [x, y, z, 0.0]
-            })
-            .collect();
+        let point = |f: usize| {
+            let [x, y, z] = to_gltf(recovered[f * n + node], metres, up);
+            [x, y, z, 0.0]
+        };
+        let values: Vec<[f32; 4]> = if cubic {
+            cubic_keys(poses, keyfile, recovered, node, &frames, up)
+        } else {
+            frames.iter().map(|&f| point(f)).collect()
+        };
         nodes.push(Node {
             name: marker.clone(),
-            translation: values.first().map(|v| [v[0], v[1], v[2]]),
+            translation: frames.first().map(|&f| {
+                let v = point(f);
+                [v[0], v[1], v[2]]
+            }),
             // Shown only where it has keys: a marker without any stays empty.
             mesh: !frames.is_empty(),
             ..Node::default()
@@ -293,6 +321,7 @@ fn marker_nodes(
                 path: Path::Translation,
                 frames,
                 values,
+                cubic,
             });
         }
     }
@@ -302,6 +331,66 @@ fn marker_nodes(
         ..Node::default()
     });
     (nodes, channels)
+}
+
+/// A marker's CUBICSPLINE keys at `frames` (the anchors where the source
+/// has it): in-tangent, value, out-tangent per key, in metres (per second)
+/// and glTF's axes. Between two keys that are consecutive anchors the
+/// tangents are the key-frame file's, so the curve is Mokey's; across an
+/// anchor where the marker is missing, they are fitted again, the same
+/// way, to the marker's samples over the whole span. A tangent glTF
+/// scales by the span's duration t_d: the stored m (file units per span,
+/// the chord plus its offset) divided by t_d.
+fn cubic_keys(
+    poses: &Poses,
+    keyfile: &KeyFile,
+    recovered: &[DVec3],
+    node: usize,
+    frames: &[usize],
+    up: Up,
+) -> Vec<[f32; 4]> {
+    let n = poses.node_count();
+    let metres = poses.metres_per_unit();
+    let rate = poses.rate_hz();
+    let seconds = |f: usize| f64::from((f as f64 / rate) as f32);
+    let anchor = |f: usize| {
+        keyfile
+            .anchors
+            .binary_search_by_key(&f, crate::keyfile::anchor_frame)
+            .ok()
+    };
+    let vector = |v: DVec3| {
+        let [x, y, z] = to_gltf(v, metres, up);
+        [x, y, z, 0.0]
+    };
+    let mut out = vec![[0.0f32; 4]; 3 * frames.len()];
+    for (k, &f) in frames.iter().enumerate() {
+        out[3 * k + 1] = vector(recovered[f * n + node]);
+    }
+    for (k, w) in frames.windows(2).enumerate() {
+        let (fa, fb) = (w[0], w[1]);
+        let (xa, xb) = (recovered[fa * n + node], recovered[fb * n + node]);
+        let d = match (anchor(fa), anchor(fb)) {
+            (Some(i), Some(j)) if j == i + 1 => keyfile.tangents[i * n + node],
+            _ => {
+                let mut normal = Normal::default();
+                let inv = 1.0 / (fb - fa) as f64;
+                for t in fa + 1..fb {
+                    let o = poses.original(t)[node];
+                    if is_present(o) {
+                        let u = (t - fa) as f64 * inv;
+                        normal.add(u, xa.lerp(xb, u), o);
+                    }
+                }
+                normal.solve()
+            }
+        };
+        let chord = xb - xa;
+        let duration = seconds(fb) - seconds(fa);
+        out[3 * k + 2] = vector((chord + d[0]) / duration);
+        out[3 * (k + 1)] = vector((chord + d[1]) / duration);
+    }
+    out
 }
 
 /// Slerp in the skeletal mode: the joint tree, each joint's rest offset as
@@ -373,6 +462,7 @@ fn joint_tree(
                 path: Path::Translation,
                 frames: frames.clone(),
                 values: translations,
+                cubic: false,
             });
         }
         // Each key on the same side as the one before: glTF's slerp then
@@ -395,6 +485,7 @@ fn joint_tree(
                 path: Path::Rotation,
                 frames,
                 values: rotations,
+                cubic: false,
             });
         }
     }
@@ -409,7 +500,7 @@ fn joint_tree(
 }
 
 /// The animation as a glTF player plays it (LINEAR: lerp, or slerp on a
-/// rotation, between the two keys around the time, the first key's value
+/// rotation, between the two keys around the time; CUBICSPLINE: Hermite, the first key's value
 /// before it and the last's after), composed down the node tree from the
 /// take's root (node `nodes.len() − 1`), at every source frame, back in
 /// the source's units and axes; nodes the source has at no key frame are
@@ -437,13 +528,24 @@ fn play_back(
         let at = |k: usize| f64::from(time(times[k]));
         let k = times.partition_point(|&f| f64::from(time(f)) <= t);
         if k == 0 {
-            return f64s(c.values[0]);
+            return f64s(c.value(0));
         }
         if k == times.len() {
-            return f64s(c.values[k - 1]);
+            return f64s(c.value(k - 1));
         }
-        let s = (t - at(k - 1)) / (at(k) - at(k - 1));
-        let (a, b) = (f64s(c.values[k - 1]), f64s(c.values[k]));
+        let duration = at(k) - at(k - 1);
+        let s = (t - at(k - 1)) / duration;
+        let (a, b) = (f64s(c.value(k - 1)), f64s(c.value(k)));
+        if c.cubic {
+            // glTF's CUBICSPLINE: Hermite with the tangents times t_d.
+            let (out, inn) = (f64s(c.values[3 * (k - 1) + 2]), f64s(c.values[3 * k]));
+            let (s2, s3) = (s * s, s * s * s);
+            let (h00, h10) = (2.0 * s3 - 3.0 * s2 + 1.0, s3 - 2.0 * s2 + s);
+            let (h01, h11) = (-2.0 * s3 + 3.0 * s2, s3 - s2);
+            return [0, 1, 2, 3].map(|i| {
+                h00 * a[i] + h10 * duration * out[i] + h01 * b[i] + h11 * duration * inn[i]
+            });
+        }
         match c.path {
             Path::Translation => [0, 1, 2, 3].map(|i| a[i] + s * (b[i] - a[i])),
             Path::Rotation => {

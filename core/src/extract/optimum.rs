@@ -3,6 +3,7 @@
 
 use glam::DVec3;
 
+use crate::cubic::{Normal, Tangents, at};
 use crate::pose::Poses;
 use crate::recover::Recovery;
 
@@ -28,7 +29,7 @@ impl Evaluator {
     fn new(poses: &Poses, mode: Recovery) -> Self {
         let frames = poses.frame_count();
         let (mut anchor, mut present, mut starts) = (Vec::new(), Vec::new(), Vec::new());
-        if mode == Recovery::Linear {
+        if mode.on_positions() {
             anchor = poses.reconstruct_all();
             starts.reserve(frames + 1);
             for f in 0..frames {
@@ -50,18 +51,61 @@ impl Evaluator {
     }
 
     /// The total error of the frames strictly between `a` and `b`.
-    fn cost(&self, poses: &Poses, a: usize, b: usize, scratch: &mut Vec<DVec3>) -> f64 {
+    fn cost(&self, poses: &Poses, a: usize, b: usize, scratch: &mut Scratch) -> f64 {
         if b <= a + 1 {
             return 0.0;
         }
         match self.mode {
-            Recovery::Linear => self.linear_cost(poses, a, b, scratch),
+            Recovery::Linear => self.linear_cost(poses, a, b, &mut scratch.points),
+            Recovery::Cubic => self.cubic_cost(poses, a, b, scratch),
             Recovery::Slerp => {
                 let mut total = 0.0;
-                segment_errors(poses, a, b, self.mode, scratch, |_, e| total += e);
+                segment_errors(poses, a, b, self.mode, &mut scratch.points, |_, e| {
+                    total += e;
+                });
                 total
             }
         }
+    }
+
+    /// [`Self::linear_cost`] on the cubic segment: its tangents fitted to
+    /// the samples inside (one pass), then its error (a second).
+    fn cubic_cost(&self, poses: &Poses, a: usize, b: usize, s: &mut Scratch) -> f64 {
+        let n = poses.node_count();
+        let mm = poses.mm_per_unit();
+        let xa = &self.anchor[a * n..(a + 1) * n];
+        let xb = &self.anchor[b * n..(b + 1) * n];
+        let inv = 1.0 / (b - a) as f64;
+        s.normals.clear();
+        s.normals.resize(n, Normal::default());
+        let samples = &self.present[self.starts[a + 1]..self.starts[b]];
+        let mut t = a + 1;
+        let mut next = self.starts[t + 1] - self.starts[a + 1];
+        for (k, &(m, o)) in samples.iter().enumerate() {
+            while k >= next {
+                t += 1;
+                next = self.starts[t + 1] - self.starts[a + 1];
+            }
+            let (m, u) = (m as usize, (t - a) as f64 * inv);
+            s.normals[m].add(u, xa[m].lerp(xb[m], u), o);
+        }
+        s.tangents.clear();
+        s.tangents.extend(s.normals.iter().map(Normal::solve));
+        let mut total = 0.0;
+        for t in a + 1..b {
+            let samples = &self.present[self.starts[t]..self.starts[t + 1]];
+            if samples.is_empty() {
+                continue;
+            }
+            let u = (t - a) as f64 * inv;
+            let mut sum = 0.0;
+            for &(m, o) in samples {
+                let m = m as usize;
+                sum += (o - at(xa[m], xb[m], &s.tangents[m], u)).length();
+            }
+            total += sum / samples.len() as f64 * mm;
+        }
+        total
     }
 
     fn linear_cost(&self, poses: &Poses, a: usize, b: usize, delta: &mut Vec<DVec3>) -> f64 {
@@ -275,7 +319,7 @@ impl SegmentCosts {
             eval: &self.eval,
             poses,
             known: std::collections::HashMap::new(),
-            scratch: Vec::new(),
+            scratch: Scratch::default(),
         };
         let mut total = f64::INFINITY;
         let mut step = self.stride;
@@ -303,7 +347,15 @@ struct Memo<'a> {
     eval: &'a Evaluator,
     poses: &'a Poses,
     known: std::collections::HashMap<(usize, usize), f64>,
-    scratch: Vec<DVec3>,
+    scratch: Scratch,
+}
+
+/// What a segment's cost is worked in, kept from one segment to the next.
+#[derive(Debug, Default)]
+struct Scratch {
+    points: Vec<DVec3>,
+    normals: Vec<Normal>,
+    tangents: Vec<Tangents>,
 }
 
 impl Memo<'_> {
@@ -489,7 +541,7 @@ impl CostsBuilder {
     pub fn advance(&mut self, poses: &Poses, rows: usize) -> bool {
         let total_rows = self.rows();
         let end = self.next.saturating_add(rows).min(total_rows);
-        let mut scratch = Vec::new();
+        let mut scratch = Scratch::default();
         let last = self.frames.saturating_sub(1);
         for i in self.next..end {
             let a = (i * self.stride).min(last);
@@ -541,6 +593,9 @@ pub const NEAR_FLOOR_RATE: f64 = 0.02;
 /// about a second either way.
 const NEAR_BUDGET_LINEAR: f64 = 2.5e8;
 const NEAR_BUDGET_SLERP: f64 = 5.0e7;
+/// Cubic: two passes per segment (the fit, then the error), about 2.5× a
+/// linear evaluation.
+const NEAR_BUDGET_CUBIC: f64 = 1.0e8;
 
 /// The table the near-optimum uses at `count` key frames on `frames`
 /// frames of `nodes` nodes, as (bound, stride): the optimum's bound for
@@ -553,6 +608,7 @@ pub fn near_table(frames: usize, nodes: usize, mode: Recovery, count: usize) -> 
     let bound = default_bound(frames, count.min(floor));
     let budget = match mode {
         Recovery::Linear => NEAR_BUDGET_LINEAR,
+        Recovery::Cubic => NEAR_BUDGET_CUBIC,
         Recovery::Slerp => NEAR_BUDGET_SLERP,
     };
     let cost = |stride: usize| {

@@ -2,8 +2,8 @@
 //! else — the rig (names, tree, reference directions), the timing, the
 //! algorithm and its parameters, the anchors and the cluster centres.
 //!
-//! Layout (version 4; versions 1 to 3 still read): the 8 bytes
-//! `MOKEYKF4`, then a DEFLATE stream (RFC 1951, raw, level 1) of a
+//! Layout (version 5; versions 1 to 4 still read): the 8 bytes
+//! `MOKEYKF5`, then a DEFLATE stream (RFC 1951, raw, level 1) of a
 //! little-endian body:
 //!
 //! ```text
@@ -23,8 +23,13 @@
 //! uvar runs · runs × uvar length: the source's presence mask over the
 //!     frames × nodes samples, frame-major, as alternating runs of present
 //!     and missing samples, present first (see [`crate::presence`])
+//! cubic recovery only: f32 columns, each as 4 byte planes, over the
+//!     segments (anchors − 1): per node, the out-tangent offset's x, y, z
+//!     then the in-tangent offset's x, y, z ([`crate::cubic`])
 //! str = u32 byte length · UTF-8;  uvar = unsigned LEB128
 //! ```
+//!
+//! Version 4 is version 5 without the tangents (it had no cubic recovery).
 //!
 //! Version 3 is version 4 without the presence mask: it cannot say which
 //! samples the source lacked, so a recovery from it writes every sample
@@ -55,6 +60,7 @@
 use glam::{DQuat, DVec3};
 
 use crate::extract::{Centre, FrameKind, Selection};
+use crate::cubic::Tangents;
 use crate::pose::{Pose, Poses, Rig, canonical};
 use crate::presence::Presence;
 use crate::recover::{Anchor, AnchorRef, Recovery};
@@ -63,7 +69,7 @@ use crate::skeleton::SkeletonSource;
 mod read;
 mod write;
 
-const MAGIC: &[u8; 8] = b"MOKEYKF4";
+const MAGIC: &[u8; 8] = b"MOKEYKF5";
 
 /// An anchor as stored.
 #[derive(Clone, Debug, PartialEq)]
@@ -97,6 +103,10 @@ pub struct KeyFile {
     /// Which samples the source had (version 4); `None` for files of
     /// versions 1 to 3, which did not record it.
     pub presence: Option<Presence>,
+    /// Cubic recovery: each segment's tangent offsets, one per node,
+    /// segment after segment (f32 values; [`crate::cubic`]); empty for the
+    /// other recoveries.
+    pub tangents: Vec<Tangents>,
 }
 
 /// A rotation as the file holds it: w ≥ 0, w recomputed from x, y, z.
@@ -108,7 +118,7 @@ fn stored(q: DQuat) -> DQuat {
     DQuat::from_xyzw(q.x, q.y, q.z, w)
 }
 
-fn anchor_frame(a: &StoredAnchor) -> usize {
+pub(crate) fn anchor_frame(a: &StoredAnchor) -> usize {
     match a {
         StoredAnchor::Key { frame, .. } | StoredAnchor::Reference { frame, .. } => *frame,
     }
@@ -176,7 +186,7 @@ impl KeyFile {
                 FrameKind::Interpolated => None,
             })
             .collect();
-        Self {
+        let mut file = Self {
             frames: poses.frame_count(),
             rate_hz: poses.rate_hz(),
             first_frame_number,
@@ -194,7 +204,14 @@ impl KeyFile {
             centres,
             anchors,
             presence: Some(poses.presence()),
+            tangents: Vec::new(),
+        };
+        if recovery == Recovery::Cubic {
+            // Between the anchors as stored: what recovery from the file
+            // passes through.
+            file.tangents = crate::cubic::fit(poses, &file.anchor_views());
         }
+        file
     }
 
     /// Bytes a recovery of every frame holds (frames × nodes positions):
@@ -270,7 +287,13 @@ impl KeyFile {
     /// The recovered motion, frame-major positions in the file's units.
     #[must_use]
     pub fn recover(&self) -> Vec<DVec3> {
-        crate::recover::recover_views(&self.rig, self.frames, &self.anchor_views(), self.recovery)
+        crate::recover::recover_views(
+            &self.rig,
+            self.frames,
+            &self.anchor_views(),
+            self.recovery,
+            &self.tangents,
+        )
     }
 
     /// [`KeyFile::recover`], handing `each(frame, positions)` every frame
@@ -281,6 +304,7 @@ impl KeyFile {
             self.frames,
             &self.anchor_views(),
             self.recovery,
+            &self.tangents,
             each,
         )
     }

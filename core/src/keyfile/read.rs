@@ -1,4 +1,4 @@
-//! Reading a key-frame file, every version (1 to 4), each field checked
+//! Reading a key-frame file, every version (1 to 5), each field checked
 //! against the bytes left and the counts before it, errors at the byte
 //! offset into the decompressed body.
 
@@ -23,15 +23,15 @@ impl KeyFile {
         if bytes.len() < 8 || &bytes[..7] != b"MOKEYKF" {
             return Err(err(
                 0,
-                "not a Mokey key-frame file (expected `MOKEYKF4`)".to_owned(),
+                "not a Mokey key-frame file (expected `MOKEYKF5`)".to_owned(),
             ));
         }
         let version = bytes[7];
-        if !matches!(version, b'1'..=b'4') {
+        if !matches!(version, b'1'..=b'5') {
             return Err(err(
                 7,
                 format!(
-                    "key-frame file version {} is not one this build reads (1 to 4)",
+                    "key-frame file version {} is not one this build reads (1 to 5)",
                     char::from(version)
                 ),
             ));
@@ -140,6 +140,36 @@ impl KeyFile {
         } else {
             None
         };
+        let mut tangents = Vec::new();
+        if recovery == Recovery::Cubic {
+            if version < b'5' {
+                return Err(err(
+                    recovery_at,
+                    format!(
+                        "cubic recovery in a version {} file, which cannot hold its tangents",
+                        char::from(version)
+                    ),
+                ));
+            }
+            let segments = anchors.len().saturating_sub(1);
+            let at = r.pos;
+            let values = r.columns32(segments, nodes * 6)?;
+            if let Some(i) = values.iter().position(|v| !v.is_finite()) {
+                return Err(err(
+                    at,
+                    format!("tangent value {i} is not a finite number"),
+                ));
+            }
+            tangents = values
+                .chunks_exact(6)
+                .map(|v| {
+                    [
+                        DVec3::new(v[0], v[1], v[2]),
+                        DVec3::new(v[3], v[4], v[5]),
+                    ]
+                })
+                .collect();
+        }
         if anchors.first().is_none_or(|a| anchor_frame(a) != 0)
             || anchors.last().is_none_or(|a| anchor_frame(a) + 1 != frames)
         {
@@ -171,6 +201,7 @@ impl KeyFile {
             centres,
             anchors,
             presence,
+            tangents,
         })
     }
 }
@@ -466,6 +497,32 @@ impl<'a> Reader<'a> {
                     *byte = column[p * rows + r];
                 }
                 out[r * columns + c] = f64::from_le_bytes(b);
+            }
+        }
+        Ok(out)
+    }
+    /// [`Self::columns`] of f32 values in 4 byte planes, widened to f64.
+    pub(super) fn columns32(
+        &mut self,
+        rows: usize,
+        columns: usize,
+    ) -> Result<Vec<f64>, ParseError> {
+        let bytes = rows
+            .checked_mul(columns)
+            .and_then(|v| v.checked_mul(4))
+            .ok_or_else(|| self.cut())?;
+        let planes = self.take(bytes)?;
+        let mut out = vec![0.0; rows * columns];
+        if rows == 0 {
+            return Ok(out);
+        }
+        for (c, column) in planes.chunks_exact(rows * 4).enumerate() {
+            for r in 0..rows {
+                let mut b = [0u8; 4];
+                for (p, byte) in b.iter_mut().enumerate() {
+                    *byte = column[p * rows + r];
+                }
+                out[r * columns + c] = f64::from(f32::from_le_bytes(b));
             }
         }
         Ok(out)

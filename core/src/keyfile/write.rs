@@ -1,4 +1,4 @@
-//! Writing a key-frame file (version 4): the body's fields in order, the
+//! Writing a key-frame file (version 5): the body's fields in order, the
 //! columns as byte planes, DEFLATE at level 1.
 
 use glam::{DQuat, DVec3};
@@ -6,9 +6,10 @@ use glam::{DQuat, DVec3};
 use super::{KeyFile, MAGIC, StoredAnchor, anchor_frame};
 use crate::pose::{Pose, canonical};
 use crate::presence::Presence;
+use crate::recover::Recovery;
 
 impl KeyFile {
-    /// The file's bytes (version 4).
+    /// The file's bytes (version 5).
     ///
     /// # Panics
     /// If a centre or a key frame has fewer rotations or lengths than the
@@ -92,6 +93,16 @@ impl KeyFile {
         for &run in presence.runs() {
             w.uvar(run);
         }
+        if self.recovery == Recovery::Cubic {
+            let n = s.len();
+            let segments = self.anchors.len().saturating_sub(1);
+            w.columns32(segments, n * 6, |r, c| {
+                let (node, part) = (c / 6, c % 6);
+                self.tangents
+                    .get(r * n + node)
+                    .map_or(0.0, |d| d[part / 3][part % 3])
+            });
+        }
         let mut out = MAGIC.to_vec();
         out.extend_from_slice(&miniz_oxide::deflate::compress_to_vec(&w.0, 1));
         out
@@ -125,6 +136,31 @@ impl Writer {
             v >>= 7;
         }
         self.0.push(v as u8);
+    }
+    /// [`Self::columns`] of f32 values (each given as an f64 that is one),
+    /// in 4 byte planes.
+    pub(super) fn columns32(
+        &mut self,
+        rows: usize,
+        columns: usize,
+        value: impl Fn(usize, usize) -> f64,
+    ) {
+        let start = self.0.len();
+        self.0.resize(start + rows * columns * 4, 0);
+        if rows == 0 {
+            return;
+        }
+        let mut bits = vec![0u32; rows];
+        for (c, column) in self.0[start..].chunks_exact_mut(rows * 4).enumerate() {
+            for (r, b) in bits.iter_mut().enumerate() {
+                *b = (value(r, c) as f32).to_bits();
+            }
+            for (p, plane) in column.chunks_exact_mut(rows).enumerate() {
+                for (byte, b) in plane.iter_mut().zip(&bits) {
+                    *byte = (b >> (8 * p)) as u8;
+                }
+            }
+        }
     }
     /// A `rows × columns` table of f64, column after column, each column
     /// as its 8 byte planes (see the module's documentation).

@@ -2,6 +2,7 @@
 
 use eframe::egui::{self};
 use mokey_core::extract::Algorithm;
+use mokey_core::recover::Recovery;
 
 use crate::app::MokeyApp;
 use crate::ui::{ALGORITHMS, algorithm_hint, algorithm_label};
@@ -101,8 +102,23 @@ impl MokeyApp {
         ui.separator();
         ui.heading("Recovery");
         ui.horizontal(|ui| {
-            ui.radio_value(&mut s.slerp, false, "linear");
-            ui.radio_value(&mut s.slerp, true, "slerp");
+            for (recovery, hint) in [
+                (Recovery::Linear, "Every marker on a straight line between key frames."),
+                (
+                    Recovery::Cubic,
+                    "Every marker on a cubic curve between key frames, its tangents fitted to the frames between (stored in the key-frame file; glTF's CUBICSPLINE).",
+                ),
+                (Recovery::Slerp, "The tree's rotations by slerp, the root and the lengths linear."),
+            ] {
+                let name = recovery.as_str();
+                if ui
+                    .radio(s.recovery == name, name)
+                    .on_hover_text(hint)
+                    .clicked()
+                {
+                    s.recovery = name.to_owned();
+                }
+            }
         });
         if s.algorithm() != Algorithm::Optimal {
             ui.checkbox(&mut s.refine, "refine key frames")
