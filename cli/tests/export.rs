@@ -19,13 +19,16 @@ use serde_json::Value;
 
 /// Exports `name` with the default request and reads the asset back.
 fn export(name: &str, file: &str) -> (Value, gltf::Gltf) {
+    export_with(name, file, &[])
+}
+
+/// [`export`] with more flags.
+fn export_with(name: &str, file: &str, flags: &[&str]) -> (Value, gltf::Gltf) {
     let out = scratch(file);
-    let run = mokey(&[
-        "export",
-        "--json",
-        fixtures_dir().join(name).to_str().unwrap(),
-        out.to_str().unwrap(),
-    ]);
+    let path = fixtures_dir().join(name);
+    let mut args = vec!["export", "--json", path.to_str().unwrap(), out.to_str().unwrap()];
+    args.extend_from_slice(flags);
+    let run = mokey(&args);
     assert!(
         run.status.success(),
         "{name}: {}",
@@ -171,6 +174,51 @@ fn the_reported_error_is_the_assets_and_a_5_percent_asset_is_smaller_than_its_so
         );
         let e = report["mean_error_mm"].as_f64().unwrap();
         assert!(e.is_finite() && e > 0.0, "{name}: {e}");
+    }
+}
+
+#[test]
+fn cubic_recovery_exports_as_cubicspline_keys_with_the_error_extract_measured() {
+    for name in ["opensim-core/test_walking.trc", "bmc/walk.trc", "pybvh/cmu_12_01_walk.bvh"] {
+        let (report, asset) = export_with(name, "cubic.glb", &["--recovery", "cubic"]);
+        let (linear, _) = export(name, "linear.glb");
+        let (_, p) = poses(name);
+        let blob = asset.blob.clone().unwrap();
+        let anchors = report["keyframes"].as_array().unwrap().len();
+        let mut keys = 0;
+        for channel in asset.animations().next().unwrap().channels() {
+            assert_eq!(
+                channel.sampler().interpolation(),
+                gltf::animation::Interpolation::CubicSpline,
+                "{name}"
+            );
+            let reader = channel.reader(|_| Some(blob.as_slice()));
+            let times = reader.read_inputs().unwrap().count();
+            let gltf::animation::util::ReadOutputs::Translations(values) =
+                reader.read_outputs().unwrap()
+            else {
+                panic!("{name}: translations")
+            };
+            // In-tangent, value and out-tangent per key.
+            assert_eq!(values.count(), 3 * times, "{name}");
+            assert!(times <= anchors);
+            keys += times;
+        }
+        assert_eq!(report["gltf"]["keys"], keys, "{name}");
+        // The asset as written plays what extract measured (f32 aside),
+        // at a fraction of the linear asset's error.
+        let path = fixtures_dir().join(name);
+        let run = mokey(&["extract", "--json", "--recovery", "cubic", path.to_str().unwrap()]);
+        let extract: Value = serde_json::from_slice(&run.stdout).unwrap();
+        let (e, want) = (
+            report["mean_error_mm"].as_f64().unwrap(),
+            extract["mean_error_mm"].as_f64().unwrap(),
+        );
+        assert!((e - want).abs() < 0.01, "{name}: {e} as written, {want} extracted");
+        let l = linear["mean_error_mm"].as_f64().unwrap();
+        assert!(e < 0.5 * l, "{name}: cubic {e} mm, linear {l} mm");
+        assert_eq!(report["recovery"], "cubic", "{name}");
+        assert!(p.frame_count() > anchors);
     }
 }
 

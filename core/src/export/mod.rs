@@ -82,7 +82,7 @@ pub struct Exported {
 #[derive(Debug, thiserror::Error, PartialEq, Eq)]
 pub enum ExportError {
     #[error(
-        "glTF export writes linear recovery, and slerp in the skeletal mode (BVH, HTR: the joint hierarchy with rotation channels); {0} is not one a glTF node tree can play: ask for --recovery linear, or --mode skeletal on a BVH or HTR"
+        "glTF export writes linear recovery, cubic recovery (CUBICSPLINE), and slerp in the skeletal mode (BVH, HTR: the joint hierarchy with rotation channels); {0} is not one a glTF node tree can play: ask for --recovery linear or cubic, or --mode skeletal on a BVH or HTR"
     )]
     Recovery(&'static str),
     #[error("the take has no frames")]
