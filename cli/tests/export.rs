@@ -26,7 +26,12 @@ fn export(name: &str, file: &str) -> (Value, gltf::Gltf) {
 fn export_with(name: &str, file: &str, flags: &[&str]) -> (Value, gltf::Gltf) {
     let out = scratch(file);
     let path = fixtures_dir().join(name);
-    let mut args = vec!["export", "--json", path.to_str().unwrap(), out.to_str().unwrap()];
+    let mut args = vec![
+        "export",
+        "--json",
+        path.to_str().unwrap(),
+        out.to_str().unwrap(),
+    ];
     args.extend_from_slice(flags);
     let run = mokey(&args);
     assert!(
@@ -179,7 +184,11 @@ fn the_reported_error_is_the_assets_and_a_5_percent_asset_is_smaller_than_its_so
 
 #[test]
 fn cubic_recovery_exports_as_cubicspline_keys_with_the_error_extract_measured() {
-    for name in ["opensim-core/test_walking.trc", "bmc/walk.trc", "pybvh/cmu_12_01_walk.bvh"] {
+    for name in [
+        "opensim-core/test_walking.trc",
+        "bmc/walk.trc",
+        "pybvh/cmu_12_01_walk.bvh",
+    ] {
         let (report, asset) = export_with(name, "cubic.glb", &["--recovery", "cubic"]);
         let (linear, _) = export(name, "linear.glb");
         let (_, p) = poses(name);
@@ -208,13 +217,22 @@ fn cubic_recovery_exports_as_cubicspline_keys_with_the_error_extract_measured() 
         // The asset as written plays what extract measured (f32 aside),
         // at a fraction of the linear asset's error.
         let path = fixtures_dir().join(name);
-        let run = mokey(&["extract", "--json", "--recovery", "cubic", path.to_str().unwrap()]);
+        let run = mokey(&[
+            "extract",
+            "--json",
+            "--recovery",
+            "cubic",
+            path.to_str().unwrap(),
+        ]);
         let extract: Value = serde_json::from_slice(&run.stdout).unwrap();
         let (e, want) = (
             report["mean_error_mm"].as_f64().unwrap(),
             extract["mean_error_mm"].as_f64().unwrap(),
         );
-        assert!((e - want).abs() < 0.01, "{name}: {e} as written, {want} extracted");
+        assert!(
+            (e - want).abs() < 0.01,
+            "{name}: {e} as written, {want} extracted"
+        );
         let l = linear["mean_error_mm"].as_f64().unwrap();
         assert!(e < 0.5 * l, "{name}: cubic {e} mm, linear {l} mm");
         assert_eq!(report["recovery"], "cubic", "{name}");

@@ -351,7 +351,12 @@ pub fn recover_views_each(
                 let steps = (fb - fa) as f64;
                 for t in fa + 1..fb {
                     let u = (t - fa) as f64 / steps;
-                    out.extend(xa.iter().zip(&xb).zip(d).map(|((p, q), d)| at(*p, *q, d, u)));
+                    out.extend(
+                        xa.iter()
+                            .zip(&xb)
+                            .zip(d)
+                            .map(|((p, q), d)| at(*p, *q, d, u)),
+                    );
                     each(t, &out[t * n..]);
                 }
             }

@@ -56,7 +56,15 @@ fn fitted<'a>(poses: &'a Poses, a: &'a Anchor, b: &'a Anchor) -> Segment<'a> {
     poses.reconstruct_into(&a.pose, &mut xa);
     poses.reconstruct_into(&b.pose, &mut xb);
     let mut tangents = vec![[DVec3::ZERO; 2]; n];
-    fit_into(poses, a.frame, b.frame, &xa, &xb, &mut Vec::new(), &mut tangents);
+    fit_into(
+        poses,
+        a.frame,
+        b.frame,
+        &xa,
+        &xb,
+        &mut Vec::new(),
+        &mut tangents,
+    );
     Segment::cubic(poses.rig(), a.view(), b.view(), &tangents)
 }
 

@@ -67,7 +67,11 @@ fn at_the_same_key_frames_the_fitted_curve_is_never_worse_than_the_line() {
             // Both pass through the key frames exactly.
             let n = p.node_count();
             for &k in &s.keyframes() {
-                assert_eq!(line[k * n..(k + 1) * n], curve[k * n..(k + 1) * n], "{name} {k}");
+                assert_eq!(
+                    line[k * n..(k + 1) * n],
+                    curve[k * n..(k + 1) * n],
+                    "{name} {k}"
+                );
             }
         }
     }
@@ -97,10 +101,16 @@ fn the_cubic_near_optimum_has_a_fraction_of_the_linear_optimum_error() {
             } else {
                 0.75
             };
-            assert!(c <= most * l, "{name} {rate}: cubic {c} mm, linear optimum {l} mm");
+            assert!(
+                c <= most * l,
+                "{name} {rate}: cubic {c} mm, linear optimum {l} mm"
+            );
             // Choosing the keys for the curve beats the line's keys.
             let at_line_keys = recover_selection(&p, &linear, Recovery::Cubic).mean_error_mm;
-            assert!(c <= at_line_keys * 1.01, "{name} {rate}: {c} > {at_line_keys}");
+            assert!(
+                c <= at_line_keys * 1.01,
+                "{name} {rate}: {c} > {at_line_keys}"
+            );
             if EXPERIMENTS.contains(&name) {
                 ratios.push(c / l);
             }
@@ -117,7 +127,10 @@ fn a_cubic_key_frame_file_holds_its_tangents_and_refuses_without_them() {
     let (_, p) = poses("bmc/walk.trc");
     let s = extract::optimal(&p, Recovery::Cubic, count(&p, 0.05));
     let file = keyfile(&p, &s, Recovery::Cubic);
-    assert_eq!(file.tangents.len(), (s.keyframe_count() - 1) * p.node_count());
+    assert_eq!(
+        file.tangents.len(),
+        (s.keyframe_count() - 1) * p.node_count()
+    );
     assert!(file.tangents.iter().flatten().any(|d| d.length() > 0.0));
     let bytes = file.to_bytes();
     assert_eq!(&bytes[..8], b"MOKEYKF5");
@@ -134,7 +147,10 @@ fn a_cubic_key_frame_file_holds_its_tangents_and_refuses_without_them() {
         KeyFile::from_bytes(&out)
     };
     let e = wrap(b"MOKEYKF5", &body[..body.len() - 5]).unwrap_err();
-    assert!(matches!(e.location, mokey_core::diagnostics::Location::Byte(_)), "{e}");
+    assert!(
+        matches!(e.location, mokey_core::diagnostics::Location::Byte(_)),
+        "{e}"
+    );
     // A version 4 file cannot say cubic: it has no tangents.
     let e = wrap(b"MOKEYKF4", &body).unwrap_err();
     assert!(e.message.contains("cubic"), "{}", e.message);
@@ -145,5 +161,9 @@ fn a_cubic_key_frame_file_holds_its_tangents_and_refuses_without_them() {
     bad[last - (s.keyframe_count() - 1)] = 0xff;
     let at = body.len() - 4 * p.node_count() * 6 * (s.keyframe_count() - 1);
     let e = wrap(b"MOKEYKF5", &bad).unwrap_err();
-    assert_eq!(e.location, mokey_core::diagnostics::Location::Byte(at as u64), "{e}");
+    assert_eq!(
+        e.location,
+        mokey_core::diagnostics::Location::Byte(at as u64),
+        "{e}"
+    );
 }

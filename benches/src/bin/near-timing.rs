@@ -74,7 +74,7 @@ fn main() {
         let loaded =
             mokey_core::load(path, bytes, None, &options).unwrap_or_else(|e| panic!("{path}: {e}"));
         let (poses, _, _) = loaded.poses(None).unwrap_or_else(|e| panic!("{path}: {e}"));
-        for recovery in [Recovery::Linear, Recovery::Slerp] {
+        for recovery in [Recovery::Linear, Recovery::Cubic, Recovery::Slerp] {
             for algorithm in [
                 mokey_core::extract::Algorithm::NearOptimal,
                 mokey_core::extract::Algorithm::Optimal,

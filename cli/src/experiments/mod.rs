@@ -17,6 +17,7 @@ use mokey_core::{Loaded, Motion};
 use crate::args::ReadArgs;
 use crate::input::{InputError, load};
 
+mod cubic;
 mod page;
 use page::write_page;
 
@@ -292,12 +293,14 @@ struct MotionResults {
     heat: Vec<Vec<f64>>,
     /// Cluster 4 with no low-pass / 2 Hz / 6 Hz, and Cluster 3, at 5 and 10 %.
     smoothing: Vec<(String, f64, f64)>,
+    /// Cubic recovery against the linear optimum, per rate.
+    cubic: Vec<cubic::CubicRow>,
 }
 
 fn measure_motion(m: &Loaded4, grid: Grid) -> Result<MotionResults> {
     let mut points = Vec::new();
     let weights = grid.weights();
-    for recovery in [Recovery::Linear, Recovery::Slerp] {
+    for recovery in [Recovery::Linear, Recovery::Slerp, Recovery::Cubic] {
         // One table per kind: the optimum's and the near-optimum's grids
         // differ, and one slot would rebuild them in turn.
         let (mut cache, mut near_cache) = (None, None);
@@ -433,6 +436,7 @@ fn measure_motion(m: &Loaded4, grid: Grid) -> Result<MotionResults> {
         thetas,
         heat,
         smoothing,
+        cubic: cubic::measure_cubic(m, grid)?,
     })
 }
 

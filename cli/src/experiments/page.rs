@@ -21,6 +21,7 @@ pub(super) fn write_page(results: &[MotionResults], out: &Path, grid: Grid) -> R
     summary(&mut md, results, &best, best_ratio);
     answers(&mut md, results, grid, &best, best_ratio);
     against_optimum(&mut md, results);
+    super::cubic::section(&mut md, results);
     open_questions(&mut md, results, grid, out)?;
     figures(&mut md, results, out)?;
     write_file(out, "results.csv", &csv(results))?;
@@ -62,7 +63,10 @@ fn intro(md: &mut String, results: &[MotionResults], grid: Grid) {
 
 /// The summary at 5 %: the clusterings, the best single pass, the default and the optimum.
 fn summary(md: &mut String, results: &[MotionResults], best: &str, best_ratio: f64) {
-    let _ = writeln!(md, "\n## Summary at 5 % key frames (linear recovery)\n");
+    let _ = writeln!(
+        md,
+        "\n## Summary at 5 % key frames (linear recovery; the last column cubic)\n"
+    );
     let _ = writeln!(
         md,
         "Mean error (mm). \"Best of ours\" is the single-pass method whose worst ratio to the optimum, over the four motions, both recoveries and 2 / 5 / 10 %, is the lowest: **{best}** ({best_ratio:.3}× at worst).\n"
@@ -70,13 +74,13 @@ fn summary(md: &mut String, results: &[MotionResults], best: &str, best_ratio: f
     md.push_str("<!-- summary -->\n");
     let _ = writeln!(
         md,
-        "| motion | cluster3 | cluster4 | best of ours ({best}) | default ({}) | optimal |\n| --- | --- | --- | --- | --- | --- |",
+        "| motion | cluster3 | cluster4 | best of ours ({best}) | default ({}) | optimal | cubic near-optimal |\n| --- | --- | --- | --- | --- | --- | --- |",
         pipeline::DEFAULT_ALGORITHM.as_str()
     );
     for r in results {
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} | {} | {} |",
             r.spec.kind,
             fmt_mm(mean_at(r, "cluster3", Recovery::Linear, 0.05)),
             fmt_mm(mean_at(r, "cluster4", Recovery::Linear, 0.05)),
@@ -88,6 +92,7 @@ fn summary(md: &mut String, results: &[MotionResults], best: &str, best_ratio: f
                 0.05
             )),
             fmt_mm(mean_at(r, "optimal", Recovery::Linear, 0.05)),
+            fmt_mm(mean_at(r, "near-optimal", Recovery::Cubic, 0.05)),
         );
     }
     md.push_str("<!-- /summary -->\n");
@@ -233,7 +238,7 @@ fn answers(md: &mut String, results: &[MotionResults], grid: Grid, best: &str, b
         vec![format!("{kind} bound, stride")]
     });
     let _ = writeln!(md, "{head}");
-    for recovery in [Recovery::Linear, Recovery::Slerp] {
+    for recovery in [Recovery::Linear, Recovery::Slerp, Recovery::Cubic] {
         let mut line = format!("| {} |", recovery.as_str());
         for r in results {
             let count = Target::Rate(0.02).count(r.frames).unwrap_or(2);
@@ -252,7 +257,7 @@ fn against_optimum(md: &mut String, results: &[MotionResults]) {
         md,
         "Mean error ÷ the optimum's at the same key-frame count; ≤ 1.25 is issue 6's bar for a single pass, and a method worse than uniform is marked ✗.\n"
     );
-    for recovery in [Recovery::Linear, Recovery::Slerp] {
+    for recovery in [Recovery::Linear, Recovery::Slerp, Recovery::Cubic] {
         let _ = writeln!(md, "### {} recovery\n", recovery.as_str());
         let head = header("method", results, |kind| {
             [0.02, 0.05, 0.1]

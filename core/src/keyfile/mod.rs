@@ -59,8 +59,8 @@
 
 use glam::{DQuat, DVec3};
 
-use crate::extract::{Centre, FrameKind, Selection};
 use crate::cubic::Tangents;
+use crate::extract::{Centre, FrameKind, Selection};
 use crate::pose::{Pose, Poses, Rig, canonical};
 use crate::presence::Presence;
 use crate::recover::{Anchor, AnchorRef, Recovery};

@@ -155,19 +155,11 @@ impl KeyFile {
             let at = r.pos;
             let values = r.columns32(segments, nodes * 6)?;
             if let Some(i) = values.iter().position(|v| !v.is_finite()) {
-                return Err(err(
-                    at,
-                    format!("tangent value {i} is not a finite number"),
-                ));
+                return Err(err(at, format!("tangent value {i} is not a finite number")));
             }
             tangents = values
                 .chunks_exact(6)
-                .map(|v| {
-                    [
-                        DVec3::new(v[0], v[1], v[2]),
-                        DVec3::new(v[3], v[4], v[5]),
-                    ]
-                })
+                .map(|v| [DVec3::new(v[0], v[1], v[2]), DVec3::new(v[3], v[4], v[5])])
                 .collect();
         }
         if anchors.first().is_none_or(|a| anchor_frame(a) != 0)
