@@ -74,7 +74,13 @@ impl Normal {
     #[inline]
     pub(crate) fn add(&mut self, u: f64, line: DVec3, o: DVec3) {
         let (w0, w1) = weights(u);
-        let r = o - line;
+        self.add_weighted(w0, w1, o - line);
+    }
+
+    /// Adds a sample's residual `r` from the chord, with the tangents'
+    /// weights at its `u`.
+    #[inline]
+    pub(crate) fn add_weighted(&mut self, w0: f64, w1: f64, r: DVec3) {
         self.s00 += w0 * w0;
         self.s01 += w0 * w1;
         self.s11 += w1 * w1;

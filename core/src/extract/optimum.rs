@@ -3,7 +3,7 @@
 
 use glam::DVec3;
 
-use crate::cubic::{Normal, Tangents, at};
+use crate::cubic::{Normal, Tangents, weights};
 use crate::pose::Poses;
 use crate::recover::Recovery;
 
@@ -75,19 +75,21 @@ impl Evaluator {
         let mm = poses.mm_per_unit();
         let xa = &self.anchor[a * n..(a + 1) * n];
         let xb = &self.anchor[b * n..(b + 1) * n];
+        s.points.clear();
+        s.points.extend(xb.iter().zip(xa).map(|(b, a)| *b - *a));
+        let delta = &s.points;
         let inv = 1.0 / (b - a) as f64;
         s.normals.clear();
         s.normals.resize(n, Normal::default());
-        let samples = &self.present[self.starts[a + 1]..self.starts[b]];
-        let mut t = a + 1;
-        let mut next = self.starts[t + 1] - self.starts[a + 1];
-        for (k, &(m, o)) in samples.iter().enumerate() {
-            while k >= next {
-                t += 1;
-                next = self.starts[t + 1] - self.starts[a + 1];
+        // The weights once per frame; x_a + Δ·u is the chord's point as
+        // `cubic::at` computes it (glam's lerp), to the bit.
+        for t in a + 1..b {
+            let u = (t - a) as f64 * inv;
+            let (w0, w1) = weights(u);
+            for &(m, o) in &self.present[self.starts[t]..self.starts[t + 1]] {
+                let m = m as usize;
+                s.normals[m].add_weighted(w0, w1, o - (xa[m] + delta[m] * u));
             }
-            let (m, u) = (m as usize, (t - a) as f64 * inv);
-            s.normals[m].add(u, xa[m].lerp(xb[m], u), o);
         }
         s.tangents.clear();
         s.tangents.extend(s.normals.iter().map(Normal::solve));
@@ -98,10 +100,12 @@ impl Evaluator {
                 continue;
             }
             let u = (t - a) as f64 * inv;
+            let (w0, w1) = weights(u);
             let mut sum = 0.0;
             for &(m, o) in samples {
                 let m = m as usize;
-                sum += (o - at(xa[m], xb[m], &s.tangents[m], u)).length();
+                let d = &s.tangents[m];
+                sum += (o - (xa[m] + delta[m] * u + d[0] * w0 + d[1] * w1)).length();
             }
             total += sum / samples.len() as f64 * mm;
         }
@@ -593,8 +597,9 @@ pub const NEAR_FLOOR_RATE: f64 = 0.02;
 /// about a second either way.
 const NEAR_BUDGET_LINEAR: f64 = 2.5e8;
 const NEAR_BUDGET_SLERP: f64 = 5.0e7;
-/// Cubic: two passes per segment (the fit, then the error), about 2.5× a
-/// linear evaluation.
+/// Cubic: two passes per segment (the fit, then the error), 1.1–1.3× a
+/// linear evaluation here; at 2e8 the finer grids made both the table and
+/// the rate changes slower on the experiment motions (`docs/benchmarks.md`).
 const NEAR_BUDGET_CUBIC: f64 = 1.0e8;
 
 /// The table the near-optimum uses at `count` key frames on `frames`
