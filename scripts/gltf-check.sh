@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # The glTF exports checked by tools nobody here wrote (issue 25): every
 # fixture exported with `mokey export --json` (the default request: the
-# near-optimum at 5 %, linear recovery; each fixture also with cubic
-# recovery, CUBICSPLINE channels with fitted tangents; each BVH also with
-# slerp, as the joint tree with rotation channels), then
+# near-optimum at 5 %, cubic recovery, CUBICSPLINE channels with fitted
+# tangents; each fixture also with linear recovery, LINEAR channels; each
+# BVH also with slerp, as the joint tree with rotation channels), then
 #   - the Khronos glTF-Validator (npm gltf-validator, pinned) must report
 #     no error;
 #   - three.js (npm three, pinned: GLTFLoader, AnimationMixer and its own
@@ -47,13 +47,13 @@ while read -r f; do
   printf '%s{"glb": "%s", "report": "%s", "source": "%s"}\n' "$sep" "$out/$s.$ext" \
     "$out/$s.json" "$out/$s.source.trc" >>"$manifest"
   sep=","
-  # Cubic recovery: CUBICSPLINE translation channels.
-  "$mokey" export --json --recovery cubic "$f" "$out/$s.cubic.glb" >"$out/$s.cubic.json" 2>/dev/null
-  cubic=$(stat -c %s "$out/$s.cubic.glb")
-  printf '%s (cubic): %s bytes, %.1f%% of the source\n' "$f" "$cubic" \
-    "$(python3 -c "print(100 * $cubic / $src)")"
-  printf ',{"glb": "%s", "report": "%s", "source": "%s"}\n' "$out/$s.cubic.glb" \
-    "$out/$s.cubic.json" "$out/$s.source.trc" >>"$manifest"
+  # Linear recovery: LINEAR translation channels.
+  "$mokey" export --json --recovery linear "$f" "$out/$s.linear.glb" >"$out/$s.linear.json" 2>/dev/null
+  linear=$(stat -c %s "$out/$s.linear.glb")
+  printf '%s (linear): %s bytes, %.1f%% of the source\n' "$f" "$linear" \
+    "$(python3 -c "print(100 * $linear / $src)")"
+  printf ',{"glb": "%s", "report": "%s", "source": "%s"}\n' "$out/$s.linear.glb" \
+    "$out/$s.linear.json" "$out/$s.source.trc" >>"$manifest"
   # A skeleton's slerp recovery: the joint tree with rotation channels.
   case "$f" in
     *.bvh)

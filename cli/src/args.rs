@@ -110,7 +110,7 @@ pub(crate) enum Command {
         /// Comma-separated key-frame rates (0–1).
         #[arg(long, value_delimiter = ',', default_value = "0.02,0.05,0.1,0.2")]
         rates: Vec<f64>,
-        #[arg(long, default_value = "linear")]
+        #[arg(long, default_value = "cubic")]
         recovery: String,
         #[arg(long)]
         csv: Option<PathBuf>,
@@ -183,9 +183,9 @@ pub(crate) struct Knobs {
     /// Weights per tree level, comma-separated (depth 1, 2, …).
     #[arg(long, allow_negative_numbers = true, value_delimiter = ',')]
     pub(crate) level_weights: Vec<f64>,
-    /// linear | cubic (Hermite, tangents fitted to the frames between key
-    /// frames and stored) | slerp.
-    #[arg(long, default_value = "linear")]
+    /// cubic (the default: Hermite, tangents fitted to the frames between
+    /// key frames and stored) | linear (the thesis') | slerp.
+    #[arg(long, default_value = "cubic")]
     pub(crate) recovery: String,
 }
 

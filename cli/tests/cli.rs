@@ -324,11 +324,12 @@ fn sweep_writes_csv_and_svg_with_a_line_per_algorithm() {
     let picture = std::fs::read_to_string(&svg).unwrap();
     assert!(picture.starts_with("<svg"));
     assert_eq!(picture.matches("<polyline").count(), 3);
-    // Optimal is never above uniform at the same count.
+    // Optimal is never above uniform at the same count (the default
+    // recovery, cubic).
     let mean = |alg: &str, rate: &str| -> f64 {
         let row = lines
             .iter()
-            .find(|l| l.starts_with(&format!("{alg},linear,{rate},")))
+            .find(|l| l.starts_with(&format!("{alg},cubic,{rate},")))
             .unwrap();
         row.split(',').nth(6).unwrap().parse().unwrap()
     };

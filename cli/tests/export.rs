@@ -17,9 +17,10 @@ use mokey_core::motion::is_present;
 use mokey_tests::{fixtures_dir, poses};
 use serde_json::Value;
 
-/// Exports `name` with the default request and reads the asset back.
+/// Exports `name` with the default request but linear recovery, and
+/// reads the asset back.
 fn export(name: &str, file: &str) -> (Value, gltf::Gltf) {
-    export_with(name, file, &[])
+    export_with(name, file, &["--recovery", "linear"])
 }
 
 /// [`export`] with more flags.
@@ -189,7 +190,8 @@ fn cubic_recovery_exports_as_cubicspline_keys_with_the_error_extract_measured() 
         "bmc/walk.trc",
         "pybvh/cmu_12_01_walk.bvh",
     ] {
-        let (report, asset) = export_with(name, "cubic.glb", &["--recovery", "cubic"]);
+        // The default recovery is cubic.
+        let (report, asset) = export_with(name, "cubic.glb", &[]);
         let (linear, _) = export(name, "linear.glb");
         let (_, p) = poses(name);
         let blob = asset.blob.clone().unwrap();

@@ -21,10 +21,12 @@ use crate::quat::SlerpArc;
 pub enum Recovery {
     /// Rotations by slerp, root and lengths linear.
     Slerp,
-    /// Marker positions linear.
-    #[default]
+    /// Marker positions linear (the thesis' recovery).
     Linear,
-    /// Marker positions on cubic Hermite segments with fitted tangents.
+    /// Marker positions on cubic Hermite segments with fitted tangents:
+    /// the product's default (`docs/decisions.md`: it wins at the same
+    /// payload on all four experiment motions).
+    #[default]
     Cubic,
 }
 

@@ -122,6 +122,7 @@ fn slerp_and_linear_give_different_errors() {
 fn cubic_recovery_answers_with_a_fraction_of_the_linear_error() {
     let settings = Settings {
         rate: 0.05,
+        recovery: "linear".to_owned(),
         ..Settings::default()
     };
     let mut h = harness(settings);
@@ -239,7 +240,8 @@ fn the_default_precomputes_in_slices_with_a_progress_bar() {
             "{rate}"
         );
     }
-    // Slerp needs its own table; back on linear, the first one is kept.
+    // Slerp needs its own table; back on cubic (the default), the first
+    // one is kept.
     h.state_mut().settings.recovery = "slerp".to_owned();
     let (frames, bar) = run_until(&mut h, "segment costs", 5_000, |a| {
         a.computed
@@ -250,13 +252,13 @@ fn the_default_precomputes_in_slices_with_a_progress_bar() {
         frames > 3 && bar,
         "slerp answered in {frames} frames: no table built"
     );
-    h.state_mut().settings.recovery = "linear".to_owned();
+    h.state_mut().settings.recovery = "cubic".to_owned();
     h.run_steps(2);
     let c = h.state().computed.as_ref().unwrap();
     assert_eq!(
         c.request.recovery,
-        Recovery::Linear,
-        "linear answered at once"
+        Recovery::Cubic,
+        "cubic answered at once"
     );
 }
 
