@@ -205,13 +205,13 @@ fn cubic_recovery_exports_as_cubicspline_keys_with_the_error_extract_measured() 
             );
             let reader = channel.reader(|_| Some(blob.as_slice()));
             let times = reader.read_inputs().unwrap().count();
-            let gltf::animation::util::ReadOutputs::Translations(values) =
-                reader.read_outputs().unwrap()
-            else {
-                panic!("{name}: translations")
+            let values = match reader.read_outputs().unwrap() {
+                gltf::animation::util::ReadOutputs::Translations(v) => v.count(),
+                gltf::animation::util::ReadOutputs::Rotations(v) => v.into_f32().count(),
+                _ => panic!("{name}: translations or rotations"),
             };
             // In-tangent, value and out-tangent per key.
-            assert_eq!(values.count(), 3 * times, "{name}");
+            assert_eq!(values, 3 * times, "{name}");
             assert!(times <= anchors);
             keys += times;
         }
@@ -238,6 +238,13 @@ fn cubic_recovery_exports_as_cubicspline_keys_with_the_error_extract_measured() 
         let l = linear["mean_error_mm"].as_f64().unwrap();
         assert!(e < 0.5 * l, "{name}: cubic {e} mm, linear {l} mm");
         assert_eq!(report["recovery"], "cubic", "{name}");
+        // A skeleton's cubic recovery is its joint tree, moved as glTF moves
+        // one: rotations and the root's path on curves.
+        assert_eq!(
+            report["gltf"]["hierarchy"],
+            name.ends_with(".bvh"),
+            "{name}"
+        );
         assert!(p.frame_count() > anchors);
     }
 }

@@ -44,13 +44,14 @@ impl Default for Limits {
 }
 
 /// Seconds per segment-frame-node evaluation of a segment-cost table
-/// (`docs/benchmarks.md`: linear about 3 ns, cubic about 8 ns, slerp about
-/// 16 ns) and per step of the dynamic programme.
-fn table_seconds(recovery: Recovery) -> f64 {
+/// (`docs/benchmarks.md`: linear about 3 ns, cubic on markers about 4 ns,
+/// slerp and cubic through a tree about 16 ns) and per step of the
+/// dynamic programme.
+fn table_seconds(recovery: Recovery, tree: bool) -> f64 {
     match recovery {
         Recovery::Linear => 3e-9,
-        Recovery::Cubic => 8e-9,
-        Recovery::Slerp => 16e-9,
+        Recovery::Cubic if !tree => 4e-9,
+        Recovery::Cubic | Recovery::Slerp => 16e-9,
     }
 }
 const DP_SECONDS: f64 = 1e-9;
@@ -77,7 +78,7 @@ pub fn estimate(poses: &Poses, request: &Request) -> Cost {
         };
         let steps = (need.bound / stride).max(1) as f64;
         let evaluations = rows * steps * (steps + 1.0) / 2.0 * stride as f64 * nodes;
-        seconds += evaluations * table_seconds(need.recovery);
+        seconds += evaluations * table_seconds(need.recovery, poses.rig().local);
         bytes += rows * steps * 8.0;
         let count = request.target.count(poses.frame_count()).unwrap_or(2) as f64;
         bytes += count * rows * 4.0;

@@ -326,7 +326,8 @@ pub fn table_need(request: &Request, poses: &Poses) -> Option<TableNeed> {
     let (bound, stride) = match request.algorithm {
         Algorithm::Optimal => (extract::default_bound(frames, count), 1),
         Algorithm::NearOptimal => {
-            extract::near_table(frames, poses.node_count(), request.recovery, count)
+            let tree = poses.rig().local;
+            extract::near_table(frames, poses.node_count(), request.recovery, tree, count)
         }
         _ => return None,
     };

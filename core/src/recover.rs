@@ -12,7 +12,7 @@ use glam::{DQuat, DVec3};
 use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
 
-use crate::cubic::{Tangents, at, at_into};
+use crate::cubic::{Fitted, Tangents, TreeCurve, Turn, at, at_into};
 use crate::pose::{Pose, Rig, place, reconstruct, reconstruct_relative};
 use crate::quat::SlerpArc;
 
@@ -119,8 +119,10 @@ pub struct Segment<'a> {
     sines: Vec<f64>,
     xa: Vec<DVec3>,
     xb: Vec<DVec3>,
-    /// Cubic: per node, the tangent offsets.
+    /// Cubic on markers: per node, the tangent offsets.
     tangents: Vec<Tangents>,
+    /// Cubic on a skeletal rig: the tree's curves.
+    tree: Option<TreeCurve>,
     rotations: Vec<DQuat>,
     lengths: Vec<f64>,
 }
@@ -141,11 +143,28 @@ impl<'a> Segment<'a> {
         Self::between(rig, a.view(), b.view(), mode)
     }
 
-    /// A cubic segment with its tangent offsets, one per node.
+    /// A cubic segment with its tangent offsets ([`Fitted::segment`]): on
+    /// a marker rig one per node in `points`; on a skeletal rig the root's
+    /// in `points` and one turn per node.
     #[must_use]
-    pub fn cubic(rig: &'a Rig, a: AnchorRef<'a>, b: AnchorRef<'a>, tangents: &[Tangents]) -> Self {
+    pub fn cubic(
+        rig: &'a Rig,
+        a: AnchorRef<'a>,
+        b: AnchorRef<'a>,
+        points: &[Tangents],
+        turns: &[Turn],
+    ) -> Self {
+        if rig.local {
+            let mut seg = Self::positions(rig, a, b, Recovery::Slerp);
+            seg.mode = Recovery::Cubic;
+            seg.arcs.clear();
+            seg.sines.clear();
+            let root = points.first().copied().unwrap_or([DVec3::ZERO; 2]);
+            seg.tree = Some(TreeCurve::new(a, b, root, turns));
+            return seg;
+        }
         let mut seg = Self::positions(rig, a, b, Recovery::Cubic);
-        seg.tangents = tangents.to_vec();
+        seg.tangents = points.to_vec();
         seg.tangents.resize(rig.node_count(), [DVec3::ZERO; 2]);
         seg
     }
@@ -206,6 +225,7 @@ impl<'a> Segment<'a> {
             xa,
             xb,
             tangents: Vec::new(),
+            tree: None,
             rotations: vec![DQuat::IDENTITY; n],
             lengths: vec![0.0; n],
         }
@@ -222,7 +242,13 @@ impl<'a> Segment<'a> {
                     *o = p.lerp(*q, u);
                 }
             }
-            Recovery::Cubic => at_into(out, &self.xa, &self.xb, &self.tangents, u),
+            Recovery::Cubic => match &self.tree {
+                Some(tree) => {
+                    let root = tree.pose_at(u, &mut self.rotations, &mut self.lengths);
+                    reconstruct(self.rig, root, &self.rotations, &self.lengths, out);
+                }
+                None => at_into(out, &self.xa, &self.xb, &self.tangents, u),
+            },
             Recovery::Slerp => {
                 let tables = self.sines.chunks_exact(steps + 1);
                 for (i, (arc, sines)) in self.arcs.iter().zip(tables).enumerate() {
@@ -239,8 +265,8 @@ impl<'a> Segment<'a> {
 
 /// The whole motion recovered from its anchors (sorted by frame, the first
 /// at frame 0 and the last at frame `frames − 1`), frame-major positions.
-/// `tangents`: for cubic recovery, each segment's tangent offsets, segment
-/// after segment, one per node ([`crate::cubic`]); empty otherwise.
+/// `tangents`: for cubic recovery, each segment's tangent offsets
+/// ([`crate::cubic::fit`]); empty otherwise.
 ///
 /// # Panics
 /// If there are no anchors, or they do not span the motion, or cubic
@@ -251,7 +277,7 @@ pub fn recover(
     frames: usize,
     anchors: &[Anchor],
     mode: Recovery,
-    tangents: &[Tangents],
+    tangents: &Fitted,
 ) -> Vec<DVec3> {
     let views: Vec<AnchorRef<'_>> = anchors.iter().map(Anchor::view).collect();
     recover_views(rig, frames, &views, mode, tangents)
@@ -270,7 +296,7 @@ pub fn recover_views(
     frames: usize,
     anchors: &[AnchorRef<'_>],
     mode: Recovery,
-    tangents: &[Tangents],
+    tangents: &Fitted,
 ) -> Vec<DVec3> {
     recover_views_each(rig, frames, anchors, mode, tangents, |_, _| {})
 }
@@ -286,7 +312,7 @@ pub fn recover_views_each(
     frames: usize,
     anchors: &[AnchorRef<'_>],
     mode: Recovery,
-    tangents: &[Tangents],
+    tangents: &Fitted,
     mut each: impl FnMut(usize, &[DVec3]),
 ) -> Vec<DVec3> {
     let n = rig.node_count();
@@ -302,9 +328,8 @@ pub fn recover_views_each(
         "anchors are in frame order, one per frame"
     );
     if mode == Recovery::Cubic {
-        assert_eq!(
-            tangents.len(),
-            (anchors.len() - 1) * n,
+        assert!(
+            tangents.covers(anchors.len(), n, rig.local),
             "cubic recovery takes every segment's tangents"
         );
     }
@@ -348,8 +373,17 @@ pub fn recover_views_each(
                     each(t, &out[t * n..]);
                 }
             }
+            Recovery::Cubic if rig.local => {
+                let (points, turns) = tangents.segment(i, n, true);
+                let mut seg = Segment::cubic(rig, w[0], w[1], points, turns);
+                for t in fa + 1..fb {
+                    seg.frame_into(t, &mut between);
+                    out.extend_from_slice(&between);
+                    each(t, &between);
+                }
+            }
             Recovery::Cubic => {
-                let d = &tangents[i * n..(i + 1) * n];
+                let d = tangents.segment(i, n, false).0;
                 let steps = (fb - fa) as f64;
                 for t in fa + 1..fb {
                     let u = (t - fa) as f64 / steps;

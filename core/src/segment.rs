@@ -7,7 +7,6 @@
 
 use glam::DVec3;
 
-use crate::cubic::fit_into;
 use crate::measure::frame_error_mm;
 use crate::motion::is_present;
 use crate::pose::{Poses, reconstruct};
@@ -51,21 +50,9 @@ pub(crate) fn walk_segment(
 /// The cubic segment between two anchors, its tangents fitted to the
 /// source's frames between them.
 fn fitted<'a>(poses: &'a Poses, a: &'a Anchor, b: &'a Anchor) -> Segment<'a> {
-    let n = poses.node_count();
-    let (mut xa, mut xb) = (vec![DVec3::ZERO; n], vec![DVec3::ZERO; n]);
-    poses.reconstruct_into(&a.pose, &mut xa);
-    poses.reconstruct_into(&b.pose, &mut xb);
-    let mut tangents = vec![[DVec3::ZERO; 2]; n];
-    fit_into(
-        poses,
-        a.frame,
-        b.frame,
-        &xa,
-        &xb,
-        &mut Vec::new(),
-        &mut tangents,
-    );
-    Segment::cubic(poses.rig(), a.view(), b.view(), &tangents)
+    let fitted = crate::cubic::fit(poses, &[a.view(), b.view()]);
+    let (points, turns) = fitted.segment(0, poses.node_count(), poses.rig().local);
+    Segment::cubic(poses.rig(), a.view(), b.view(), points, turns)
 }
 
 /// Total error (mm, summed over frames) of the frames strictly between two

@@ -60,8 +60,10 @@ fn at_the_same_key_frames_the_fitted_curve_is_never_worse_than_the_line() {
             let s = extract::optimal(&p, Recovery::Linear, count(&p, rate));
             let line = keyfile(&p, &s, Recovery::Linear).recover();
             let curve = keyfile(&p, &s, Recovery::Cubic).recover();
-            // Least squares per node and segment, the line being the fit
-            // with zero offsets; f32 offsets may cost a hair.
+            // On a marker rig: least squares per node and segment, the line
+            // being the fit with zero offsets (f32 offsets may cost a hair).
+            // On a skeletal rig (the BVH) the fit is on the joints'
+            // rotations, so there it is measured, not guaranteed.
             let (l, c) = (squares(&p, &line), squares(&p, &curve));
             assert!(c <= l * (1.0 + 1e-6) + 1e-12, "{name} {rate}: {c} > {l}");
             // Both pass through the key frames exactly.
@@ -128,10 +130,20 @@ fn a_cubic_key_frame_file_holds_its_tangents_and_refuses_without_them() {
     let s = extract::optimal(&p, Recovery::Cubic, count(&p, 0.05));
     let file = keyfile(&p, &s, Recovery::Cubic);
     assert_eq!(
-        file.tangents.len(),
+        file.tangents.points.len(),
         (s.keyframe_count() - 1) * p.node_count()
     );
-    assert!(file.tangents.iter().flatten().any(|d| d.length() > 0.0));
+    assert!(
+        file.tangents.turns.is_empty(),
+        "a marker rig's curves are positions"
+    );
+    assert!(
+        file.tangents
+            .points
+            .iter()
+            .flatten()
+            .any(|d| d.length() > 0.0)
+    );
     let bytes = file.to_bytes();
     assert_eq!(&bytes[..8], b"MOKEYKF5");
     let back = KeyFile::from_bytes(&bytes).unwrap();

@@ -81,14 +81,20 @@ fn recovery_in_one_pass_equals_recovery_segment_by_segment() {
             let tangents = if recovery == Recovery::Cubic {
                 mokey_core::cubic::fit(&p, &views)
             } else {
-                Vec::new()
+                mokey_core::cubic::Fitted::default()
             };
             let all = mokey_core::recover::recover(p.rig(), frames, &anchors, recovery, &tangents);
             let mut expected = vec![glam::DVec3::ZERO; frames * n];
             for (i, w) in anchors.windows(2).enumerate() {
                 let mut seg = if recovery == Recovery::Cubic {
-                    let d = &tangents[i * n..(i + 1) * n];
-                    mokey_core::recover::Segment::cubic(p.rig(), views[i], views[i + 1], d)
+                    let (points, turns) = tangents.segment(i, n, p.rig().local);
+                    mokey_core::recover::Segment::cubic(
+                        p.rig(),
+                        views[i],
+                        views[i + 1],
+                        points,
+                        turns,
+                    )
                 } else {
                     mokey_core::recover::Segment::new(p.rig(), &w[0], &w[1], recovery)
                 };

@@ -242,8 +242,13 @@ fn answers(md: &mut String, results: &[MotionResults], grid: Grid, best: &str, b
         let mut line = format!("| {} |", recovery.as_str());
         for r in results {
             let count = Target::Rate(0.02).count(r.frames).unwrap_or(2);
-            let (bound, stride) =
-                mokey_core::extract::near_table(r.frames, r.nodes, recovery, count);
+            let (bound, stride) = mokey_core::extract::near_table(
+                r.frames,
+                r.nodes,
+                recovery,
+                r.mode == mokey_core::Mode::Skeletal,
+                count,
+            );
             let _ = write!(line, " {bound}, {stride} |");
         }
         let _ = writeln!(md, "{line}");

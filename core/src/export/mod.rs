@@ -33,7 +33,7 @@
 //! recovery is. The tests play the file back with three.js, which nobody
 //! here wrote, and find the same error.
 
-use glam::{DQuat, DVec3};
+use glam::{DQuat, DVec3, DVec4};
 
 use crate::axes::Up;
 use crate::cubic::Normal;
@@ -183,7 +183,8 @@ pub fn gltf(
     let names = poses.skeleton().names();
     let up = Up::detect(poses.originals(), n, frames);
     let metres = poses.metres_per_unit();
-    let hierarchy = keyfile.recovery == Recovery::Slerp;
+    let hierarchy =
+        keyfile.recovery == Recovery::Slerp || (keyfile.recovery == Recovery::Cubic && skeletal);
     let anchors = keyfile.anchors();
     // Each node's keys: the anchors where the source has its sample.
     let keyed: Vec<Vec<usize>> = (0..n)
@@ -371,9 +372,9 @@ fn cubic_keys(
         let (fa, fb) = (w[0], w[1]);
         let (xa, xb) = (recovered[fa * n + node], recovered[fb * n + node]);
         let d = match (anchor(fa), anchor(fb)) {
-            (Some(i), Some(j)) if j == i + 1 => keyfile.tangents[i * n + node],
+            (Some(i), Some(j)) if j == i + 1 => keyfile.tangents.points[i * n + node],
             _ => {
-                let mut normal = Normal::default();
+                let mut normal = Normal::<DVec3>::default();
                 let inv = 1.0 / (fb - fa) as f64;
                 for t in fa + 1..fb {
                     let o = poses.original(t)[node];
@@ -416,6 +417,15 @@ fn joint_tree(
             .map(|k| &anchors[k].pose)
     };
     let names = skeleton.names();
+    let cubic = keyfile.recovery == Recovery::Cubic;
+    let rate = poses.rate_hz();
+    let seconds = |f: usize| f64::from((f as f64 / rate) as f32);
+    // The anchor index a segment of keys starts at, when its two keys are
+    // consecutive anchors (so the file's tangents are that segment's).
+    let segment_of = |fa: usize, fb: usize| {
+        let i = anchors.binary_search_by_key(&fa, |a| a.frame).ok()?;
+        (anchors.get(i + 1)?.frame == fb).then_some(i)
+    };
     let mut nodes: Vec<Node> = names
         .iter()
         .map(|joint| Node {
@@ -456,7 +466,30 @@ fn joint_tree(
         }
         let poses_at: Vec<_> = frames.iter().filter_map(|&f| by_frame(f)).collect();
         let translations: Vec<[f32; 4]> = poses_at.iter().map(|p| offset(p, node)).collect();
-        if translations.iter().any(|t| *t != t0) {
+        let root = skeleton.parent(node).is_none();
+        if cubic && root {
+            // The root's path: CUBICSPLINE with the file's tangents.
+            let values = curve_keys(
+                &frames,
+                &|k| {
+                    let p = poses_at[k].root * metres;
+                    DVec4::new(p.x, p.y, p.z, 0.0)
+                },
+                &|i| {
+                    let d = keyfile.tangents.points[i];
+                    [d[0] * metres, d[1] * metres].map(|v| v.extend(0.0))
+                },
+                &segment_of,
+                &seconds,
+            );
+            channels.push(Channel {
+                node,
+                path: Path::Translation,
+                frames: frames.clone(),
+                values,
+                cubic: true,
+            });
+        } else if translations.iter().any(|t| *t != t0) {
             channels.push(Channel {
                 node,
                 path: Path::Translation,
@@ -468,24 +501,49 @@ fn joint_tree(
         // Each key on the same side as the one before: glTF's slerp then
         // takes the short arc between them, as Mokey's does.
         let mut previous: Option<DQuat> = None;
-        let rotations: Vec<[f32; 4]> = poses_at
+        // Each key and the sign it was given (±1 against the file's).
+        let aligned: Vec<(DQuat, f64)> = poses_at
             .iter()
             .map(|p| {
                 let mut q = p.rotations[node];
+                let mut sign = 1.0;
                 if previous.is_some_and(|r| r.dot(q) < 0.0) {
                     q = -q;
+                    sign = -1.0;
                 }
                 previous = Some(q);
-                rotation(q)
+                (q, sign)
             })
             .collect();
-        if rotations.iter().any(|r| *r != rotations[0]) {
+        let rotations: Vec<[f32; 4]> = if cubic {
+            // A turn was fitted on the file's signs; a key given the other
+            // sign takes its segment's turn negated, the same rotations.
+            let vec4 = |q: DQuat| DVec4::new(q.x, q.y, q.z, q.w);
+            curve_keys(
+                &frames,
+                &|k| vec4(aligned[k].0),
+                &|i| {
+                    let d = keyfile.tangents.turns[i * n + node];
+                    let k = frames.partition_point(|&f| f < anchors[i].frame);
+                    let sign = aligned.get(k).map_or(1.0, |a| a.1);
+                    [d[0] * sign, d[1] * sign]
+                },
+                &segment_of,
+                &seconds,
+            )
+        } else {
+            aligned.iter().map(|(q, _)| rotation(*q)).collect()
+        };
+        if rotations
+            .iter()
+            .any(|r| *r != rotations[usize::from(cubic)])
+        {
             channels.push(Channel {
                 node,
                 path: Path::Rotation,
                 frames,
                 values: rotations,
-                cubic: false,
+                cubic,
             });
         }
     }
@@ -497,6 +555,35 @@ fn joint_tree(
         ..Node::default()
     });
     (nodes, channels)
+}
+
+/// CUBICSPLINE keys at `frames` (in-tangent, value, out-tangent each, as
+/// f32): `value(k)` is key k's value, `offsets(i)` the tangents' offsets
+/// from the chord of the segment starting at anchor i (in the values'
+/// units), and `segment_of(fa, fb)` that anchor when keys fa and fb are
+/// consecutive anchors; across a missing anchor, the chord (no offsets).
+/// A tangent is (chord + offset) / t_d, t_d the f32 key times' difference,
+/// which glTF multiplies back.
+fn curve_keys(
+    frames: &[usize],
+    value: &dyn Fn(usize) -> DVec4,
+    offsets: &dyn Fn(usize) -> [DVec4; 2],
+    segment_of: &dyn Fn(usize, usize) -> Option<usize>,
+    seconds: &dyn Fn(usize) -> f64,
+) -> Vec<[f32; 4]> {
+    let f32s = |v: DVec4| [v.x as f32, v.y as f32, v.z as f32, v.w as f32];
+    let mut out = vec![[0.0f32; 4]; 3 * frames.len()];
+    for k in 0..frames.len() {
+        out[3 * k + 1] = f32s(value(k));
+    }
+    for (k, w) in frames.windows(2).enumerate() {
+        let (va, vb) = (value(k), value(k + 1));
+        let d = segment_of(w[0], w[1]).map_or([DVec4::ZERO; 2], offsets);
+        let duration = seconds(w[1]) - seconds(w[0]);
+        out[3 * k + 2] = f32s((vb - va + d[0]) / duration);
+        out[3 * (k + 1)] = f32s((vb - va + d[1]) / duration);
+    }
+    out
 }
 
 /// The animation as a glTF player plays it (LINEAR: lerp, or slerp on a
@@ -542,9 +629,17 @@ fn play_back(
             let (s2, s3) = (s * s, s * s * s);
             let (h00, h10) = (2.0 * s3 - 3.0 * s2 + 1.0, s3 - 2.0 * s2 + s);
             let (h01, h11) = (-2.0 * s3 + 3.0 * s2, s3 - s2);
-            return [0, 1, 2, 3].map(|i| {
+            let v = [0, 1, 2, 3].map(|i| {
                 h00 * a[i] + h10 * duration * out[i] + h01 * b[i] + h11 * duration * inn[i]
             });
+            // A rotation is normalised after (glTF's rule).
+            return match c.path {
+                Path::Translation => v,
+                Path::Rotation => {
+                    let q = DQuat::from_xyzw(v[0], v[1], v[2], v[3]).normalize();
+                    [q.x, q.y, q.z, q.w]
+                }
+            };
         }
         match c.path {
             Path::Translation => [0, 1, 2, 3].map(|i| a[i] + s * (b[i] - a[i])),

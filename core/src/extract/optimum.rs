@@ -18,6 +18,8 @@ use super::selection::Selection;
 #[derive(Clone, Debug)]
 struct Evaluator {
     mode: Recovery,
+    /// Cubic on a skeletal rig: the tree's curves, through the walk.
+    tree: bool,
     /// Linear: every frame's anchor positions, reconstructed once.
     anchor: Vec<DVec3>,
     /// Linear: the file's samples, packed per frame with their marker.
@@ -29,7 +31,8 @@ impl Evaluator {
     fn new(poses: &Poses, mode: Recovery) -> Self {
         let frames = poses.frame_count();
         let (mut anchor, mut present, mut starts) = (Vec::new(), Vec::new(), Vec::new());
-        if mode.on_positions() {
+        let tree = mode == Recovery::Cubic && poses.rig().local;
+        if mode.on_positions() && !tree {
             anchor = poses.reconstruct_all();
             starts.reserve(frames + 1);
             for f in 0..frames {
@@ -44,6 +47,7 @@ impl Evaluator {
         }
         Self {
             mode,
+            tree,
             anchor,
             present,
             starts,
@@ -57,8 +61,8 @@ impl Evaluator {
         }
         match self.mode {
             Recovery::Linear => self.linear_cost(poses, a, b, &mut scratch.points),
-            Recovery::Cubic => self.cubic_cost(poses, a, b, scratch),
-            Recovery::Slerp => {
+            Recovery::Cubic if !self.tree => self.cubic_cost(poses, a, b, scratch),
+            Recovery::Slerp | Recovery::Cubic => {
                 let mut total = 0.0;
                 segment_errors(poses, a, b, self.mode, &mut scratch.points, |_, e| {
                     total += e;
@@ -92,7 +96,8 @@ impl Evaluator {
             }
         }
         s.tangents.clear();
-        s.tangents.extend(s.normals.iter().map(Normal::solve));
+        s.tangents
+            .extend(s.normals.iter().map(Normal::<DVec3>::solve));
         let mut total = 0.0;
         for t in a + 1..b {
             let samples = &self.present[self.starts[t]..self.starts[t + 1]];
@@ -358,7 +363,7 @@ struct Memo<'a> {
 #[derive(Debug, Default)]
 struct Scratch {
     points: Vec<DVec3>,
-    normals: Vec<Normal>,
+    normals: Vec<Normal<DVec3>>,
     tangents: Vec<Tangents>,
 }
 
@@ -608,13 +613,22 @@ const NEAR_BUDGET_CUBIC: f64 = 1.0e8;
 /// table serves every rate above it), and the finest grid whose table
 /// fits the budget.
 #[must_use]
-pub fn near_table(frames: usize, nodes: usize, mode: Recovery, count: usize) -> (usize, usize) {
+///
+/// `tree`: the rig is skeletal, where cubic recovery runs through the tree
+/// (its costs are slerp's: every frame reconstructed).
+pub fn near_table(
+    frames: usize,
+    nodes: usize,
+    mode: Recovery,
+    tree: bool,
+    count: usize,
+) -> (usize, usize) {
     let floor = ((NEAR_FLOOR_RATE * frames as f64).round() as usize).max(2);
     let bound = default_bound(frames, count.min(floor));
     let budget = match mode {
         Recovery::Linear => NEAR_BUDGET_LINEAR,
-        Recovery::Cubic => NEAR_BUDGET_CUBIC,
-        Recovery::Slerp => NEAR_BUDGET_SLERP,
+        Recovery::Cubic if !tree => NEAR_BUDGET_CUBIC,
+        Recovery::Cubic | Recovery::Slerp => NEAR_BUDGET_SLERP,
     };
     let cost = |stride: usize| {
         let steps = (bound / stride).max(1) as f64;
@@ -642,7 +656,7 @@ pub fn optimal(poses: &Poses, mode: Recovery, count: usize) -> Selection {
 #[must_use]
 pub fn near_optimal(poses: &Poses, mode: Recovery, count: usize) -> Selection {
     let frames = poses.frame_count();
-    let (bound, stride) = near_table(frames, poses.node_count(), mode, count);
+    let (bound, stride) = near_table(frames, poses.node_count(), mode, poses.rig().local, count);
     let table = SegmentCosts::with_stride(poses, mode, bound, stride);
     let (keys, _) = table.near_optimal(poses, count);
     Selection::from_keyframes(frames, &keys)

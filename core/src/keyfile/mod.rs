@@ -24,8 +24,10 @@
 //!     frames × nodes samples, frame-major, as alternating runs of present
 //!     and missing samples, present first (see [`crate::presence`])
 //! cubic recovery only: f32 columns, each as 4 byte planes, over the
-//!     segments (anchors − 1): per node, the out-tangent offset's x, y, z
-//!     then the in-tangent offset's x, y, z ([`crate::cubic`])
+//!     segments (anchors − 1) ([`crate::cubic`]): on a marker rig, per
+//!     node, the out-tangent offset's x, y, z then the in-tangent's; on a
+//!     skeletal rig, the root path's out and in offsets (x, y, z each),
+//!     then per node the rotation's out and in offsets (x, y, z, w each)
 //! str = u32 byte length · UTF-8;  uvar = unsigned LEB128
 //! ```
 //!
@@ -59,7 +61,7 @@
 
 use glam::{DQuat, DVec3};
 
-use crate::cubic::Tangents;
+use crate::cubic::Fitted;
 use crate::extract::{Centre, FrameKind, Selection};
 use crate::pose::{Pose, Poses, Rig, canonical};
 use crate::presence::Presence;
@@ -103,10 +105,9 @@ pub struct KeyFile {
     /// Which samples the source had (version 4); `None` for files of
     /// versions 1 to 3, which did not record it.
     pub presence: Option<Presence>,
-    /// Cubic recovery: each segment's tangent offsets, one per node,
-    /// segment after segment (f32 values; [`crate::cubic`]); empty for the
-    /// other recoveries.
-    pub tangents: Vec<Tangents>,
+    /// Cubic recovery: each segment's tangent offsets (f32 values;
+    /// [`crate::cubic::Fitted`]); empty for the other recoveries.
+    pub tangents: Fitted,
 }
 
 /// A rotation as the file holds it: w ≥ 0, w recomputed from x, y, z.
@@ -204,7 +205,7 @@ impl KeyFile {
             centres,
             anchors,
             presence: Some(poses.presence()),
-            tangents: Vec::new(),
+            tangents: Fitted::default(),
         };
         if recovery == Recovery::Cubic {
             // Between the anchors as stored: what recovery from the file

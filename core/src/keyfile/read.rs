@@ -2,9 +2,10 @@
 //! against the bytes left and the counts before it, errors at the byte
 //! offset into the decompressed body.
 
-use glam::{DQuat, DVec3};
+use glam::{DQuat, DVec3, DVec4};
 
 use super::{KeyFile, StoredAnchor, anchor_frame, stored};
+use crate::cubic::Fitted;
 use crate::diagnostics::ParseError;
 use crate::extract::Centre;
 use crate::pose::{Pose, Rig};
@@ -140,7 +141,7 @@ impl KeyFile {
         } else {
             None
         };
-        let mut tangents = Vec::new();
+        let mut tangents = Fitted::default();
         if recovery == Recovery::Cubic {
             if version < b'5' {
                 return Err(err(
@@ -153,14 +154,25 @@ impl KeyFile {
             }
             let segments = anchors.len().saturating_sub(1);
             let at = r.pos;
-            let values = r.columns32(segments, nodes * 6)?;
+            let width = if local { 6 + nodes * 8 } else { nodes * 6 };
+            let values = r.columns32(segments, width)?;
             if let Some(i) = values.iter().position(|v| !v.is_finite()) {
                 return Err(err(at, format!("tangent value {i} is not a finite number")));
             }
-            tangents = values
-                .chunks_exact(6)
-                .map(|v| [DVec3::new(v[0], v[1], v[2]), DVec3::new(v[3], v[4], v[5])])
-                .collect();
+            let pair3 = |v: &[f64]| [DVec3::new(v[0], v[1], v[2]), DVec3::new(v[3], v[4], v[5])];
+            if local {
+                for row in values.chunks_exact(width) {
+                    tangents.points.push(pair3(&row[..6]));
+                    tangents.turns.extend(row[6..].chunks_exact(8).map(|v| {
+                        [
+                            DVec4::new(v[0], v[1], v[2], v[3]),
+                            DVec4::new(v[4], v[5], v[6], v[7]),
+                        ]
+                    }));
+                }
+            } else {
+                tangents.points = values.chunks_exact(6).map(pair3).collect();
+            }
         }
         if anchors.first().is_none_or(|a| anchor_frame(a) != 0)
             || anchors.last().is_none_or(|a| anchor_frame(a) + 1 != frames)

@@ -96,12 +96,26 @@ impl KeyFile {
         if self.recovery == Recovery::Cubic {
             let n = s.len();
             let segments = self.anchors.len().saturating_sub(1);
-            w.columns32(segments, n * 6, |r, c| {
-                let (node, part) = (c / 6, c % 6);
-                self.tangents
-                    .get(r * n + node)
-                    .map_or(0.0, |d| d[part / 3][part % 3])
-            });
+            let (points, turns) = (&self.tangents.points, &self.tangents.turns);
+            if self.rig.local {
+                // The root's path (6), then per node its turn (8).
+                w.columns32(segments, 6 + n * 8, |r, c| {
+                    if c < 6 {
+                        return points.get(r).map_or(0.0, |d| d[c / 3][c % 3]);
+                    }
+                    let (node, part) = ((c - 6) / 8, (c - 6) % 8);
+                    turns
+                        .get(r * n + node)
+                        .map_or(0.0, |d| d[part / 4][part % 4])
+                });
+            } else {
+                w.columns32(segments, n * 6, |r, c| {
+                    let (node, part) = (c / 6, c % 6);
+                    points
+                        .get(r * n + node)
+                        .map_or(0.0, |d| d[part / 3][part % 3])
+                });
+            }
         }
         let mut out = MAGIC.to_vec();
         out.extend_from_slice(&miniz_oxide::deflate::compress_to_vec(&w.0, 1));

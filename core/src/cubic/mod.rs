@@ -23,15 +23,71 @@
 //! file stores, before anything uses them, so the error measured is that
 //! of the file. A linear recovery is the cubic one with zero offsets, so
 //! the fit's summed squared error is never above the line's.
+//!
+//! On a skeletal rig (local rotations) the curves are the tree's, as glTF
+//! plays a node tree: [`TreeCurve`].
 
-use glam::DVec3;
+use std::ops::{Add, AddAssign, Div, Mul};
+
+use glam::{DVec3, DVec4};
 
 use crate::motion::is_present;
 use crate::pose::{Poses, reconstruct};
 use crate::recover::AnchorRef;
 
+mod tree;
+pub use tree::TreeCurve;
+
 /// A node's tangent offsets on one segment: `[d_out at a, d_in at b]`.
 pub type Tangents = [DVec3; 2];
+
+/// A joint's tangent offsets on one segment, on its local rotation's
+/// quaternion components (x, y, z, w): `[d_out at a, d_in at b]`.
+pub type Turn = [DVec4; 2];
+
+/// A cubic recovery's tangents, segment after segment (f32 values).
+///
+/// On a marker rig every node's position is a curve: `points` holds one
+/// per node per segment and `turns` is empty. On a skeletal rig (local
+/// rotations) the tree moves as glTF moves it: each joint's rotation is a
+/// curve on its quaternion's components, normalised (`turns`, one per node
+/// per segment), the root's path a curve (`points`, one per segment), and
+/// the bone lengths linear.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Fitted {
+    pub points: Vec<Tangents>,
+    pub turns: Vec<Turn>,
+}
+
+impl Fitted {
+    /// Whether it holds nothing (not a cubic recovery).
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        self.points.is_empty() && self.turns.is_empty()
+    }
+
+    /// Segment `i`'s tangents on a rig of `n` nodes: the points (all nodes,
+    /// or the root's) and the turns (none, or all nodes).
+    #[must_use]
+    pub fn segment(&self, i: usize, n: usize, tree: bool) -> (&[Tangents], &[Turn]) {
+        if tree {
+            (&self.points[i..=i], &self.turns[i * n..(i + 1) * n])
+        } else {
+            (&self.points[i * n..(i + 1) * n], &[])
+        }
+    }
+
+    /// Whether it has every segment's tangents for `anchors` anchors.
+    #[must_use]
+    pub fn covers(&self, anchors: usize, n: usize, tree: bool) -> bool {
+        let segments = anchors.saturating_sub(1);
+        if tree {
+            self.points.len() == segments && self.turns.len() == segments * n
+        } else {
+            self.points.len() == segments * n && self.turns.is_empty()
+        }
+    }
+}
 
 /// The two Hermite weights of the tangents at `u`.
 #[inline]
@@ -58,29 +114,26 @@ pub fn at_into(out: &mut [DVec3], xa: &[DVec3], xb: &[DVec3], d: &[Tangents], u:
     }
 }
 
-/// The normal equations of one node's fit, summed sample by sample.
+/// The normal equations of one node's fit, summed sample by sample, on
+/// 3-vectors (positions) or 4-vectors (quaternion components).
 #[derive(Clone, Copy, Debug, Default)]
-pub(crate) struct Normal {
+pub(crate) struct Normal<V = DVec3> {
     s00: f64,
     s01: f64,
     s11: f64,
-    r0: DVec3,
-    r1: DVec3,
+    r0: V,
+    r1: V,
     count: u32,
 }
 
-impl Normal {
-    /// Adds the sample `o` at `u`, against the chord's point `line`.
-    #[inline]
-    pub(crate) fn add(&mut self, u: f64, line: DVec3, o: DVec3) {
-        let (w0, w1) = weights(u);
-        self.add_weighted(w0, w1, o - line);
-    }
-
+impl<V> Normal<V>
+where
+    V: Copy + Default + Add<Output = V> + AddAssign + Mul<f64, Output = V> + Div<f64, Output = V>,
+{
     /// Adds a sample's residual `r` from the chord, with the tangents'
     /// weights at its `u`.
     #[inline]
-    pub(crate) fn add_weighted(&mut self, w0: f64, w1: f64, r: DVec3) {
+    pub(crate) fn add_weighted(&mut self, w0: f64, w1: f64, r: V) {
         self.s00 += w0 * w0;
         self.s01 += w0 * w1;
         self.s11 += w1 * w1;
@@ -89,18 +142,18 @@ impl Normal {
         self.count += 1;
     }
 
-    /// The least-squares offsets, rounded to f32.
-    #[must_use]
-    pub(crate) fn solve(&self) -> Tangents {
-        let (d0, d1) = match self.count {
-            0 => (DVec3::ZERO, DVec3::ZERO),
+    /// The least-squares offsets (not rounded).
+    fn offsets(&self) -> (V, V) {
+        let zero = (V::default(), V::default());
+        match self.count {
+            0 => zero,
             // One sample: the minimum-norm offsets through it.
             1 => {
                 let s = self.s00 + self.s11;
                 if s > 0.0 {
                     (self.r0 / s, self.r1 / s)
                 } else {
-                    (DVec3::ZERO, DVec3::ZERO)
+                    zero
                 }
             }
             // Two samples at different u make the system regular (the
@@ -109,15 +162,39 @@ impl Normal {
                 let det = self.s00 * self.s11 - self.s01 * self.s01;
                 if det.abs() > 0.0 && det.is_finite() {
                     (
-                        (self.r0 * self.s11 - self.r1 * self.s01) / det,
-                        (self.r1 * self.s00 - self.r0 * self.s01) / det,
+                        (self.r0 * self.s11 + self.r1 * -self.s01) / det,
+                        (self.r1 * self.s00 + self.r0 * -self.s01) / det,
                     )
                 } else {
-                    (DVec3::ZERO, DVec3::ZERO)
+                    zero
                 }
             }
-        };
+        }
+    }
+}
+
+impl Normal<DVec3> {
+    /// Adds the sample `o` at `u`, against the chord's point `line`.
+    #[inline]
+    pub(crate) fn add(&mut self, u: f64, line: DVec3, o: DVec3) {
+        let (w0, w1) = weights(u);
+        self.add_weighted(w0, w1, o - line);
+    }
+
+    /// The least-squares offsets, rounded to f32.
+    #[must_use]
+    pub(crate) fn solve(&self) -> Tangents {
+        let (d0, d1) = self.offsets();
         [f32_round(d0), f32_round(d1)]
+    }
+}
+
+impl Normal<DVec4> {
+    /// The least-squares offsets, rounded to f32.
+    #[must_use]
+    pub(crate) fn solve(&self) -> Turn {
+        let (d0, d1) = self.offsets();
+        [tree::round4(d0), tree::round4(d1)]
     }
 }
 
@@ -164,15 +241,28 @@ pub(crate) fn fit_into(
     }
 }
 
-/// Every segment's tangents between consecutive `anchors` (their
-/// positions reconstructed from their poses), one per node, segment after
-/// segment: what [`crate::recover::recover_views`] takes for cubic
-/// recovery.
+/// Every segment's tangents between consecutive `anchors`, fitted to the
+/// source between them: what [`crate::recover::recover_views`] takes for
+/// cubic recovery. On a marker rig, each node's position between the
+/// anchors' reconstructed positions; on a skeletal rig, each joint's
+/// rotation and the root's path ([`TreeCurve`]).
 #[must_use]
-pub fn fit(poses: &Poses, anchors: &[AnchorRef<'_>]) -> Vec<Tangents> {
+pub fn fit(poses: &Poses, anchors: &[AnchorRef<'_>]) -> Fitted {
     let rig = poses.rig();
     let n = rig.node_count();
-    let mut tangents = vec![[DVec3::ZERO; 2]; anchors.len().saturating_sub(1) * n];
+    let segments = anchors.len().saturating_sub(1);
+    if rig.local {
+        let mut fitted = Fitted {
+            points: vec![[DVec3::ZERO; 2]; segments],
+            turns: vec![[DVec4::ZERO; 2]; segments * n],
+        };
+        for (i, w) in anchors.windows(2).enumerate() {
+            let (root, turns) = (&mut fitted.points[i], &mut fitted.turns[i * n..(i + 1) * n]);
+            tree::fit_into(poses, &w[0], &w[1], root, turns);
+        }
+        return fitted;
+    }
+    let mut tangents = vec![[DVec3::ZERO; 2]; segments * n];
     let (mut xa, mut xb) = (vec![DVec3::ZERO; n], vec![DVec3::ZERO; n]);
     let mut normals = Vec::new();
     if let Some(first) = anchors.first() {
@@ -184,7 +274,10 @@ pub fn fit(poses: &Poses, anchors: &[AnchorRef<'_>]) -> Vec<Tangents> {
         fit_into(poses, w[0].frame, b.frame, &xa, &xb, &mut normals, out);
         std::mem::swap(&mut xa, &mut xb);
     }
-    tangents
+    Fitted {
+        points: tangents,
+        turns: Vec::new(),
+    }
 }
 
 #[cfg(test)]
@@ -209,7 +302,7 @@ mod tests {
         // Samples on a Hermite curve with known offsets: the fit finds them.
         let (a, b) = (DVec3::new(0.0, 1.0, 2.0), DVec3::new(10.0, -3.0, 5.0));
         let d = [DVec3::new(2.0, -1.0, 4.0), DVec3::new(-3.0, 0.5, 1.0)];
-        let mut n = Normal::default();
+        let mut n = Normal::<DVec3>::default();
         for k in 1..12 {
             let u = f64::from(k) / 12.0;
             n.add(u, a.lerp(b, u), at(a, b, &d, u));
@@ -223,10 +316,10 @@ mod tests {
     fn one_sample_is_passed_through_and_none_keeps_the_line() {
         let (a, b) = (DVec3::ZERO, DVec3::X);
         let o = DVec3::new(0.3, 0.7, -0.2);
-        let mut n = Normal::default();
+        let mut n = Normal::<DVec3>::default();
         n.add(0.25, a.lerp(b, 0.25), o);
         let d = n.solve();
         assert!((at(a, b, &d, 0.25) - o).length() < 1e-6);
-        assert_eq!(Normal::default().solve(), [DVec3::ZERO; 2]);
+        assert_eq!(Normal::<DVec3>::default().solve(), [DVec3::ZERO; 2]);
     }
 }
