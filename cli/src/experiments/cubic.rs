@@ -31,6 +31,27 @@ pub(super) struct CubicRow {
     pub(super) same_payload_keys: usize,
     pub(super) same_payload_bytes: usize,
     pub(super) same_payload_mm: f64,
+    /// Marker rigs: the C¹ model ([`super::c1`]) through the cubic
+    /// near-optimum's key frames, and at the linear optimum's payload
+    /// (keys, estimated bytes, mm).
+    pub(super) c1: Option<(f64, usize, usize, f64)>,
+}
+
+/// The C¹ model's payload at a selection, estimated: the linear file of
+/// those key frames plus half the per-segment model's tangents.
+fn c1_bytes(m: &Loaded4, o: &Outcome) -> usize {
+    let linear = KeyFile::new(
+        &m.poses,
+        &o.selection,
+        1,
+        0.0,
+        "",
+        "c1",
+        Recovery::Linear,
+        "",
+    );
+    let linear = linear.to_bytes().len();
+    linear + o.payload_bytes.saturating_sub(linear) / 2
 }
 
 fn run(
@@ -95,6 +116,31 @@ pub(super) fn measure_cubic(m: &Loaded4, grid: Grid) -> Result<Vec<CubicRow>> {
             keys += 1;
             fit = next;
         }
+        let c1 = if m.poses.rig().local {
+            None
+        } else {
+            let same = super::c1::c1_error_mm(&m.poses, &default.selection);
+            // The most key frames (the cubic near-optimum's) whose
+            // estimated C¹ file fits the budget: a binary search up from
+            // the per-segment model's count.
+            let (mut lo, mut hi) = (keys, (2 * keys).min(frames));
+            while lo < hi {
+                let mid = (lo + hi).div_ceil(2);
+                let o = run(m, Algorithm::NearOptimal, mid, Recovery::Cubic, &mut near)?;
+                if c1_bytes(m, &o) <= budget {
+                    lo = mid;
+                } else {
+                    hi = mid - 1;
+                }
+            }
+            let o = run(m, Algorithm::NearOptimal, lo, Recovery::Cubic, &mut near)?;
+            Some((
+                same,
+                lo,
+                c1_bytes(m, &o),
+                super::c1::c1_error_mm(&m.poses, &o.selection),
+            ))
+        };
         rows.push(CubicRow {
             rate,
             keyframes: count,
@@ -107,6 +153,7 @@ pub(super) fn measure_cubic(m: &Loaded4, grid: Grid) -> Result<Vec<CubicRow>> {
             same_payload_keys: keys,
             same_payload_bytes: fit.payload_bytes,
             same_payload_mm: fit.measures.mean_error_mm,
+            c1,
         });
     }
     Ok(rows)
@@ -175,6 +222,32 @@ pub(super) fn section(md: &mut String, results: &[MotionResults]) {
                 c.same_payload_bytes,
                 c.same_payload_mm,
                 c.same_payload_mm / c.linear_optimum_mm,
+            );
+        }
+    }
+    let _ = writeln!(
+        md,
+        "\nThe other tangent model, measured and not shipped: C¹, one tangent per key shared by the two segments that meet there, fitted jointly by least squares (a tridiagonal system per marker), through the per-segment model's key frames; and at the linear optimum's payload, its file estimated as the key values plus half the per-segment tangents (so more key frames fit). Marker motions only. Mean error (mm), and ÷ the linear optimum.\n"
+    );
+    let _ = writeln!(
+        md,
+        "| motion | rate | per-segment, same count | C¹, same count | per-segment, same payload | C¹, same payload: keys, bytes (est.), mm |\n| --- | --- | --- | --- | --- | --- |"
+    );
+    for r in results {
+        for c in &r.cubic {
+            let Some((same, keys, bytes, mm)) = c.c1 else {
+                continue;
+            };
+            let _ = writeln!(
+                md,
+                "| {} | {}% | {:.3} | {:.3} | {:.3} ({:.2}×) | {keys}, {bytes}, {mm:.3} ({:.2}×) |",
+                r.spec.kind,
+                c.rate * 100.0,
+                c.near_mm,
+                same,
+                c.same_payload_mm,
+                c.same_payload_mm / c.linear_optimum_mm,
+                mm / c.linear_optimum_mm,
             );
         }
     }

@@ -17,6 +17,7 @@ use mokey_core::{Loaded, Motion};
 use crate::args::ReadArgs;
 use crate::input::{InputError, load};
 
+mod c1;
 mod cubic;
 mod page;
 use page::write_page;

@@ -636,7 +636,10 @@ fn play_back(
             return match c.path {
                 Path::Translation => v,
                 Path::Rotation => {
-                    let q = DQuat::from_xyzw(v[0], v[1], v[2], v[3]).normalize();
+                    let q = quat::normalize_or(
+                        DQuat::from_xyzw(v[0], v[1], v[2], v[3]),
+                        DQuat::IDENTITY,
+                    );
                     [q.x, q.y, q.z, q.w]
                 }
             };
