@@ -4,6 +4,7 @@
 //! GPU, so the same code runs in the command line, the desktop app and the
 //! browser. See `README.md` beside this crate for the module map.
 
+pub mod anchor;
 pub mod articulated;
 pub mod axes;
 pub mod bvh;

@@ -12,8 +12,9 @@ use glam::{DQuat, DVec3};
 use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
 
+pub use crate::anchor::{Anchor, AnchorRef};
 use crate::cubic::{Fitted, Tangents, TreeCurve, Turn, at, at_into};
-use crate::pose::{Pose, Rig, place, reconstruct, reconstruct_relative};
+use crate::pose::{Rig, place, reconstruct, reconstruct_relative};
 use crate::quat::SlerpArc;
 
 /// How frames between anchors are filled in.
@@ -55,54 +56,6 @@ impl Recovery {
             "linear" => Some(Self::Linear),
             "cubic" => Some(Self::Cubic),
             _ => None,
-        }
-    }
-}
-
-/// A frame the recovery passes through exactly.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Anchor {
-    pub frame: usize,
-    pub pose: Pose,
-}
-
-impl Anchor {
-    /// The anchor, borrowed.
-    #[must_use]
-    pub fn view(&self) -> AnchorRef<'_> {
-        AnchorRef {
-            frame: self.frame,
-            root: self.pose.root,
-            rotations: &self.pose.rotations,
-            lengths: &self.pose.lengths,
-        }
-    }
-}
-
-/// An [`Anchor`] whose pose lives elsewhere (a key-frame file's centre,
-/// shared by its reference frames), so recovery copies no pose.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct AnchorRef<'a> {
-    pub frame: usize,
-    /// The root's position (file units).
-    pub root: DVec3,
-    /// Per node.
-    pub rotations: &'a [DQuat],
-    /// Per node.
-    pub lengths: &'a [f64],
-}
-
-impl AnchorRef<'_> {
-    /// The anchor with its pose copied out.
-    #[must_use]
-    pub fn to_anchor(&self) -> Anchor {
-        Anchor {
-            frame: self.frame,
-            pose: Pose {
-                root: self.root,
-                rotations: self.rotations.to_vec(),
-                lengths: self.lengths.to_vec(),
-            },
         }
     }
 }

@@ -31,9 +31,9 @@ use std::ops::{Add, AddAssign, Div, Mul};
 
 use glam::{DVec3, DVec4};
 
+use crate::anchor::AnchorRef;
 use crate::motion::is_present;
 use crate::pose::{Poses, reconstruct};
-use crate::recover::AnchorRef;
 
 mod tree;
 pub use tree::TreeCurve;

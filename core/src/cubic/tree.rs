@@ -10,10 +10,10 @@
 use glam::{DQuat, DVec3, DVec4};
 
 use super::{Normal, Tangents, Turn, f32_round, weights};
+use crate::anchor::AnchorRef;
 use crate::motion::is_present;
 use crate::pose::Poses;
 use crate::quat;
-use crate::recover::AnchorRef;
 
 fn vec4(q: DQuat) -> DVec4 {
     DVec4::new(q.x, q.y, q.z, q.w)
