@@ -4,7 +4,8 @@
 //! (the dynamic programme, the banded passes, recovery, measures and the
 //! key-frame file), against the optimum's own table. Best of 3, printed
 //! as `motion recovery algorithm step ms`; arguments pick motions and
-//! `near` skips the optimum (its 2 % tables take a minute natively).
+//! `near` skips the optimum (its 2 % tables take a minute natively);
+//! `MOKEY_RECOVERY=linear|cubic|slerp` picks one recovery.
 
 /// The system allocator with large blocks on huge pages (see `alloc/`).
 #[global_allocator]
@@ -75,6 +76,10 @@ fn main() {
             mokey_core::load(path, bytes, None, &options).unwrap_or_else(|e| panic!("{path}: {e}"));
         let (poses, _, _) = loaded.poses(None).unwrap_or_else(|e| panic!("{path}: {e}"));
         for recovery in [Recovery::Linear, Recovery::Cubic, Recovery::Slerp] {
+            // `MOKEY_RECOVERY=cubic` (say) times that recovery alone.
+            if std::env::var("MOKEY_RECOVERY").is_ok_and(|r| r != recovery.as_str()) {
+                continue;
+            }
             for algorithm in [
                 mokey_core::extract::Algorithm::NearOptimal,
                 mokey_core::extract::Algorithm::Optimal,
