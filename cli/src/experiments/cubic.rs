@@ -185,7 +185,7 @@ pub(super) fn section(md: &mut String, results: &[MotionResults]) {
         for c in &r.cubic {
             let _ = writeln!(
                 md,
-                "| {} | {}% | {} | {:.3} ({}) | {:.3} ({:.2}×) | {:.3} ({}) | {:.3} | {:.3} |",
+                "| {} | {:.0}% | {} | {:.3} ({}) | {:.3} ({:.2}×) | {:.3} ({}) | {:.3} | {:.3} |",
                 r.spec.kind,
                 c.rate * 100.0,
                 c.keyframes,
@@ -212,7 +212,7 @@ pub(super) fn section(md: &mut String, results: &[MotionResults]) {
         for c in &r.cubic {
             let _ = writeln!(
                 md,
-                "| {} | {}% | {}, {}, {:.3} | {}, {}, {:.3} | {:.3} |",
+                "| {} | {:.0}% | {}, {}, {:.3} | {}, {}, {:.3} | {:.3} |",
                 r.spec.kind,
                 c.rate * 100.0,
                 c.keyframes,
@@ -240,7 +240,7 @@ pub(super) fn section(md: &mut String, results: &[MotionResults]) {
             };
             let _ = writeln!(
                 md,
-                "| {} | {}% | {:.3} | {:.3} | {:.3} ({:.2}×) | {keys}, {bytes}, {mm:.3} ({:.2}×) |",
+                "| {} | {:.0}% | {:.3} | {:.3} | {:.3} ({:.2}×) | {keys}, {bytes}, {mm:.3} ({:.2}×) |",
                 r.spec.kind,
                 c.rate * 100.0,
                 c.near_mm,
@@ -254,7 +254,7 @@ pub(super) fn section(md: &mut String, results: &[MotionResults]) {
     let (wins, ratios) = payload_wins(results);
     let _ = writeln!(
         md,
-        "\nAt 5 % and equal payload the curve is at most 0.85× the linear optimum on {wins} of {} motions ({}).",
+        "\nAt 5 % and equal payload the curve is at most 0.85× the linear optimum on {wins} of {} motions ({}).\n",
         ratios.len(),
         ratios
             .iter()
