@@ -250,6 +250,32 @@ fn cubic_recovery_exports_as_cubicspline_keys_with_the_error_extract_measured() 
 }
 
 #[test]
+fn a_channel_of_one_key_is_linear_since_cubicspline_needs_two() {
+    // Markers present at one key frame only (gaps elsewhere), and a take of
+    // few frames: the validator refuses a CUBICSPLINE sampler of one key.
+    for name in [
+        "opensim-core/exampleFormat.trc",
+        "opensim-core/dataWithBlanksForMissingMarkers.trc",
+    ] {
+        let (_, asset) = export_with(name, "one.glb", &[]);
+        let blob = asset.blob.clone().unwrap();
+        let mut one = 0;
+        for channel in asset.animations().next().unwrap().channels() {
+            let reader = channel.reader(|_| Some(blob.as_slice()));
+            let times = reader.read_inputs().unwrap().count();
+            let want = if times < 2 {
+                one += 1;
+                gltf::animation::Interpolation::Linear
+            } else {
+                gltf::animation::Interpolation::CubicSpline
+            };
+            assert_eq!(channel.sampler().interpolation(), want, "{name}");
+        }
+        assert!(one > 0, "{name}: no channel of one key");
+    }
+}
+
+#[test]
 fn what_cannot_be_exported_is_refused_with_exit_2() {
     let file = fixtures_dir().join("opensim-core/init100.trc");
     let out = scratch("refused.glb");

@@ -299,6 +299,9 @@ fn marker_nodes(
     let mut channels = Vec::new();
     for (node, marker) in names.iter().enumerate() {
         let frames = keyed[node].clone();
+        // CUBICSPLINE needs two keys; a channel of one key is LINEAR (the
+        // same constant).
+        let cubic = cubic && frames.len() >= 2;
         let point = |f: usize| {
             let [x, y, z] = to_gltf(recovered[f * n + node], metres, up);
             [x, y, z, 0.0]
@@ -409,6 +412,8 @@ fn joint_tree(
         let poses_at: Vec<_> = frames.iter().filter_map(|&f| by_frame(f)).collect();
         let translations: Vec<[f32; 4]> = poses_at.iter().map(|p| offset(p, node)).collect();
         let root = skeleton.parent(node).is_none();
+        // CUBICSPLINE needs two keys; a channel of one key is LINEAR.
+        let cubic = cubic && frames.len() >= 2;
         if cubic && root {
             // The root's path: CUBICSPLINE with the file's tangents.
             let values = curve_keys(
