@@ -107,18 +107,14 @@ impl<'a> Segment<'a> {
         points: &[Tangents],
         turns: &[Turn],
     ) -> Self {
+        let mut seg = Self::positions(rig, a, b, Recovery::Cubic);
         if rig.local {
-            let mut seg = Self::positions(rig, a, b, Recovery::Slerp);
-            seg.mode = Recovery::Cubic;
-            seg.arcs.clear();
-            seg.sines.clear();
             let root = points.first().copied().unwrap_or([DVec3::ZERO; 2]);
             seg.tree = Some(TreeCurve::new(a, b, root, turns));
-            return seg;
+        } else {
+            seg.tangents = points.to_vec();
+            seg.tangents.resize(rig.node_count(), [DVec3::ZERO; 2]);
         }
-        let mut seg = Self::positions(rig, a, b, Recovery::Cubic);
-        seg.tangents = points.to_vec();
-        seg.tangents.resize(rig.node_count(), [DVec3::ZERO; 2]);
         seg
     }
 
@@ -143,6 +139,8 @@ impl<'a> Segment<'a> {
         let mut arcs = Vec::new();
         let mut sines = Vec::new();
         match mode {
+            // A tree's curves are made by `Segment::cubic` (`TreeCurve`).
+            Recovery::Cubic if rig.local => {}
             Recovery::Linear | Recovery::Cubic => {
                 xa = vec![DVec3::ZERO; n];
                 xb = vec![DVec3::ZERO; n];

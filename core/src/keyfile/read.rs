@@ -485,48 +485,40 @@ impl<'a> Reader<'a> {
     }
     /// [`Writer::columns`]' table, row after row.
     pub(super) fn columns(&mut self, rows: usize, columns: usize) -> Result<Vec<f64>, ParseError> {
-        let bytes = rows
-            .checked_mul(columns)
-            .and_then(|v| v.checked_mul(8))
-            .ok_or_else(|| self.cut())?;
-        let planes = self.take(bytes)?;
-        let mut out = vec![0.0; rows * columns];
-        if rows == 0 {
-            return Ok(out);
-        }
-        for (c, column) in planes.chunks_exact(rows * 8).enumerate() {
-            for r in 0..rows {
-                let mut b = [0u8; 8];
-                for (p, byte) in b.iter_mut().enumerate() {
-                    *byte = column[p * rows + r];
-                }
-                out[r * columns + c] = f64::from_le_bytes(b);
-            }
-        }
-        Ok(out)
+        self.planes::<8>(rows, columns, f64::from_le_bytes)
     }
-    /// [`Self::columns`] of f32 values in 4 byte planes, widened to f64.
+    /// [`Writer::columns32`]' table (f32 in 4 byte planes), widened to f64.
     pub(super) fn columns32(
         &mut self,
         rows: usize,
         columns: usize,
     ) -> Result<Vec<f64>, ParseError> {
+        self.planes::<4>(rows, columns, |b| f64::from(f32::from_le_bytes(b)))
+    }
+    /// A table of `W`-byte values, column after column, each as its `W`
+    /// byte planes, read row after row through `value`.
+    fn planes<const W: usize>(
+        &mut self,
+        rows: usize,
+        columns: usize,
+        value: impl Fn([u8; W]) -> f64,
+    ) -> Result<Vec<f64>, ParseError> {
         let bytes = rows
             .checked_mul(columns)
-            .and_then(|v| v.checked_mul(4))
+            .and_then(|v| v.checked_mul(W))
             .ok_or_else(|| self.cut())?;
         let planes = self.take(bytes)?;
         let mut out = vec![0.0; rows * columns];
         if rows == 0 {
             return Ok(out);
         }
-        for (c, column) in planes.chunks_exact(rows * 4).enumerate() {
+        for (c, column) in planes.chunks_exact(rows * W).enumerate() {
             for r in 0..rows {
-                let mut b = [0u8; 4];
+                let mut b = [0u8; W];
                 for (p, byte) in b.iter_mut().enumerate() {
                     *byte = column[p * rows + r];
                 }
-                out[r * columns + c] = f64::from(f32::from_le_bytes(b));
+                out[r * columns + c] = value(b);
             }
         }
         Ok(out)

@@ -159,22 +159,9 @@ impl Writer {
         columns: usize,
         value: impl Fn(usize, usize) -> f64,
     ) {
-        let start = self.0.len();
-        self.0.resize(start + rows * columns * 4, 0);
-        if rows == 0 {
-            return;
-        }
-        let mut bits = vec![0u32; rows];
-        for (c, column) in self.0[start..].chunks_exact_mut(rows * 4).enumerate() {
-            for (r, b) in bits.iter_mut().enumerate() {
-                *b = (value(r, c) as f32).to_bits();
-            }
-            for (p, plane) in column.chunks_exact_mut(rows).enumerate() {
-                for (byte, b) in plane.iter_mut().zip(&bits) {
-                    *byte = (b >> (8 * p)) as u8;
-                }
-            }
-        }
+        self.planes(rows, columns, 4, |r, c| {
+            u64::from((value(r, c) as f32).to_bits())
+        });
     }
     /// A `rows × columns` table of f64, column after column, each column
     /// as its 8 byte planes (see the module's documentation).
@@ -184,19 +171,30 @@ impl Writer {
         columns: usize,
         value: impl Fn(usize, usize) -> f64,
     ) {
+        self.planes(rows, columns, 8, |r, c| value(r, c).to_bits());
+    }
+    /// A table of `width`-byte values (the low bytes of `bits`), column
+    /// after column, each as its `width` byte planes.
+    fn planes(
+        &mut self,
+        rows: usize,
+        columns: usize,
+        width: usize,
+        bits: impl Fn(usize, usize) -> u64,
+    ) {
         if rows == 0 {
             return;
         }
         let start = self.0.len();
-        self.0.resize(start + rows * columns * 8, 0);
-        let mut bits = vec![0u64; rows];
-        for (c, column) in self.0[start..].chunks_exact_mut(rows * 8).enumerate() {
-            for (r, b) in bits.iter_mut().enumerate() {
-                *b = value(r, c).to_bits();
+        self.0.resize(start + rows * columns * width, 0);
+        let mut row = vec![0u64; rows];
+        for (c, column) in self.0[start..].chunks_exact_mut(rows * width).enumerate() {
+            for (r, b) in row.iter_mut().enumerate() {
+                *b = bits(r, c);
             }
             // Plane by plane, each written in order.
             for (p, plane) in column.chunks_exact_mut(rows).enumerate() {
-                for (byte, b) in plane.iter_mut().zip(&bits) {
+                for (byte, b) in plane.iter_mut().zip(&row) {
                     *byte = (b >> (8 * p)) as u8;
                 }
             }
