@@ -1,10 +1,14 @@
-// The real browser test (issue 5): Debian's chromium, driven by
+// The real browser test (issues 5, 26): Debian's chromium, driven by
 // playwright-core, against the served release build. The page must open
-// with the bundled walk computed (the title names it), then a fixture TRC
+// with the bundled walk computed (the title names it), then each file
 // dropped on the canvas must load (the title names that file, its frame
-// count and its key-frame count), and a screenshot is kept.
+// count and its key-frame count), and a screenshot is kept. It prints the
+// time from navigation to the first motion, where the start-up went (the
+// page's "mokey timing" lines), each drop's time to its key frames, and
+// the page's frame interval (requestAnimationFrame) while the engine
+// works against the one while it does not.
 //
-//   node scripts/browser-test.mjs URL FIXTURE.trc SHOT.png
+//   node scripts/browser-test.mjs URL SHOT.png FILE...
 import { readFileSync } from "node:fs";
 import { basename } from "node:path";
 import { createRequire } from "node:module";
@@ -12,8 +16,7 @@ import { createRequire } from "node:module";
 const require = createRequire(import.meta.url);
 const { chromium } = require(process.env.PLAYWRIGHT_CORE || "playwright-core");
 
-const [url, fixture, shot] = process.argv.slice(2);
-const started = Date.now();
+const [url, shot, ...files] = process.argv.slice(2);
 const browser = await chromium.launch({
   executablePath: process.env.CHROMIUM || "/usr/bin/chromium",
   args: ["--enable-unsafe-swiftshader", "--use-angle=swiftshader", "--no-sandbox"],
@@ -29,45 +32,95 @@ function fail(message) {
   process.exit(1);
 }
 
+// The page's frames, from the first: requestAnimationFrame's timestamps.
+await page.addInitScript(() => {
+  window.__frames = [];
+  const loop = (t) => {
+    window.__frames.push(t);
+    requestAnimationFrame(loop);
+  };
+  requestAnimationFrame(loop);
+});
 await page.goto(url);
 try {
-  await page.waitForFunction(() => document.title.includes("key frames"), null, { timeout: 120000 });
+  await page.waitForFunction(() => document.title.includes("key frames"), null, { timeout: 120000, polling: 10 });
 } catch {
   fail(`the page never showed a computed motion; title: ${await page.title()}`);
 }
-const firstFrameMs = Date.now() - started;
-console.log(`first motion computed after ${firstFrameMs} ms: ${await page.title()}`);
+const firstMs = await page.evaluate(() => performance.now());
+console.log(`first motion ${firstMs.toFixed(0)} ms after navigation: ${await page.title()}`);
+for (const line of logs.filter((l) => l.includes("mokey timing"))) console.log(`  ${line}`);
 
-const name = basename(fixture);
-// Base64: an array of numbers this long takes seconds to pass in.
-const b64 = readFileSync(fixture).toString("base64");
-await page.evaluate(
-  ({ name, b64 }) => {
-    const canvas = document.getElementById("mokey_canvas");
-    const bytes = Uint8Array.from(atob(b64), (c) => c.charCodeAt(0));
-    const file = new File([bytes], name, { type: "text/plain" });
-    const data = new DataTransfer();
-    data.items.add(file);
-    const at = { clientX: 640, clientY: 400, bubbles: true, cancelable: true, dataTransfer: data };
-    canvas.dispatchEvent(new DragEvent("dragenter", at));
-    canvas.dispatchEvent(new DragEvent("dragover", at));
-    canvas.dispatchEvent(new DragEvent("drop", at));
-  },
-  { name, b64 },
-);
-const dropped = Date.now();
-try {
-  await page.waitForFunction(
-    (name) => document.title.includes(name) && document.title.includes("key frames"),
-    name,
-    { timeout: 120000 },
+const median = (xs) => {
+  const s = [...xs].sort((a, b) => a - b);
+  return s.length ? s[Math.floor(s.length / 2)] : NaN;
+};
+// Frame intervals (ms) between two page times.
+const intervals = (from, to) =>
+  page.evaluate(
+    ({ from, to }) => {
+      const f = window.__frames.filter((t) => t >= from && t <= to);
+      return f.slice(1).map((t, i) => t - f[i]);
+    },
+    { from, to },
   );
-} catch {
-  fail(`the dropped ${name} never loaded; title: ${await page.title()}`);
+
+for (const fixture of files) {
+  await drop(fixture);
 }
-const title = await page.title();
-console.log(`after the drop, computed in ${Date.now() - dropped} ms: ${title}`);
-if (!/\d+ frames, \d+ key frames/.test(title)) fail(`the title does not give frames and key frames: ${title}`);
+
+async function drop(fixture) {
+  const name = basename(fixture);
+  // Idle first: the motion playing, no work under way.
+  const idleFrom = await page.evaluate(() => performance.now());
+  await page.waitForTimeout(1500);
+  const idleTo = await page.evaluate(() => performance.now());
+  // Base64: an array of numbers this long takes seconds to pass in.
+  const b64 = readFileSync(fixture).toString("base64");
+  const droppedAt = await page.evaluate(
+    ({ name, b64 }) => {
+      const canvas = document.getElementById("mokey_canvas");
+      const bytes = Uint8Array.from(atob(b64), (c) => c.charCodeAt(0));
+      const file = new File([bytes], name, { type: "text/plain" });
+      const data = new DataTransfer();
+      data.items.add(file);
+      const at = { clientX: 640, clientY: 400, bubbles: true, cancelable: true, dataTransfer: data };
+      canvas.dispatchEvent(new DragEvent("dragenter", at));
+      canvas.dispatchEvent(new DragEvent("dragover", at));
+      const t = performance.now();
+      canvas.dispatchEvent(new DragEvent("drop", at));
+      return t;
+    },
+    { name, b64 },
+  );
+  try {
+    await page.waitForFunction(
+      (name) => document.title.includes(name) && document.title.includes("key frames"),
+      name,
+      { timeout: 120000, polling: 10 },
+    );
+  } catch {
+    fail(`the dropped ${name} never loaded; title: ${await page.title()}`);
+  }
+  const doneAt = await page.evaluate(() => performance.now());
+  const title = await page.title();
+  const idle = median(await intervals(idleFrom, idleTo));
+  const busy = median(await intervals(droppedAt, doneAt));
+  console.log(`drop of ${name}: key frames after ${(doneAt - droppedAt).toFixed(0)} ms: ${title}`);
+  console.log(`  frame interval: median ${busy.toFixed(1)} ms while computing, ${idle.toFixed(1)} ms idle (${(busy / idle).toFixed(2)}×)`);
+  for (const line of logs.filter((l) => l.includes("mokey timing") && l.includes(name))) {
+    console.log(`  ${line}`);
+  }
+  // While the engine works (from the request to its answer, the page's
+  // clock): the page must keep drawing.
+  const asked = logs.filter((l) => l.includes(`timing: ${name} asked at`)).at(-1);
+  const m = asked && asked.match(/asked at (\d+) ms.* at (\d+) ms$/);
+  if (m) {
+    const working = median(await intervals(Number(m[1]), Number(m[2])));
+    console.log(`  frame interval while the engine works: median ${working.toFixed(1)} ms (${(working / idle).toFixed(2)}× idle)`);
+  }
+  if (!/\d+ frames, \d+ key frames/.test(title)) fail(`the title does not give frames and key frames: ${title}`);
+}
 // Let a few frames draw, then keep what the page shows.
 await page.waitForTimeout(1500);
 await page.screenshot({ path: shot });

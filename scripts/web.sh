@@ -30,7 +30,7 @@ rm -rf dist
 mkdir -p dist/pkg
 wasm-bindgen --target web --no-typescript --out-dir dist/pkg \
   target/wasm32-unknown-unknown/web/mokey_app.wasm
-cp index.html dist/
+cp index.html worker.js dist/
 # The bundled examples, fetched by the page (the first one opens playing).
 mkdir -p dist/examples
 for f in opensim-core/hist_walk1.trc mass-snu/backflip.bvh kineticstoolkit/kinematics_tennis_serve.c3d; do

@@ -1,23 +1,22 @@
 //! The app: one eframe program for the desktop and the browser. Load a
 //! capture (drop, Open, or a bundled example), watch the original and the
-//! recovered skeletons, turn the knobs; every change recomputes (off the UI
-//! thread on the desktop, in slices in the browser: `compute`) and redraws.
+//! recovered skeletons, turn the knobs; every change asks the engine (in a
+//! Web Worker or a thread: `link`, `compute`) and redraws when it answers.
 //! The panels are in `ui/`.
 
 use std::sync::{Arc, Mutex};
 
 use eframe::egui::{self, Color32, RichText};
-use mokey_core::extract::{self};
-use mokey_core::pipeline::{self, Request};
-use mokey_core::search::CountSearch;
 
-use crate::compute::{Finished, Job, SLICE_MS, SlicedSweep};
+use crate::compute::{Asked, SLICE_MS};
 use crate::doc::{Computed, Doc, SweepPoint};
 use crate::examples::EXAMPLES;
+use crate::link::Link;
 use crate::platform;
 use crate::render::Renderer;
 use crate::settings::Settings;
 use crate::view::Camera;
+use crate::wire::{Bar, ToEngine};
 
 /// Files on their way in (read asynchronously on the web, or picked).
 pub(crate) type Inbox = Arc<Mutex<Vec<(String, Result<Vec<u8>, String>)>>>;
@@ -27,19 +26,16 @@ pub struct MokeyApp {
     pub settings: Settings,
     pub doc: Option<Doc>,
     pub computed: Option<Computed>,
-    pub(crate) job: Option<Job<Finished>>,
-    /// The optimum's segment-cost table, being computed a few rows per
-    /// frame (with a progress bar), and for which recovery.
-    pub(crate) precompute: Option<(pipeline::TableNeed, extract::CostsBuilder)>,
-    /// A clustering's θ search (or the window's) for the rate asked, one
-    /// run at a time across frames, for this request.
-    pub(crate) search: Option<(Request, CountSearch)>,
-    /// Refinement of a selection, a few key frames per frame, with the θ
-    /// the selection came with.
-    pub(crate) refining: Option<(Request, Option<f64>, mokey_core::refine::Refiner)>,
-    pub(crate) sweep_job: Option<Job<Vec<SweepPoint>>>,
-    /// The sweep spread over frames (the web, where there are no threads).
-    pub(crate) sliced_sweep: Option<SlicedSweep>,
+    /// Where the work is done.
+    pub(crate) link: Link,
+    /// The last request sent to the engine.
+    pub(crate) asked: Option<Asked>,
+    pub(crate) next_id: u64,
+    /// What the engine says it is doing.
+    pub(crate) progress: Vec<Bar>,
+    /// The sweep asked for and not yet in, and its share done.
+    pub(crate) sweep_asked: Option<u64>,
+    pub(crate) sweep_progress: Option<f32>,
     pub sweep: Vec<SweepPoint>,
     /// The last load error, shown until the next load.
     pub error: Option<String>,
@@ -49,12 +45,9 @@ pub struct MokeyApp {
     pub(crate) has_gpu: bool,
     pub(crate) inbox: Inbox,
     pub(crate) title: String,
-    /// Compute jobs finish before the next frame (tests, and the web).
-    pub synchronous: bool,
-    /// The optimum's table is computed in slices across frames (the app);
-    /// else at once (tests).
+    /// Work in place runs in slices across frames; else at once (tests).
     pub sliced: bool,
-    /// How long the long work may run in this frame ([`Self::plan_slice`]).
+    /// How long in-place work may run in this frame ([`Self::plan_slice`]).
     pub(crate) slice_ms: f64,
     /// When the last frame's `ui` ended, and whether long work was under
     /// way then.
@@ -86,8 +79,7 @@ impl MokeyApp {
         } else {
             false
         };
-        let mut app = Self::with_settings(settings, has_gpu);
-        app.synchronous = cfg!(target_arch = "wasm32");
+        let mut app = Self::with_settings(settings, has_gpu).off_thread(&cc.egui_ctx);
         app.sliced = true;
         app.open_example(0, &cc.egui_ctx);
         app.playing = true;
@@ -101,12 +93,12 @@ impl MokeyApp {
             settings,
             doc: None,
             computed: None,
-            job: None,
-            precompute: None,
-            search: None,
-            refining: None,
-            sweep_job: None,
-            sliced_sweep: None,
+            link: Link::local(),
+            asked: None,
+            next_id: 0,
+            progress: Vec::new(),
+            sweep_asked: None,
+            sweep_progress: None,
             sweep: Vec::new(),
             error: None,
             frame: 0.0,
@@ -115,11 +107,18 @@ impl MokeyApp {
             has_gpu,
             inbox: Arc::new(Mutex::new(Vec::new())),
             title: String::new(),
-            synchronous: true,
             sliced: false,
             slice_ms: SLICE_MS,
             last_end: None,
         }
+    }
+
+    /// The app with its engine off the UI thread: a thread on the desktop,
+    /// the page's Web Worker in the browser.
+    #[must_use]
+    pub fn off_thread(mut self, ctx: &egui::Context) -> Self {
+        self.link = Link::off_thread(ctx);
+        self
     }
 
     /// Opens bundled example `k` (embedded on the desktop, fetched beside
@@ -143,7 +142,21 @@ impl MokeyApp {
     /// Loads a file's bytes; on an error the message is shown and the
     /// motion already loaded stays.
     pub fn open_bytes(&mut self, name: &str, bytes: &[u8]) {
-        match Doc::load(name, bytes, &self.settings) {
+        // The engine reads it too, at the same time (keeping the file before
+        // if this one does not load).
+        self.link.send(ToEngine::Open {
+            name: name.to_owned(),
+            settings: self.settings.clone(),
+            bytes: bytes.to_vec(),
+        });
+        let t0 = platform::now_ms();
+        let loaded = Doc::load(name, bytes, &self.settings);
+        platform::log(&format!(
+            "mokey timing: {name} read here in {:.0} ms, at {:.0} ms",
+            platform::now_ms() - t0,
+            platform::now_ms()
+        ));
+        match loaded {
             Ok(doc) => {
                 self.camera = Camera::default();
                 self.camera.frame(doc.lo, doc.hi);
@@ -151,13 +164,11 @@ impl MokeyApp {
                 self.playing = true;
                 self.doc = Some(doc);
                 self.computed = None;
-                self.job = None;
-                self.precompute = None;
-                self.search = None;
-                self.refining = None;
+                self.asked = None;
+                self.progress.clear();
                 self.sweep.clear();
-                self.sweep_job = None;
-                self.sliced_sweep = None;
+                self.sweep_asked = None;
+                self.sweep_progress = None;
                 self.error = None;
                 self.frame = 0.0;
                 platform::log(&format!("mokey: loaded {name}"));
@@ -296,16 +307,18 @@ impl MokeyApp {
 
 impl eframe::App for MokeyApp {
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        if self.last_end.is_none() {
+            platform::log(&format!(
+                "mokey timing: first frame at {:.0} ms",
+                platform::now_ms()
+            ));
+        }
         if let Some(doc) = &mut self.doc {
             doc.follow_geometry(&self.settings);
         }
         self.plan_slice();
         self.frame_ui(ui);
-        let busy = self.precompute.is_some()
-            || self.search.is_some()
-            || self.refining.is_some()
-            || self.sliced_sweep.is_some();
-        self.last_end = Some((platform::now_ms(), busy));
+        self.last_end = Some((platform::now_ms(), self.link.busy_in_place()));
     }
 
     fn save(&mut self, storage: &mut dyn eframe::Storage) {
@@ -318,27 +331,10 @@ impl MokeyApp {
         let ctx = ui.ctx().clone();
         self.take_dropped(&ctx);
         self.take_inbox();
-        self.schedule(&ctx);
-        if let Some(job) = &self.sweep_job
-            && let Some(points) = job.take()
-        {
-            self.sweep = points;
-            self.sweep_job = None;
-        }
-        if let (Some(run), Some(doc)) = (self.sliced_sweep.as_mut(), self.doc.as_ref()) {
-            if run.advance(doc, self.slice_ms) {
-                if let Some(run) = self.sliced_sweep.take() {
-                    self.sweep = run.out;
-                }
-            } else {
-                ctx.request_repaint();
-            }
-        }
+        self.schedule();
+        self.receive(&ctx);
         self.playback(&ctx);
         self.update_title(&ctx);
-        if self.job.is_some() || self.sweep_job.is_some() {
-            ctx.request_repaint_after(std::time::Duration::from_millis(50));
-        }
 
         egui::Panel::top("menu").show(ui, |ui| self.menu_bar_ui(ui));
         if let Some(e) = self.error.clone() {

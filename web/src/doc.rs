@@ -126,13 +126,44 @@ pub struct Computed {
 }
 
 /// One point of the rate-distortion plot.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SweepPoint {
+    #[serde(with = "algorithm_name")]
     pub algorithm: Algorithm,
     pub rate: f64,
     pub anchors_rate: f64,
     pub mean_error_mm: f64,
     pub max_error_mm: f64,
+}
+
+impl SweepPoint {
+    /// The point of one outcome.
+    #[must_use]
+    pub fn of(algorithm: Algorithm, o: &Outcome) -> Self {
+        let m = &o.measures;
+        Self {
+            algorithm,
+            rate: m.keyframe_rate,
+            anchors_rate: (m.keyframes + m.reference_frames) as f64 / m.frames.max(1) as f64,
+            mean_error_mm: m.mean_error_mm,
+            max_error_mm: m.max_error_mm,
+        }
+    }
+}
+
+/// An algorithm by its command-line name, in a message.
+mod algorithm_name {
+    use mokey_core::extract::Algorithm;
+
+    pub fn serialize<S: serde::Serializer>(a: &Algorithm, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(a.as_str())
+    }
+
+    pub fn deserialize<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Algorithm, D::Error> {
+        let name = <String as serde::Deserialize>::deserialize(d)?;
+        Algorithm::from_name(&name)
+            .ok_or_else(|| serde::de::Error::custom(format!("no algorithm {name:?}")))
+    }
 }
 
 impl Doc {

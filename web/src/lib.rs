@@ -5,21 +5,27 @@
 pub mod app;
 mod compute;
 pub mod doc;
+pub mod engine;
 pub mod examples;
+mod link;
 mod platform;
 pub mod render;
 pub mod settings;
 mod ui;
 pub mod view;
+pub mod wire;
+#[cfg(target_arch = "wasm32")]
+mod worker;
 
 pub use app::MokeyApp;
 pub use doc::Doc;
 pub use settings::Settings;
 
 /// The browser entry point: starts the app on the page's canvas
-/// `#mokey_canvas`.
+/// `#mokey_canvas` (`index.html` calls it; the worker instantiates the same
+/// wasm and does not).
 #[cfg(target_arch = "wasm32")]
-#[wasm_bindgen::prelude::wasm_bindgen(start)]
+#[wasm_bindgen::prelude::wasm_bindgen]
 pub fn start() {
     use wasm_bindgen::JsCast as _;
     eframe::WebLogger::init(log::LevelFilter::Info).ok();

@@ -1,4 +1,4 @@
-//! What differs between the desktop and the browser: threads, the clock,
+//! What differs between the desktop and the browser: the clock,
 //! files in and out, the window title and the log.
 
 use std::sync::{Arc, Mutex};
@@ -17,10 +17,6 @@ fn deliver(inbox: &Inbox, name: String, bytes: Result<Vec<u8>, String>, ctx: &eg
 #[cfg(not(target_arch = "wasm32"))]
 mod imp {
     use super::{Inbox, deliver, egui};
-
-    pub fn spawn(work: impl FnOnce() + Send + 'static) {
-        std::thread::spawn(work);
-    }
 
     pub fn now_ms() -> f64 {
         use std::sync::OnceLock;
@@ -87,14 +83,11 @@ mod imp {
     use super::{Inbox, deliver, egui};
     use wasm_bindgen::JsCast as _;
 
-    /// No threads in the browser: the work runs now.
-    pub fn spawn(work: impl FnOnce() + Send + 'static) {
-        work();
-    }
-
+    /// The page's clock, or the worker's.
     pub fn now_ms() -> f64 {
-        web_sys::window()
-            .and_then(|w| w.performance())
+        js_sys::Reflect::get(&js_sys::global(), &"performance".into())
+            .ok()
+            .and_then(|p| p.dyn_into::<web_sys::Performance>().ok())
             .map_or(0.0, |p| p.now())
     }
 

@@ -1,7 +1,6 @@
 //! The numbers: key frames, errors, warnings, timings.
 
 use eframe::egui::{self, RichText};
-use mokey_core::extract::Algorithm;
 
 use crate::app::MokeyApp;
 
@@ -26,49 +25,11 @@ impl MokeyApp {
             },
             doc.motion.units.name
         ));
-        if let Some((need, builder)) = &self.precompute {
-            let grid = if need.stride > 1 {
-                format!(", every {}th frame", need.stride)
-            } else {
-                String::new()
-            };
-            ui.add(
-                egui::ProgressBar::new(builder.progress() as f32)
-                    .show_percentage()
-                    .text(format!(
-                        "segment costs (once per file{grid}) {:.0} %",
-                        builder.progress() * 100.0
-                    )),
-            );
+        for bar in &self.progress {
+            ui.add(egui::ProgressBar::new(bar.fraction).text(bar.text.as_str()));
         }
-        if let Some((_, _, refiner)) = &self.refining {
-            ui.add(
-                egui::ProgressBar::new(refiner.progress() as f32).text(format!(
-                    "refining key frames: pass {}",
-                    refiner.passes() + 1
-                )),
-            );
-        }
-        if let Some((request, search)) = &self.search {
-            // How near the count is: 1 − ln(1 + gap) / ln(1 + frames), so
-            // the bar fills as the search closes on the target.
-            let (target, nearest) = search.nearest();
-            let frames = self.doc.as_ref().map_or(1, |d| d.poses.frame_count());
-            let gap = nearest.map_or(frames, |c| c.abs_diff(target));
-            let filled = 1.0 - (1.0 + gap as f64).ln() / (1.0 + frames as f64).ln();
-            let knob = if request.algorithm == Algorithm::Window {
-                "tolerance"
-            } else {
-                "θ"
-            };
-            ui.add(egui::ProgressBar::new(filled as f32).text(format!(
-                "{knob} search: run {}, nearest {} key frames for {target}",
-                search.runs() + 1,
-                nearest.map_or_else(|| "-".to_owned(), |c| c.to_string())
-            )));
-        }
-        if let Some(job) = &self.job {
-            let elapsed = ui.ctx().input(|i| i.time) - job.started_s;
+        if let Some(asked) = self.asked.as_ref().filter(|a| !a.answered) {
+            let elapsed = (crate::platform::now_ms() - asked.started_ms) / 1e3;
             ui.horizontal(|ui| {
                 ui.spinner();
                 ui.label(format!("computing... {elapsed:.1} s"));

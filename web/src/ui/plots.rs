@@ -4,7 +4,6 @@ use eframe::egui::{self, Color32};
 use mokey_core::extract::Algorithm;
 
 use crate::app::MokeyApp;
-use crate::compute::SlicedSweep;
 
 /// Grid steps for the small plots, each dividing the next so that no two
 /// labels crowd each other: a labelled step of 1, 2 or 5 × 10ⁿ at least
@@ -158,8 +157,8 @@ impl MokeyApp {
                 c.outcome.measures.mean_error_mm,
             ]
         });
-        let sweeping = self.sweep_job.is_some() || self.sliced_sweep.is_some();
-        let sweep_progress = self.sliced_sweep.as_ref().map(SlicedSweep::progress);
+        let sweeping = self.sweep_asked.is_some();
+        let sweep_progress = self.sweep_progress;
         let mut clicked_frame = None;
         let mut want_sweep = false;
         ui.horizontal(|ui| {

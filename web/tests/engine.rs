@@ -1,0 +1,229 @@
+//! The engine the app talks to (in a Web Worker, a thread, or in place):
+//! what it answers through the worker's JSON is what the one-call pipeline
+//! answers, a newer request supersedes the one under way, and the desktop
+//! app gets its answers from the engine's thread.
+#![expect(clippy::unwrap_used, reason = "tests")]
+
+use egui_kittest::Harness;
+use mokey_app::engine::Engine;
+use mokey_app::wire::{self, FromEngine, ToEngine};
+use mokey_app::{Doc, MokeyApp, Settings};
+use mokey_core::pipeline;
+use mokey_tests::fixture;
+
+/// A message as the worker sees it: through JSON, the bytes beside it.
+fn through_json(message: ToEngine) -> ToEngine {
+    let bytes = match &message {
+        ToEngine::Open { bytes, .. } => bytes.clone(),
+        _ => Vec::new(),
+    };
+    let mut back: ToEngine = wire::from_json(&wire::to_json(&message)).unwrap();
+    if let ToEngine::Open { bytes: into, .. } = &mut back {
+        *into = bytes;
+    }
+    back
+}
+
+fn replies(engine: &mut Engine) -> Vec<FromEngine> {
+    engine
+        .take_replies()
+        .iter()
+        .map(|r| wire::from_json(&wire::to_json(r)).unwrap())
+        .collect()
+}
+
+fn open(engine: &mut Engine, name: &str, bytes: Vec<u8>, settings: &Settings) {
+    engine.receive(through_json(ToEngine::Open {
+        name: name.to_owned(),
+        settings: settings.clone(),
+        bytes,
+    }));
+}
+
+#[test]
+fn what_comes_back_through_json_is_what_the_pipeline_gives() {
+    // Real captures, each algorithm family: the near-optimum (a table),
+    // a clustering aimed at a rate (a θ search), a clustering by θ,
+    // uniform with refinement, the optimum with slerp; markers and a
+    // skeleton. The selection the engine sends, recovered by the app, is
+    // the one-call pipeline's to the byte of the key-frame file.
+    let cases = [
+        ("opensim-core/test_walking.trc", Settings::default()),
+        (
+            "bmc/walk.trc",
+            Settings {
+                algorithm: "cluster4".to_owned(),
+                rate: 0.1,
+                ..Settings::default()
+            },
+        ),
+        (
+            "mass-snu/walk.bvh",
+            Settings {
+                algorithm: "cluster3".to_owned(),
+                by_threshold: true,
+                threshold_deg: 12.5,
+                ..Settings::default()
+            },
+        ),
+        (
+            "kineticstoolkit/kinematics_tennis_serve.c3d",
+            Settings {
+                algorithm: "uniform".to_owned(),
+                refine: true,
+                ..Settings::default()
+            },
+        ),
+        (
+            "opensim-core/hist_walk1.trc",
+            Settings {
+                algorithm: "optimal".to_owned(),
+                recovery: "slerp".to_owned(),
+                ..Settings::default()
+            },
+        ),
+    ];
+    for (id, (name, settings)) in (1..).zip(cases) {
+        let bytes = fixture(name);
+        let mut engine = Engine::default();
+        open(&mut engine, name, bytes.clone(), &settings);
+        engine.receive(through_json(ToEngine::Ask {
+            id,
+            settings: settings.clone(),
+        }));
+        engine.run();
+        let got = replies(&mut engine);
+        let Some(FromEngine::Selected {
+            id: answered,
+            selection,
+            theta,
+            refined,
+            ..
+        }) = got
+            .iter()
+            .find(|r| matches!(r, FromEngine::Selected { .. }))
+        else {
+            panic!("{name}: no selection in {got:?}");
+        };
+        assert_eq!(*answered, id, "{name}");
+        let doc = Doc::load(name, &bytes, &settings).unwrap();
+        let request = settings.request();
+        let direct = pipeline::run(&doc.poses, &doc.motion, &request).unwrap();
+        let outcome = pipeline::finish_with(
+            &doc.poses,
+            &doc.motion,
+            &request,
+            selection.selection().unwrap(),
+            *theta,
+            *refined,
+        );
+        assert_eq!(outcome.selection, direct.selection, "{name}");
+        assert_eq!(outcome.threshold_deg, direct.threshold_deg, "{name}");
+        assert_eq!(outcome.keyfile_bytes, direct.keyfile_bytes, "{name}");
+        assert!(
+            matches!(got.last(), Some(FromEngine::Progress { bars, sweep: None }) if bars.is_empty()),
+            "{name}: the bars are not cleared at the end: {:?}",
+            got.last()
+        );
+    }
+}
+
+#[test]
+fn a_newer_request_supersedes_the_one_under_way() {
+    // The near-optimum on a 6 000-frame take: one short slice of its
+    // table, then the user moves the rate. Only the newer request is
+    // answered, and at its own count.
+    let motion = mokey_tests::tiled_motion("bmc/static_run.trc", 6_000);
+    let bytes = mokey_core::trc::write(&motion, &mokey_core::trc::WriteOptions::default());
+    let settings = Settings::default();
+    let mut engine = Engine::default();
+    open(&mut engine, "x4.trc", bytes.into_bytes(), &settings);
+    engine.receive(ToEngine::Ask {
+        id: 1,
+        settings: settings.clone(),
+    });
+    assert!(engine.step(1.0), "the table is not done in a millisecond");
+    let first = replies(&mut engine);
+    assert!(
+        first
+            .iter()
+            .any(|r| matches!(r, FromEngine::Progress { bars, .. }
+            if bars.iter().any(|b| b.text.starts_with("segment costs")))),
+        "no table bar: {first:?}"
+    );
+    let newer = Settings {
+        rate: 0.02,
+        ..settings
+    };
+    engine.receive(ToEngine::Ask {
+        id: 2,
+        settings: newer.clone(),
+    });
+    engine.run();
+    let answered: Vec<(u64, usize)> = replies(&mut engine)
+        .iter()
+        .filter_map(|r| match r {
+            FromEngine::Selected { id, selection, .. } => {
+                Some((*id, selection.selection().unwrap().keyframe_count()))
+            }
+            _ => None,
+        })
+        .collect();
+    let frames = motion.frame_count();
+    assert_eq!(
+        answered,
+        vec![(2, pipeline::Target::Rate(0.02).count(frames).unwrap())]
+    );
+}
+
+#[test]
+fn a_request_that_cannot_run_is_answered_with_why() {
+    let settings = Settings {
+        algorithm: "uniform".to_owned(),
+        rate: 1.5,
+        ..Settings::default()
+    };
+    let mut engine = Engine::default();
+    open(
+        &mut engine,
+        "hist_walk1.trc",
+        fixture("opensim-core/hist_walk1.trc"),
+        &settings,
+    );
+    engine.receive(ToEngine::Ask { id: 9, settings });
+    engine.run();
+    let failed: Vec<_> = replies(&mut engine)
+        .into_iter()
+        .filter(|r| matches!(r, FromEngine::Failed { .. }))
+        .collect();
+    assert_eq!(failed.len(), 1, "{failed:?}");
+    let FromEngine::Failed { id, message } = &failed[0] else {
+        unreachable!()
+    };
+    assert_eq!(*id, 9);
+    assert!(message.contains("rate"), "{message}");
+}
+
+#[test]
+fn the_desktop_app_is_answered_from_the_engine_thread() {
+    let mut h = Harness::builder()
+        .with_size(eframe::egui::vec2(1280.0, 800.0))
+        .build_eframe(|cc| {
+            MokeyApp::with_settings(Settings::default(), false).off_thread(&cc.egui_ctx)
+        });
+    let bytes = fixture("opensim-core/test_walking.trc");
+    h.state_mut().open_bytes("test_walking.trc", &bytes);
+    let mut frames = 0;
+    while h.state().computed.is_none() {
+        h.run_steps(1);
+        std::thread::sleep(std::time::Duration::from_millis(5));
+        frames += 1;
+        assert!(frames < 4_000, "no answer from the engine's thread");
+        assert!(h.state().error.is_none(), "{:?}", h.state().error);
+    }
+    let request = Settings::default().request();
+    let doc = h.state().doc.as_ref().unwrap();
+    let direct = pipeline::run(&doc.poses, &doc.motion, &request).unwrap();
+    let got = &h.state().computed.as_ref().unwrap().outcome;
+    assert_eq!(got.keyfile_bytes, direct.keyfile_bytes);
+}
