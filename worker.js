@@ -3,16 +3,23 @@
 // segment-cost tables, searches and refinement while the page draws.
 // Between slices of about 40 ms it yields, so a newer request is read and
 // supersedes the one under way. No SharedArrayBuffer: any static host.
-import init, { worker_message, worker_step } from "./pkg/mokey_app.js";
+import init, { worker_message, worker_step, worker_warm } from "./pkg/mokey_app.js";
 
 const waiting = [];
+// The page's clock, for the start-up's "mokey timing" lines.
+let origin = performance.timeOrigin;
+const at = () => (performance.timeOrigin + performance.now() - origin).toFixed(0);
+const note = (what) => console.log(`mokey timing: worker ${what} at ${at()} ms`);
 let ready = false;
 let scheduled = false;
 const tick = new MessageChannel();
 tick.port1.onmessage = () => {
   scheduled = false;
   const out = worker_step(40);
-  for (let i = 1; i < out.length; i++) self.postMessage(out[i]);
+  for (let i = 1; i < out.length; i++) {
+    if (!out[i].startsWith('{"Progress')) note(`sent ${out[i].slice(2, out[i].indexOf('"', 2))}`);
+    self.postMessage(out[i]);
+  }
   if (out[0]) kick();
 };
 function kick() {
@@ -22,6 +29,7 @@ function kick() {
   }
 }
 function take(data) {
+  note(`read ${data.head.slice(2, data.head.indexOf('"', 2))}`);
   try {
     worker_message(data.head, data.bytes);
   } catch (e) {
@@ -29,11 +37,25 @@ function take(data) {
   }
   kick();
 }
+// The page's first example, fetched here while the app starts: the worker
+// begins on it with the default settings (the app's first request, unless
+// the user's saved settings differ, which then supersede it).
+async function warm(url) {
+  try {
+    const bytes = new Uint8Array(await (await fetch(url)).arrayBuffer());
+    note(`began on ${url}`);
+    worker_warm(url.split("/").pop(), bytes);
+    kick();
+  } catch (e) {
+    console.warn("mokey worker: no head start on the example:", e);
+  }
+}
 self.onmessage = async (event) => {
-  if (event.data instanceof WebAssembly.Module) {
-    const t0 = performance.now();
-    await init({ module_or_path: event.data });
-    console.log(`mokey timing: worker instantiated in ${(performance.now() - t0).toFixed(0)} ms`);
+  if (event.data && event.data.module instanceof WebAssembly.Module) {
+    origin = event.data.origin ?? origin;
+    await init({ module_or_path: event.data.module });
+    note("instantiated");
+    if (event.data.example) await warm(event.data.example);
     ready = true;
     for (const data of waiting.splice(0)) take(data);
   } else if (ready) {

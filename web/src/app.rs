@@ -227,7 +227,8 @@ impl MokeyApp {
                 || "dropped file".to_owned(),
                 |n| n.to_string_lossy().into_owned(),
             );
-            platform::read_dropped(file, name, Arc::clone(&self.inbox), ctx.clone());
+            let early = self.link.early_opener(&self.settings);
+            platform::read_dropped(file, name, Arc::clone(&self.inbox), ctx.clone(), early);
         }
     }
 

@@ -34,6 +34,9 @@ struct Ask {
 #[derive(Default)]
 pub struct Engine {
     doc: Option<Doc>,
+    /// The file the document was read from, so that the same file opened
+    /// again keeps the document and its tables.
+    source: (String, Vec<u8>),
     ask: Option<Ask>,
     /// A segment-cost table being built, and for what (kept when a newer
     /// request needs the same table).
@@ -63,14 +66,22 @@ impl Engine {
                 settings,
                 bytes,
             } => {
+                self.ask = None;
+                self.sweep = None;
+                if self.source.0 == name && self.source.1 == bytes {
+                    // The same file (the page's first example, which the
+                    // worker began on before the app asked): the document,
+                    // its tables and a table half built are kept.
+                    self.follow_mode(&settings);
+                    return;
+                }
                 // A file that does not load leaves the one before (the app
                 // shows the reader's error and keeps its motion too).
                 match Doc::load(&name, &bytes, &settings) {
                     Ok(doc) => {
                         self.doc = Some(doc);
-                        self.ask = None;
-                        self.sweep = None;
                         self.building = None;
+                        self.source = (name, bytes);
                     }
                     Err(e) => platform::log(&format!("mokey engine: {e}")),
                 }

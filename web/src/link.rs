@@ -5,7 +5,11 @@
 //! per frame.
 
 use crate::engine::Engine;
+use crate::settings::Settings;
 use crate::wire::{FromEngine, ToEngine};
+
+/// Hands a file (its name and bytes) to the engine.
+pub(crate) type Opener = Box<dyn Fn(&str, &[u8])>;
 
 /// The app's end of the link.
 pub(crate) enum Link {
@@ -68,6 +72,20 @@ impl Link {
             Self::Thread(t) => t.poll(),
             #[cfg(target_arch = "wasm32")]
             Self::Worker(w) => w.poll(),
+        }
+    }
+
+    /// Where the link can take a file's bytes the moment they are read,
+    /// before the app's next frame (the browser's worker; the app's own
+    /// open follows and finds the file already read).
+    pub(crate) fn early_opener(&self, settings: &Settings) -> Option<Opener> {
+        match self {
+            #[cfg(target_arch = "wasm32")]
+            Self::Worker(w) => Some(w.opener(settings.clone())),
+            _ => {
+                let _ = settings;
+                None
+            }
         }
     }
 
@@ -151,6 +169,7 @@ mod imp {
     use wasm_bindgen::prelude::{Closure, JsValue};
 
     use crate::platform;
+    use crate::settings::Settings;
     use crate::wire::{self, FromEngine, ToEngine};
 
     /// The page's worker (`window.mokeyWorker`, started by `index.html`).
@@ -186,27 +205,45 @@ mod imp {
         }
 
         pub(crate) fn send(&self, message: &ToEngine) {
-            let object = js_sys::Object::new();
-            let set = |k: &str, v: &JsValue| js_sys::Reflect::set(&object, &k.into(), v).is_ok();
-            let mut ok = set("head", &wire::to_json(message).into());
-            let transfer = js_sys::Array::new();
-            if let ToEngine::Open { bytes, .. } = message {
-                let array = js_sys::Uint8Array::from(bytes.as_slice());
-                transfer.push(&array.buffer());
-                ok &= set("bytes", &array);
-            }
-            if !ok
-                || self
-                    .worker
-                    .post_message_with_transfer(&object, &transfer)
-                    .is_err()
-            {
-                platform::log("mokey: cannot reach the worker");
-            }
+            post(&self.worker, message);
+        }
+
+        /// Posts a file's bytes to the worker the moment they are read.
+        pub(crate) fn opener(&self, settings: Settings) -> super::Opener {
+            let worker = self.worker.clone();
+            Box::new(move |name: &str, bytes: &[u8]| {
+                let message = ToEngine::Open {
+                    name: name.to_owned(),
+                    settings: settings.clone(),
+                    bytes: bytes.to_vec(),
+                };
+                post(&worker, &message);
+            })
         }
 
         pub(crate) fn poll(&self) -> Vec<FromEngine> {
             std::mem::take(&mut *self.inbox.borrow_mut())
+        }
+    }
+
+    /// A message as the worker reads it: `{head: JSON, bytes?}`, a file's
+    /// bytes transferred, not copied again.
+    fn post(worker: &web_sys::Worker, message: &ToEngine) {
+        let object = js_sys::Object::new();
+        let set = |k: &str, v: &JsValue| js_sys::Reflect::set(&object, &k.into(), v).is_ok();
+        let mut ok = set("head", &wire::to_json(message).into());
+        let transfer = js_sys::Array::new();
+        if let ToEngine::Open { bytes, .. } = message {
+            let array = js_sys::Uint8Array::from(bytes.as_slice());
+            transfer.push(&array.buffer());
+            ok &= set("bytes", &array);
+        }
+        if !ok
+            || worker
+                .post_message_with_transfer(&object, &transfer)
+                .is_err()
+        {
+            platform::log("mokey: cannot reach the worker");
         }
     }
 }

@@ -41,6 +41,7 @@ mod imp {
         name: String,
         inbox: Inbox,
         ctx: egui::Context,
+        _early: Option<crate::link::Opener>,
     ) {
         deliver(&inbox, name, file.bytes(), &ctx);
     }
@@ -102,14 +103,20 @@ mod imp {
         log(&format!("mokey status: {title}"));
     }
 
+    /// Reads a dropped file; `early` takes its bytes at once (the worker
+    /// starts reading them before the app's next frame).
     pub fn read_dropped(
         file: egui::DroppedFileHandle,
         name: String,
         inbox: Inbox,
         ctx: egui::Context,
+        early: Option<crate::link::Opener>,
     ) {
         wasm_bindgen_futures::spawn_local(async move {
             let bytes = file.bytes_async().await;
+            if let (Some(early), Ok(b)) = (early, &bytes) {
+                early(&name, b);
+            }
             deliver(&inbox, name, bytes, &ctx);
         });
     }

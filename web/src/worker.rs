@@ -29,6 +29,23 @@ pub fn worker_message(head: &str, bytes: Option<Vec<u8>>) -> Result<(), JsValue>
     Ok(())
 }
 
+/// Begins on the page's first example with the default settings before the
+/// app has started (`index.html` fetches it while the app's wasm starts):
+/// when the app opens the same file and asks, the work under way is its.
+#[wasm_bindgen]
+pub fn worker_warm(name: &str, bytes: Vec<u8>) {
+    let settings = crate::settings::Settings::default();
+    ENGINE.with_borrow_mut(|e| {
+        e.receive(ToEngine::Open {
+            name: name.to_owned(),
+            settings: settings.clone(),
+            bytes,
+        });
+        // Id 0: the app's ids start at 1, so this answer is not shown.
+        e.receive(ToEngine::Ask { id: 0, settings });
+    });
+}
+
 /// Works for about `budget_ms`; returns `[busy, reply JSON…]`.
 #[wasm_bindgen]
 #[must_use]

@@ -227,3 +227,53 @@ fn the_desktop_app_is_answered_from_the_engine_thread() {
     let got = &h.state().computed.as_ref().unwrap().outcome;
     assert_eq!(got.keyfile_bytes, direct.keyfile_bytes);
 }
+
+#[test]
+fn the_same_file_opened_again_keeps_the_table_under_way() {
+    // What the worker does with the page's first example: it begins with
+    // the default settings before the app asks; the app then opens the same
+    // file and asks, and the table goes on from where it was.
+    let bytes = fixture("bmc/static_run.trc");
+    let settings = Settings::default();
+    let mut engine = Engine::default();
+    open(&mut engine, "static_run.trc", bytes.clone(), &settings);
+    engine.receive(ToEngine::Ask {
+        id: 0,
+        settings: settings.clone(),
+    });
+    assert!(engine.step(5.0));
+    let done_before = table_share(&replies(&mut engine)).unwrap();
+    assert!(done_before > 0.0 && done_before < 1.0, "{done_before}");
+    open(&mut engine, "static_run.trc", bytes, &settings);
+    engine.receive(ToEngine::Ask {
+        id: 1,
+        settings: settings.clone(),
+    });
+    engine.step(2.0);
+    let next = replies(&mut engine);
+    let resumed = table_share(&next).unwrap();
+    assert!(
+        resumed >= done_before,
+        "restarted: {resumed} after {done_before}"
+    );
+    engine.run();
+    let answered: Vec<u64> = replies(&mut engine)
+        .iter()
+        .filter_map(|r| match r {
+            FromEngine::Selected { id, .. } => Some(*id),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(answered, vec![1]);
+}
+
+/// The share of the segment-cost table done, from the last bar about it.
+fn table_share(replies: &[FromEngine]) -> Option<f32> {
+    replies.iter().rev().find_map(|r| match r {
+        FromEngine::Progress { bars, .. } => bars
+            .iter()
+            .find(|b| b.text.starts_with("segment costs"))
+            .map(|b| b.fraction),
+        _ => None,
+    })
+}
