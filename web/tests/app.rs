@@ -243,13 +243,17 @@ fn the_default_precomputes_in_slices_with_a_progress_bar() {
     // Slerp needs its own table; back on cubic (the default), the first
     // one is kept.
     h.state_mut().settings.recovery = "slerp".to_owned();
+    h.run_steps(1);
+    // While the new table is built, the last result stays on screen.
+    let shown = h.state().computed.as_ref().map(|c| c.request.recovery);
+    assert_eq!(shown, Some(Recovery::Cubic), "the last result is kept");
     let (frames, bar) = run_until(&mut h, "segment costs", 5_000, |a| {
         a.computed
             .as_ref()
             .is_some_and(|c| c.request.recovery == Recovery::Slerp)
     });
     assert!(
-        frames > 3 && bar,
+        frames > 2 && bar,
         "slerp answered in {frames} frames: no table built"
     );
     h.state_mut().settings.recovery = "cubic".to_owned();
