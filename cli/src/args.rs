@@ -97,6 +97,37 @@ pub(crate) enum Command {
         #[command(flatten)]
         limits: LimitArgs,
     },
+    /// Extract over a whole library: every capture under the folders given
+    /// (.trc, .c3d, .bvh, .htr, recursively) and the files given, on every
+    /// core, one CSV row per file. A file that fails gives its error in its
+    /// row; the run goes on.
+    Batch {
+        /// Folders or files.
+        #[arg(required = true)]
+        paths: Vec<PathBuf>,
+        #[command(flatten)]
+        knobs: Knobs,
+        /// The table: a row per file (frames, nodes, key frames, errors,
+        /// payload, time, warnings, or the error that stopped it).
+        #[arg(long)]
+        csv: PathBuf,
+        /// Write each file's key-frame file here, as its path under the
+        /// folder it was found in, with `.keys` added.
+        #[arg(long)]
+        out_dir: Option<PathBuf>,
+        /// Files worked on at once (default: one per core).
+        #[arg(long, value_parser = clap::value_parser!(u64).range(1..=256))]
+        jobs: Option<u64>,
+        /// Print a JSON summary instead of the line.
+        #[arg(long)]
+        json: bool,
+        #[command(flatten)]
+        mode: ModeArgs,
+        #[command(flatten)]
+        read: ReadArgs,
+        #[command(flatten)]
+        limits: LimitArgs,
+    },
     /// Rate against error for several algorithms: a CSV table and an SVG plot.
     Sweep {
         file: PathBuf,

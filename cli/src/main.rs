@@ -37,7 +37,7 @@ use anyhow::Result;
 use clap::Parser;
 
 use crate::args::{Cli, Command};
-use crate::commands::{convert, extract, info, recover, sweep};
+use crate::commands::{batch, convert, extract, info, recover, sweep};
 use crate::input::InputError;
 
 fn main() -> ExitCode {
@@ -109,6 +109,32 @@ fn run(cli: Cli) -> Result<()> {
             read,
             limits.limits()?,
         ),
+        Command::Batch {
+            paths,
+            knobs,
+            csv,
+            out_dir,
+            jobs,
+            json,
+            mode,
+            mut read,
+            limits,
+        } => {
+            // The files are what runs in parallel: each is read on one
+            // thread unless asked otherwise.
+            read.threads.get_or_insert(1);
+            batch::run(&batch::Batch {
+                paths: &paths,
+                request: knobs.request()?,
+                csv: &csv,
+                out_dir: out_dir.as_deref(),
+                jobs: jobs.and_then(|j| usize::try_from(j).ok()),
+                json,
+                mode: &mode,
+                read,
+                limits: limits.limits()?,
+            })
+        }
         Command::Recover {
             keys,
             output,
