@@ -21,8 +21,8 @@ fn fixture_path(name: &str) -> String {
 
 /// A library: three real captures in sub-folders, a broken TRC, and a
 /// file that is not a capture (skipped: not one of the four extensions).
-fn library() -> std::path::PathBuf {
-    let dir = scratch("library");
+fn library(name: &str) -> std::path::PathBuf {
+    let dir = scratch(name);
     let _ = std::fs::remove_dir_all(&dir);
     for f in FILES {
         let to = dir.join(f);
@@ -61,7 +61,7 @@ fn rows(csv: &str) -> Vec<std::collections::HashMap<String, String>> {
 
 #[test]
 fn a_library_gives_a_row_per_file_and_a_bad_file_does_not_stop_it() {
-    let dir = library();
+    let dir = library("library");
     let csv = scratch("library.csv");
     let keys = scratch("library-keys");
     let _ = std::fs::remove_dir_all(&keys);
@@ -142,7 +142,7 @@ fn a_library_gives_a_row_per_file_and_a_bad_file_does_not_stop_it() {
 
 #[test]
 fn one_thread_or_two_give_the_same_table() {
-    let dir = library();
+    let dir = library("library-jobs");
     let mut tables = Vec::new();
     for jobs in ["1", "2"] {
         let csv = scratch(&format!("jobs{jobs}.csv"));
