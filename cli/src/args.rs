@@ -199,6 +199,15 @@ pub(crate) struct Knobs {
     /// Target number of key frames.
     #[arg(long)]
     pub(crate) count: Option<usize>,
+    /// The fewest key frames such that every frame recovers within this
+    /// many mm (the optimum and the default: the exact minimum; the window:
+    /// one pass).
+    #[arg(long, allow_negative_numbers = true, conflicts_with_all = ["threshold", "rate", "count"])]
+    pub(crate) max_error: Option<f64>,
+    /// A frame's error for --max-error: worst (its worst marker, the
+    /// default) | mean (over its markers).
+    #[arg(long, requires = "max_error")]
+    pub(crate) norm: Option<String>,
     /// A: weight of the root's curvature (Cluster 4).
     #[arg(long, allow_negative_numbers = true)]
     pub(crate) curvature_weight: Option<f64>,
@@ -233,7 +242,17 @@ impl Knobs {
             })?,
         };
         let recovery = parse_recovery(&self.recovery)?;
+        let norm = match &self.norm {
+            None => mokey_core::measure::Norm::default(),
+            Some(n) => mokey_core::measure::Norm::from_name(n).ok_or_else(|| {
+                InputError(format!("--norm: expected worst or mean, found {n:?}"))
+            })?,
+        };
         let target = match (self.threshold, self.rate, self.count) {
+            _ if self.max_error.is_some() => pipeline::Target::MaxError {
+                mm: self.max_error.unwrap_or_default(),
+                norm,
+            },
             (Some(t), _, _) => pipeline::Target::Threshold(t),
             (_, Some(r), _) => pipeline::Target::Rate(r),
             (_, _, Some(k)) => pipeline::Target::Count(k),

@@ -553,3 +553,52 @@ fn bvh_and_htr_convert_to_each_other_and_extract_in_both_modes() {
     let out = mokey(&["extract", &bvh, "--mode", "bones"]);
     assert_eq!(out.status.code(), Some(2));
 }
+
+#[test]
+fn max_error_gives_a_recovery_within_it_and_says_so() {
+    let path = fixture_path("kineticstoolkit/kinematics_tennis_serve.c3d");
+    for (norm, field) in [("worst", "worst_sample"), ("mean", "max_error_mm")] {
+        let out = mokey(&[
+            "extract",
+            &path,
+            "--max-error",
+            "3",
+            "--norm",
+            norm,
+            "--json",
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(v["tolerance_mm"], 3.0);
+        assert_eq!(v["norm"], norm);
+        let e = if field == "worst_sample" {
+            v[field]["error_mm"].as_f64().unwrap()
+        } else {
+            v[field].as_f64().unwrap()
+        };
+        assert!(e <= 3.0, "{norm}: {e}");
+    }
+    // A clustering, refinement, or a tolerance of 0 are refused, exit 2.
+    for extra in [
+        &["--algorithm", "cluster4"][..],
+        &["--refine"][..],
+        &["--algorithm", "uniform"][..],
+    ] {
+        let mut args = vec!["extract", path.as_str(), "--max-error", "3"];
+        args.extend_from_slice(extra);
+        let out = mokey(&args);
+        assert_eq!(out.status.code(), Some(2), "{extra:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.contains("max-error") || err.contains("--refine"),
+            "{err}"
+        );
+    }
+    let out = mokey(&["extract", &path, "--max-error", "0"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--max-error"));
+}

@@ -30,6 +30,7 @@ pub mod refine;
 pub mod search;
 pub mod segment;
 pub mod skeleton;
+pub mod tolerance;
 pub mod trc;
 pub mod window;
 

@@ -15,6 +15,54 @@ pub fn frame_error_mm(poses: &Poses, frame: usize, recovered: &[DVec3]) -> Optio
     frame_error_with(poses, frame, recovered, |_, _| {})
 }
 
+/// How a frame's error is taken from its markers' distances.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Norm {
+    /// The worst marker (or joint) of the frame: what production key
+    /// reducers bound (ozz, gltfpack, Unity, Unreal).
+    #[default]
+    Worst,
+    /// The mean over the frame's markers (the thesis' frame error).
+    Mean,
+}
+
+impl Norm {
+    #[must_use]
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Worst => "worst",
+            Self::Mean => "mean",
+        }
+    }
+
+    #[must_use]
+    pub fn from_name(name: &str) -> Option<Self> {
+        [Self::Worst, Self::Mean]
+            .into_iter()
+            .find(|n| n.as_str() == name)
+    }
+}
+
+/// A recovered frame's error under `norm` (mm); `None` if the file has no
+/// marker in that frame.
+#[must_use]
+#[inline]
+pub fn frame_error_norm(
+    poses: &Poses,
+    frame: usize,
+    recovered: &[DVec3],
+    norm: Norm,
+) -> Option<f64> {
+    match norm {
+        Norm::Mean => frame_error_mm(poses, frame, recovered),
+        Norm::Worst => {
+            let mut worst = f64::NEG_INFINITY;
+            frame_error_with(poses, frame, recovered, |_, d| worst = worst.max(d))?;
+            Some(worst * poses.mm_per_unit())
+        }
+    }
+}
+
 /// [`frame_error_mm`], handing `each` every sample's marker and distance
 /// (file units) on the way, so callers need not take them again.
 #[inline]

@@ -5,7 +5,7 @@ use glam::DVec3;
 
 use crate::extract::{self, Algorithm, Params, Selection};
 use crate::keyfile::KeyFile;
-use crate::measure::{Measures, Tally};
+use crate::measure::{Measures, Norm, Tally};
 use crate::motion::Motion;
 use crate::pose::Poses;
 use crate::recover::Recovery;
@@ -19,6 +19,10 @@ pub enum Target {
     Count(usize),
     /// Key frames / frames.
     Rate(f64),
+    /// The fewest key frames such that every frame recovers within this
+    /// many mm under the norm ([`crate::tolerance`]): the optimum (and the
+    /// default) take the exact minimum, the window the single pass.
+    MaxError { mm: f64, norm: Norm },
 }
 
 impl Target {
@@ -28,7 +32,7 @@ impl Target {
     pub fn count(self, frames: usize) -> Option<usize> {
         let lo = 2.min(frames);
         match self {
-            Self::Threshold(_) => None,
+            Self::Threshold(_) | Self::MaxError { .. } => None,
             Self::Count(k) => Some(k.clamp(lo, frames)),
             Self::Rate(r) => Some(((r * frames as f64).round() as usize).clamp(lo, frames)),
         }
@@ -69,6 +73,10 @@ impl Default for Request {
 pub enum RequestError {
     #[error("{0} takes a key-frame count or rate, not a threshold")]
     ThresholdForBaseline(&'static str),
+    #[error(
+        "{0} takes a key-frame count, rate or threshold, not --max-error (which the optimum, near-optimal and the window take)"
+    )]
+    ToleranceFor(&'static str),
     #[error("the motion has no frames")]
     NoFrames,
     /// A knob out of its range; `knob` is its command-line name (without
@@ -118,6 +126,26 @@ impl Request {
                     "count",
                     format!("at least 2 key frames (the first and the last), found {k}"),
                 ));
+            }
+            Target::MaxError { mm, .. } if !finite_pos(mm) => {
+                return Err(RequestError::knob(
+                    "max-error",
+                    format!("the tolerance must be a finite number of mm above 0, found {mm}"),
+                ));
+            }
+            Target::MaxError { .. } if self.refine => {
+                return Err(RequestError::knob(
+                    "refine",
+                    "refinement keeps the count, not the tolerance: it cannot go with --max-error",
+                ));
+            }
+            Target::MaxError { .. }
+                if !matches!(
+                    self.algorithm,
+                    Algorithm::Optimal | Algorithm::NearOptimal | Algorithm::Window
+                ) =>
+            {
+                return Err(RequestError::ToleranceFor(self.algorithm.as_str()));
             }
             _ => {}
         }
@@ -420,6 +448,17 @@ pub fn select_reporting(
         (false, Target::Threshold(_)) => {
             return Err(RequestError::ThresholdForBaseline(algorithm.as_str()));
         }
+        (_, Target::MaxError { mm, norm }) => {
+            // The exact minimum is the optimum's; the default and the
+            // window take the single pass (within 1.04× of the minimum's
+            // count on the fixtures measured: docs/decisions.md).
+            let reduced = if algorithm == Algorithm::Optimal {
+                crate::tolerance::fewest(poses, request.recovery, mm, norm)
+            } else {
+                crate::tolerance::single_pass(poses, request.recovery, mm, norm)
+            };
+            (reduced.selection, None)
+        }
         (false, target) => {
             let count = target.count(frames).unwrap_or(2);
             let s = match algorithm {
@@ -570,6 +609,9 @@ fn describe(request: &Request, threshold: Option<f64>) -> String {
         Target::Count(k) => parts.push(format!("count={k}")),
         Target::Rate(r) => parts.push(format!("rate={r}")),
         Target::Threshold(_) => {}
+        Target::MaxError { mm, norm } => {
+            parts.push(format!("max_error_mm={mm};norm={}", norm.as_str()));
+        }
     }
     if request.algorithm == Algorithm::Cluster4 {
         parts.push(format!("curvature_weight={}", p.curvature_weight));

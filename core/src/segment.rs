@@ -7,7 +7,7 @@
 
 use glam::DVec3;
 
-use crate::measure::frame_error_mm;
+use crate::measure::{Norm, frame_error_mm, frame_error_norm};
 use crate::motion::is_present;
 use crate::pose::{Poses, reconstruct};
 use crate::recover::{Anchor, Recovery, Segment};
@@ -25,6 +25,19 @@ pub(crate) fn walk_segment(
     b: &Anchor,
     mode: Recovery,
     scratch: &mut Vec<DVec3>,
+    each: impl FnMut(usize, f64) -> bool,
+) -> bool {
+    walk_segment_norm(poses, a, b, mode, scratch, Norm::Mean, each)
+}
+
+/// [`walk_segment`] with each frame's error under `norm`.
+pub(crate) fn walk_segment_norm(
+    poses: &Poses,
+    a: &Anchor,
+    b: &Anchor,
+    mode: Recovery,
+    scratch: &mut Vec<DVec3>,
+    norm: Norm,
     mut each: impl FnMut(usize, f64) -> bool,
 ) -> bool {
     if b.frame <= a.frame + 1 {
@@ -38,7 +51,7 @@ pub(crate) fn walk_segment(
     scratch.resize(poses.node_count(), DVec3::ZERO);
     for t in a.frame + 1..b.frame {
         seg.frame_into(t, scratch);
-        if let Some(e) = frame_error_mm(poses, t, scratch)
+        if let Some(e) = frame_error_norm(poses, t, scratch, norm)
             && !each(t, e)
         {
             return false;

@@ -177,6 +177,12 @@ pub(crate) fn run(
             "warnings": warnings_json(&loaded.warnings),
         });
         let mut out = out;
+        if let (pipeline::Target::MaxError { mm, norm }, Some(map)) =
+            (request.target, out.as_object_mut())
+        {
+            map.insert("tolerance_mm".to_owned(), json!(mm));
+            map.insert("norm".to_owned(), json!(norm.as_str()));
+        }
         if let (Some((file, e)), Some(map)) = (&exported, out.as_object_mut()) {
             let source_bytes = std::fs::metadata(path).map_or(0, |m| m.len());
             map.insert(

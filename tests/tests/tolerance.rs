@@ -1,0 +1,128 @@
+//! Reduction to a tolerance (issue 27, part 1) on real captures: every
+//! frame of the recovery, as the key-frame file gives it back, is within
+//! the tolerance; the exact minimum is the minimum (an exhaustive search
+//! over every key set of short excerpts says so) and never more than the
+//! single pass; the single pass on the frame's mean is the window's own.
+
+use mokey_core::extract::Selection;
+use mokey_core::measure::{Measures, Norm};
+use mokey_core::pose::Poses;
+use mokey_core::recover::Recovery;
+use mokey_core::tolerance::{fewest, single_pass};
+use mokey_tests::{poses, recover_selection};
+
+const FIXTURES: [&str; 5] = [
+    "opensim-core/test_walking.trc",
+    "mass-snu/backflip.bvh",
+    "kineticstoolkit/kinematics_tennis_serve.c3d",
+    "bmc/Gait.c3d",
+    "opensim-core/hist_walk1.trc",
+];
+
+/// The recovery's error under `norm`: its worst sample, or its worst
+/// frame's mean.
+fn worst(m: &Measures, norm: Norm) -> f64 {
+    match norm {
+        Norm::Worst => m.worst.map_or(0.0, |w| w.error_mm),
+        Norm::Mean => m.max_error_mm,
+    }
+}
+
+#[test]
+fn every_frame_is_within_the_tolerance_and_the_minimum_is_at_most_the_single_pass() {
+    for name in FIXTURES {
+        let (_, p) = poses(name);
+        for recovery in [Recovery::Cubic, Recovery::Linear] {
+            for (tolerance, norm) in [(2.0, Norm::Worst), (10.0, Norm::Worst), (2.0, Norm::Mean)] {
+                let once = single_pass(&p, recovery, tolerance, norm);
+                let m = recover_selection(&p, &once.selection, recovery);
+                assert!(
+                    worst(&m, norm) <= tolerance,
+                    "{name} {recovery:?} {norm:?} {tolerance}: the single pass recovers at {}",
+                    worst(&m, norm)
+                );
+                if name.ends_with("backflip.bvh") || name.ends_with("test_walking.trc") {
+                    let least = fewest(&p, recovery, tolerance, norm);
+                    let m = recover_selection(&p, &least.selection, recovery);
+                    assert!(
+                        worst(&m, norm) <= tolerance,
+                        "{name} {recovery:?}: the minimum"
+                    );
+                    let (k, k1) = (
+                        least.selection.keyframe_count(),
+                        once.selection.keyframe_count(),
+                    );
+                    assert!(k <= k1, "{name} {recovery:?} {norm:?}: {k} > {k1}");
+                    assert!(
+                        k1 as f64 <= 1.15 * k as f64,
+                        "{name} {recovery:?} {norm:?} {tolerance}: the single pass {k1} against {k}"
+                    );
+                }
+            }
+        }
+    }
+}
+
+/// The first `frames` frames of a fixture.
+fn excerpt(name: &str, from: usize, frames: usize) -> Poses {
+    let (loaded, _) = poses(name);
+    let m = &loaded.motion;
+    let n = m.marker_count();
+    let cut = mokey_core::Motion::new(
+        m.marker_names.clone(),
+        m.frame_rate_hz,
+        m.units.clone(),
+        m.frame_numbers[from..from + frames].to_vec(),
+        m.times_secs[from..from + frames].to_vec(),
+        m.positions()[from * n..(from + frames) * n].to_vec(),
+    );
+    Poses::from_markers(&cut, &loaded.skeleton)
+}
+
+#[test]
+fn the_minimum_is_what_trying_every_key_set_finds() {
+    // 14 frames: every set of key frames holding the first and the last
+    // (4 096), each recovered through the key-frame file and measured.
+    for (name, from) in [
+        ("opensim-core/test_walking.trc", 300),
+        ("kineticstoolkit/kinematics_tennis_serve.c3d", 500),
+        ("opensim-core/hist_walk1.trc", 100),
+    ] {
+        let p = excerpt(name, from, 14);
+        for recovery in [Recovery::Linear, Recovery::Cubic] {
+            for (tolerance, norm) in [(1.0, Norm::Worst), (4.0, Norm::Worst), (1.0, Norm::Mean)] {
+                let mut best = usize::MAX;
+                for mask in 0u32..1 << 12 {
+                    let mut keys = vec![0];
+                    keys.extend((0..12).filter(|b| mask & (1 << b) != 0).map(|b| b + 1));
+                    keys.push(13);
+                    if keys.len() >= best {
+                        continue;
+                    }
+                    let s = Selection::from_keyframes(14, &keys);
+                    if worst(&recover_selection(&p, &s, recovery), norm) <= tolerance {
+                        best = keys.len();
+                    }
+                }
+                let least = fewest(&p, recovery, tolerance, norm);
+                assert_eq!(
+                    least.selection.keyframe_count(),
+                    best,
+                    "{name} {recovery:?} {norm:?} {tolerance}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn the_single_pass_on_the_frame_mean_is_the_window() {
+    for name in FIXTURES {
+        let (_, p) = poses(name);
+        for tolerance in [1.0, 5.0] {
+            let once = single_pass(&p, Recovery::Linear, tolerance, Norm::Mean);
+            let window = mokey_core::window::window(&p, Recovery::Linear, tolerance);
+            assert_eq!(once.selection, window, "{name} {tolerance}");
+        }
+    }
+}
