@@ -2,6 +2,7 @@
 //! visits, and the pipeline request it stands for.
 
 use mokey_core::extract::{Algorithm, CentreUpdate, Params};
+use mokey_core::measure::Norm;
 use mokey_core::pipeline::{self, Request, Target};
 use mokey_core::recover::Recovery;
 use mokey_core::{Loaded, Mode};
@@ -29,6 +30,12 @@ pub struct Settings {
     pub recovery: String,
     /// Move the key frames while the error falls (not for the optimum).
     pub refine: bool,
+    /// The near-optimum and the window: aim at a tolerance (mm) instead of
+    /// a rate (the fewest key frames with every frame within it).
+    pub by_tolerance: bool,
+    pub tolerance_mm: f64,
+    /// `worst` (a frame's worst marker) or `mean`.
+    pub norm: String,
     /// Rotation formats: the skeletal mode (else markers).
     pub skeletal: bool,
     pub side_by_side: bool,
@@ -59,6 +66,9 @@ impl Default for Settings {
             smoothing_hz: p.smoothing_hz.unwrap_or(2.0),
             recovery: Recovery::default().as_str().to_owned(),
             refine: false,
+            by_tolerance: false,
+            tolerance_mm: 2.0,
+            norm: Norm::default().as_str().to_owned(),
             skeletal: true,
             side_by_side: false,
             up: None,
@@ -96,8 +106,14 @@ impl Settings {
     #[must_use]
     pub fn request(&self) -> Request {
         let algorithm = self.algorithm();
+        let tolerance = self.by_tolerance && Self::takes_tolerance(algorithm);
         let target = if self.by_threshold && algorithm.is_clustering() {
             Target::Threshold(self.threshold_deg)
+        } else if tolerance {
+            Target::MaxError {
+                mm: self.tolerance_mm,
+                norm: Norm::from_name(&self.norm).unwrap_or_default(),
+            }
         } else {
             Target::Rate(self.rate)
         };
@@ -119,7 +135,15 @@ impl Settings {
             target,
             params,
             recovery: self.recovery(),
-            refine: self.refine && algorithm != Algorithm::Optimal,
+            refine: self.refine && algorithm != Algorithm::Optimal && !tolerance,
         }
+    }
+
+    /// Whether the app offers a tolerance for `algorithm`: the single pass
+    /// (near-optimal, window) answers as the knob moves; the exact minimum
+    /// (`mokey extract --algorithm optimal --max-error`) can take minutes.
+    #[must_use]
+    pub fn takes_tolerance(algorithm: Algorithm) -> bool {
+        matches!(algorithm, Algorithm::NearOptimal | Algorithm::Window)
     }
 }

@@ -414,3 +414,37 @@ fn the_curvature_plot_follows_the_low_pass_cut_off() {
     assert!(!h.state().settings.smoothing);
     assert!(geometry(&h, None).0, "κ/τ follow the low-pass switched off");
 }
+
+#[test]
+fn a_tolerance_gives_the_fewest_key_frames_within_it() {
+    // The third choice beside θ and the rate: max error, on the default
+    // (the single pass); the recovery as shown is within it, and a looser
+    // tolerance needs fewer key frames.
+    let settings = Settings {
+        by_tolerance: true,
+        tolerance_mm: 2.0,
+        ..Settings::default()
+    };
+    let mut h = harness(settings);
+    open(&mut h, "opensim-core/test_walking.trc");
+    run_until(&mut h, "θ search", 400, |a| a.computed.is_some());
+    h.run_steps(1);
+    assert!(
+        h.query_all_by_label_contains("max error (mm)").next().is_some(),
+        "no tolerance slider"
+    );
+    let worst = |h: &Harness<'static, MokeyApp>| {
+        let c = h.state().computed.as_ref().unwrap();
+        c.outcome.measures.worst.unwrap().error_mm
+    };
+    assert!(worst(&h) <= 2.0, "{}", worst(&h));
+    let tight = keyframes(&h);
+    h.state_mut().settings.tolerance_mm = 10.0;
+    run_until(&mut h, "θ search", 400, |a| {
+        a.computed
+            .as_ref()
+            .is_some_and(|c| c.outcome.measures.worst.unwrap().error_mm > 2.0)
+    });
+    assert!(worst(&h) <= 10.0);
+    assert!(keyframes(&h) < tight, "{} against {tight}", keyframes(&h));
+}

@@ -32,7 +32,26 @@ impl MokeyApp {
                 ui.radio_value(&mut s.by_threshold, false, "target rate");
             });
         }
-        if s.by_threshold && algorithm.is_clustering() {
+        let tolerance = crate::settings::Settings::takes_tolerance(algorithm);
+        if tolerance {
+            ui.horizontal(|ui| {
+                ui.radio_value(&mut s.by_tolerance, false, "target rate");
+                ui.radio_value(&mut s.by_tolerance, true, "max error");
+            });
+        }
+        if tolerance && s.by_tolerance {
+            ui.add(
+                egui::Slider::new(&mut s.tolerance_mm, 0.1..=50.0)
+                    .logarithmic(true)
+                    .text("max error (mm)"),
+            )
+            .on_hover_text("The fewest key frames such that every frame recovers within this.");
+            ui.horizontal(|ui| {
+                ui.label("of each frame's");
+                ui.radio_value(&mut s.norm, "worst".to_owned(), "worst marker");
+                ui.radio_value(&mut s.norm, "mean".to_owned(), "mean");
+            });
+        } else if s.by_threshold && algorithm.is_clustering() {
             ui.add(
                 egui::Slider::new(&mut s.threshold_deg, 0.1..=60.0)
                     .logarithmic(true)
