@@ -430,7 +430,9 @@ fn a_tolerance_gives_the_fewest_key_frames_within_it() {
     run_until(&mut h, "θ search", 400, |a| a.computed.is_some());
     h.run_steps(1);
     assert!(
-        h.query_all_by_label_contains("max error (mm)").next().is_some(),
+        h.query_all_by_label_contains("max error (mm)")
+            .next()
+            .is_some(),
         "no tolerance slider"
     );
     let worst = |h: &Harness<'static, MokeyApp>| {
