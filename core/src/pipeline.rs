@@ -450,8 +450,9 @@ pub fn select_reporting(
         }
         (_, Target::MaxError { mm, norm }) => {
             // The exact minimum is the optimum's; the default and the
-            // window take the single pass (within 1.04× of the minimum's
-            // count on the fixtures measured: docs/decisions.md).
+            // window take the single pass (1.00–1.07× the minimum's count
+            // on three experiment motions, up to 1.33× on the standing
+            // take: docs/decisions.md).
             let reduced = if algorithm == Algorithm::Optimal {
                 crate::tolerance::fewest(poses, request.recovery, mm, norm)
             } else {
