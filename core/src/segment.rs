@@ -87,7 +87,7 @@ pub(crate) fn segment_cost(
 }
 
 /// Whether every frame strictly between key frames `a` and `b` recovers
-/// within `tolerance_mm`.
+/// within `tolerance_mm` (each frame's mean error).
 pub(crate) fn segment_within(
     poses: &Poses,
     a: &Anchor,
@@ -96,9 +96,22 @@ pub(crate) fn segment_within(
     scratch: &mut Vec<DVec3>,
     tolerance_mm: f64,
 ) -> bool {
+    segment_within_norm(poses, a, b, mode, scratch, tolerance_mm, Norm::Mean)
+}
+
+/// [`segment_within`] with each frame's error under `norm`.
+pub(crate) fn segment_within_norm(
+    poses: &Poses,
+    a: &Anchor,
+    b: &Anchor,
+    mode: Recovery,
+    scratch: &mut Vec<DVec3>,
+    tolerance_mm: f64,
+    norm: Norm,
+) -> bool {
     // A frame fails only where its error is above the tolerance (a NaN
     // error does not fail it).
-    walk_segment(poses, a, b, mode, scratch, |_, e| {
+    walk_segment_norm(poses, a, b, mode, scratch, norm, |_, e| {
         e.partial_cmp(&tolerance_mm) != Some(std::cmp::Ordering::Greater)
     })
 }

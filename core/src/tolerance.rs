@@ -16,13 +16,11 @@
 //!   last key frame the segment grows while it stays feasible; where it
 //!   breaks, the frame before becomes a key frame. One pass, online.
 
-use glam::DVec3;
-
 use crate::extract::Selection;
 use crate::measure::Norm;
 use crate::pose::Poses;
 use crate::recover::Recovery;
-use crate::segment::{key, walk_segment_norm};
+use crate::segment::{key, segment_within_norm};
 
 /// A selection within a tolerance, and the longest segment tried for it.
 #[derive(Clone, Debug, PartialEq)]
@@ -33,28 +31,6 @@ pub struct Reduced {
     pub segment_bound: usize,
 }
 
-/// Whether every frame strictly between `a` and `b` recovers within the
-/// tolerance under `norm` (a NaN error does not fail a frame).
-fn feasible(
-    poses: &Poses,
-    a: usize,
-    b: usize,
-    mode: Recovery,
-    tolerance_mm: f64,
-    norm: Norm,
-    scratch: &mut Vec<DVec3>,
-) -> bool {
-    walk_segment_norm(
-        poses,
-        &key(poses, a),
-        &key(poses, b),
-        mode,
-        scratch,
-        norm,
-        |_, e| e.partial_cmp(&tolerance_mm) != Some(std::cmp::Ordering::Greater),
-    )
-}
-
 /// The opening window at a tolerance: the segment grows while every frame
 /// inside it recovers within `tolerance_mm` under `norm`.
 #[must_use]
@@ -63,21 +39,27 @@ pub fn single_pass(poses: &Poses, mode: Recovery, tolerance_mm: f64, norm: Norm)
     let mut keys = vec![0];
     let mut scratch = Vec::new();
     let mut longest = 1;
-    if frames > 1 {
-        let mut a = 0;
-        while a < frames - 1 {
-            let mut b = a + 1;
-            while b + 1 < frames
-                && feasible(poses, a, b + 1, mode, tolerance_mm, norm, &mut scratch)
-            {
-                b += 1;
-            }
-            longest = longest.max(b - a);
-            keys.push(b);
-            a = b;
+    let mut a = 0;
+    while a + 1 < frames {
+        let from = key(poses, a);
+        let mut b = a + 1;
+        while b + 1 < frames
+            && segment_within_norm(
+                poses,
+                &from,
+                &key(poses, b + 1),
+                mode,
+                &mut scratch,
+                tolerance_mm,
+                norm,
+            )
+        {
+            b += 1;
         }
+        longest = longest.max(b - a);
+        keys.push(b);
+        a = b;
     }
-    keys.dedup();
     Reduced {
         selection: Selection::from_keyframes(frames, &keys),
         segment_bound: longest,
@@ -107,10 +89,19 @@ pub fn fewest(poses: &Poses, mode: Recovery, tolerance_mm: f64, norm: Norm) -> R
     while from[last] == usize::MAX {
         let mut next = Vec::new();
         for &i in &layer {
+            let start = key(poses, i);
             let end = (i + bound).min(last);
             for (j, reached) in from.iter_mut().enumerate().take(end + 1).skip(i + 1) {
                 if *reached == usize::MAX
-                    && feasible(poses, i, j, mode, tolerance_mm, norm, &mut scratch)
+                    && segment_within_norm(
+                        poses,
+                        &start,
+                        &key(poses, j),
+                        mode,
+                        &mut scratch,
+                        tolerance_mm,
+                        norm,
+                    )
                 {
                     *reached = i;
                     next.push(j);
