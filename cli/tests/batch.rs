@@ -15,8 +15,8 @@ const FILES: [&str; 3] = [
     "kineticstoolkit/kinematics_tennis_serve.c3d",
 ];
 
-fn fixture_path(name: &str) -> String {
-    format!("{}/../tests/fixtures/{name}", env!("CARGO_MANIFEST_DIR"))
+fn fixture_path(name: &str) -> std::path::PathBuf {
+    mokey_tests::fixtures_dir().join(name)
 }
 
 /// A library: three real captures in sub-folders, a broken TRC, and a
@@ -188,7 +188,7 @@ fn two_files_that_would_write_one_key_file_are_refused() {
     std::fs::copy(&a, &b).unwrap();
     let out = mokey(&[
         "batch",
-        &a,
+        a.to_str().unwrap(),
         b.to_str().unwrap(),
         "--csv",
         scratch("clash.csv").to_str().unwrap(),

@@ -22,7 +22,7 @@ const WALKS: [&str; 7] = [
 ];
 
 fn skate(file: &str, extra: &[&str]) -> Value {
-    let path = format!("{}/../tests/fixtures/{file}", env!("CARGO_MANIFEST_DIR"));
+    let path = mokey_tests::fixtures_dir().join(file).display().to_string();
     let mut args = vec!["extract", path.as_str(), "--json"];
     args.extend_from_slice(extra);
     let out = mokey(&args);

@@ -150,7 +150,7 @@ impl Engine {
 
     /// Runs until idle (tests, and the synchronous app).
     pub fn run(&mut self) {
-        while self.step(f64::INFINITY) {}
+        self.step(f64::INFINITY);
     }
 
     /// The replies so far, oldest first.
@@ -207,27 +207,7 @@ impl Engine {
                 if let Some(need) = pipeline::table_need(&ask.request, poses)
                     && !doc.tables.lock().is_ok_and(|c| c.fits(&ask.request, &need))
                 {
-                    if self
-                        .building
-                        .as_ref()
-                        .is_none_or(|(building, _)| !building.serves(&need))
-                    {
-                        self.building = Some((need, need.builder(poses)));
-                    }
-                    let Some((_, builder)) = self.building.as_mut() else {
-                        return;
-                    };
-                    while !builder.advance(poses, 4) && !over() {}
-                    if builder.is_done()
-                        && let Some((need, builder)) = self.building.take()
-                        && let Some(table) = builder.finish()
-                        && let Ok(mut cache) = doc.tables.lock()
-                    {
-                        cache.insert(
-                            &ask.request,
-                            pipeline::CachedTable::new(need.recovery, table),
-                        );
-                    }
+                    build_table(doc, &mut self.building, &ask.request, need, over);
                     return;
                 }
                 if let Some(search) = pipeline::search_for(poses, &ask.request) {
@@ -353,8 +333,38 @@ pub(crate) const SWEEP_RATES: [f64; 4] = [0.02, 0.05, 0.1, 0.2];
 /// Where one point of a sliced sweep stands.
 enum PointStage {
     Search(Box<CountSearch>),
-    Table(extract::CostsBuilder),
+    Table(TableNeed, Option<(TableNeed, extract::CostsBuilder)>),
     Direct,
+}
+
+/// Advances the table `need` for `request` in `building` (started there if
+/// it holds another), a few rows at a time until done or `over()`; a
+/// finished table goes into the document's tables. Returns whether it is in.
+fn build_table(
+    doc: &Doc,
+    building: &mut Option<(TableNeed, extract::CostsBuilder)>,
+    request: &Request,
+    need: TableNeed,
+    over: impl Fn() -> bool,
+) -> bool {
+    let poses = &doc.poses;
+    if building.as_ref().is_none_or(|(b, _)| !b.serves(&need)) {
+        *building = Some((need, need.builder(poses)));
+    }
+    let Some((_, builder)) = building.as_mut() else {
+        return false;
+    };
+    while !builder.advance(poses, 4) && !over() {}
+    if !builder.is_done() {
+        return false;
+    }
+    if let Some((need, builder)) = building.take()
+        && let Some(table) = builder.finish()
+        && let Ok(mut cache) = doc.tables.lock()
+    {
+        cache.insert(request, pipeline::CachedTable::new(need.recovery, table));
+    }
+    true
 }
 
 /// The sweep one small step at a time: a clustering's θ search one run
@@ -410,7 +420,7 @@ impl SlicedSweep {
                 } else if let Some(need) = pipeline::table_need(&request, poses)
                     && !doc.tables.lock().is_ok_and(|c| c.fits(&request, &need))
                 {
-                    PointStage::Table(need.builder(poses))
+                    PointStage::Table(need, None)
                 } else {
                     PointStage::Direct
                 };
@@ -435,20 +445,14 @@ impl SlicedSweep {
                         None
                     }
                 }
-                PointStage::Table(builder) => {
-                    if builder.advance(poses, 4) {
-                        let PointStage::Table(builder) = stage else {
-                            unreachable!("matched above")
-                        };
-                        if let (Some(table), Ok(mut cache)) = (builder.finish(), doc.tables.lock())
-                        {
-                            let cached = pipeline::CachedTable::new(request.recovery, table);
-                            cache.insert(&request, cached);
-                        }
-                        self.current = Some((request.clone(), PointStage::Direct));
+                PointStage::Table(need, building) => {
+                    // One step at a time: the budget is checked below.
+                    let next = if build_table(doc, building, &request, *need, || true) {
+                        PointStage::Direct
                     } else {
-                        self.current = Some((request.clone(), stage));
-                    }
+                        stage
+                    };
+                    self.current = Some((request.clone(), next));
                     None
                 }
                 PointStage::Direct => Some(match doc.tables.lock() {

@@ -61,11 +61,7 @@ impl Link {
     pub(crate) fn poll(&mut self, budget_ms: f64) -> Vec<FromEngine> {
         match self {
             Self::Local(engine) => {
-                if budget_ms.is_finite() {
-                    engine.step(budget_ms);
-                } else {
-                    engine.run();
-                }
+                engine.step(budget_ms);
                 engine.take_replies()
             }
             #[cfg(not(target_arch = "wasm32"))]

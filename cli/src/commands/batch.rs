@@ -12,11 +12,12 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use anyhow::{Context as _, Result};
-use mokey_core::pipeline::{self, Request};
+use mokey_core::pipeline::Request;
 use rayon::prelude::*;
 use serde_json::json;
 
 use crate::args::{ModeArgs, ReadArgs};
+use crate::commands::extract::outcome;
 use crate::input::{InputError, load};
 use crate::warnings::measure_warnings;
 
@@ -229,11 +230,14 @@ fn fill(batch: &Batch<'_>, job: &Job, row: &mut Row) -> Result<()> {
     row.mode = mode.as_str().to_owned();
     row.nodes = Some(poses.node_count());
     let request = &batch.request;
-    let refused = |e: pipeline::RequestError| InputError(format!("{shown}: {e}"));
-    request.validate(poses.rate_hz()).map_err(refused)?;
-    mokey_core::cost::check_cost(&poses, request, &batch.limits).map_err(refused)?;
-    let (selection, threshold) = pipeline::select(&poses, request, &mut None).map_err(refused)?;
-    let outcome = pipeline::finish(&poses, &loaded.motion, request, selection, threshold);
+    let outcome = outcome(
+        path,
+        &poses,
+        &loaded.motion,
+        request,
+        &batch.limits,
+        &mut |_| {},
+    )?;
     let m = &outcome.measures;
     loaded
         .warnings

@@ -41,6 +41,27 @@ fn container(path: &Path) -> Result<Container, InputError> {
     }
 }
 
+/// `request` on one file's poses: its knobs checked, its estimated cost
+/// within `limits`, then selected (reporting to `progress`), recovered and
+/// measured. `extract`, `export` and `batch` all go through here.
+pub(crate) fn outcome(
+    path: &Path,
+    poses: &mokey_core::pose::Poses,
+    motion: &mokey_core::Motion,
+    request: &pipeline::Request,
+    limits: &mokey_core::cost::Limits,
+    progress: &mut dyn FnMut(pipeline::Progress),
+) -> Result<pipeline::Outcome, InputError> {
+    let refused = |e: pipeline::RequestError| InputError(format!("{}: {e}", path.display()));
+    request.validate(poses.rate_hz()).map_err(refused)?;
+    mokey_core::cost::check_cost(poses, request, limits).map_err(refused)?;
+    let (selection, threshold) =
+        pipeline::select_reporting(poses, request, &mut None, progress).map_err(refused)?;
+    Ok(pipeline::finish(
+        poses, motion, request, selection, threshold,
+    ))
+}
+
 pub(crate) fn run(
     path: &Path,
     knobs: &Knobs,
@@ -55,19 +76,15 @@ pub(crate) fn run(
     let mut loaded = load(path, read)?;
     let start = std::time::Instant::now();
     let (poses, mode) = poses_of(path, &mut loaded, mode)?;
-    let refused = |e: pipeline::RequestError| InputError(format!("{}: {e}", path.display()));
     if outputs.gltf.is_some() {
         ExportError::check(request.recovery, mode == mokey_core::Mode::Skeletal)
             .map_err(|e| InputError(format!("{}: {e}", path.display())))?;
     }
-    request.validate(poses.rate_hz()).map_err(refused)?;
-    mokey_core::cost::check_cost(&poses, &request, &limits).map_err(refused)?;
     let mut progress = ProgressLine::new(as_json);
-    let (selection, threshold) =
-        pipeline::select_reporting(&poses, &request, &mut None, &mut |p| progress.report(p))
-            .map_err(refused)?;
+    let outcome = outcome(path, &poses, &loaded.motion, &request, &limits, &mut |p| {
+        progress.report(p);
+    })?;
     drop(progress);
-    let outcome = pipeline::finish(&poses, &loaded.motion, &request, selection, threshold);
     let elapsed_ms = start.elapsed().as_secs_f64() * 1e3;
     let m = &outcome.measures;
     let names = &poses.skeleton().names();
