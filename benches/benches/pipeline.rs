@@ -94,6 +94,7 @@ fn bench(c: &mut Criterion) {
                 params: Params::default(),
                 recovery,
                 refine: false,
+                contact_keys: false,
             };
             g.bench_function(
                 BenchmarkId::new(
@@ -124,6 +125,7 @@ fn bench(c: &mut Criterion) {
         params: Params::default(),
         recovery: Recovery::Linear,
         refine: false,
+        contact_keys: false,
     };
     g.bench_function(BenchmarkId::new("optimal_linear_5pct", frames), |b| {
         b.iter(|| {

@@ -190,6 +190,10 @@ pub(crate) struct Knobs {
     /// Move the chosen key frames while the recovery error falls.
     #[arg(long)]
     pub(crate) refine: bool,
+    /// Key frames at every foot contact's first and last frame (feet and
+    /// contacts found in the source), so a planted foot stays planted.
+    #[arg(long)]
+    pub(crate) contact_keys: bool,
     /// θ in degrees (clusterings).
     #[arg(long, allow_negative_numbers = true, conflicts_with_all = ["rate", "count"])]
     pub(crate) threshold: Option<f64>,
@@ -279,6 +283,7 @@ impl Knobs {
             params,
             recovery,
             refine: self.refine,
+            contact_keys: self.contact_keys,
         })
     }
 }

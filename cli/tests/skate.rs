@@ -53,6 +53,17 @@ fn the_default_keeps_the_feet_as_planted_as_the_source() {
             "{file}: the recovery skates {recovered:.4} against the source's {source:.4}"
         );
         assert!(s["source"]["contact_pairs"].as_u64().unwrap() > 0, "{file}");
+        // With contact keys on (the target, at the default 5 %).
+        let c = skate(file, &["--contact-keys"]);
+        let held = ratio(&c, "recovered");
+        assert!(
+            held <= source + 0.01,
+            "{file}: with contact keys the recovery skates {held:.4} against {source:.4}"
+        );
+        assert!(
+            !c["events"].as_array().unwrap().is_empty(),
+            "{file}: no contact event"
+        );
         let l = skate(file, &["--recovery", "linear"]);
         assert_eq!(
             ratio(&l, "source"),

@@ -54,6 +54,26 @@ pub struct Request {
     /// Move the chosen key frames while the error falls
     /// ([`crate::refine::refine`]).
     pub refine: bool,
+    /// Key frames at every foot contact's first and last frame
+    /// ([`crate::contact::events`]), so a planted foot stays planted
+    /// ([`holds`]).
+    pub contact_keys: bool,
+}
+
+/// The frames a request must keep as key frames: the foot contact events
+/// when it asks for contact keys, else none. Every method holds them: the
+/// optimum and the tolerance searches never span one; the near-optimum
+/// and the rest put each in the place of the nearest key frame
+/// ([`Selection::holding`]), so the count stays unless the events outnumber
+/// it; refinement does not move them.
+#[must_use]
+pub fn holds(poses: &Poses, request: &Request) -> Vec<usize> {
+    if request.contact_keys {
+        let (_, feet) = crate::contact::feet_of(poses);
+        crate::contact::events(&feet, poses.frame_count())
+    } else {
+        Vec::new()
+    }
 }
 
 impl Default for Request {
@@ -64,6 +84,7 @@ impl Default for Request {
             params: Params::default(),
             recovery: Recovery::default(),
             refine: false,
+            contact_keys: false,
         }
     }
 }
@@ -422,6 +443,7 @@ pub fn select_reporting(
     }
     request.validate(poses.rate_hz())?;
     let algorithm = request.algorithm;
+    let holds = holds(poses, request);
     let (selection, threshold) = match (algorithm.is_clustering(), request.target) {
         (true, Target::Threshold(theta)) => {
             let p = Params {
@@ -454,9 +476,9 @@ pub fn select_reporting(
             // on three experiment motions, up to 1.33× on the standing
             // take: docs/decisions.md).
             let reduced = if algorithm == Algorithm::Optimal {
-                crate::tolerance::fewest(poses, request.recovery, mm, norm)
+                crate::tolerance::fewest(poses, request.recovery, mm, norm, &holds)
             } else {
-                crate::tolerance::single_pass(poses, request.recovery, mm, norm)
+                crate::tolerance::single_pass(poses, request.recovery, mm, norm, &holds)
             };
             (reduced.selection, None)
         }
@@ -493,9 +515,9 @@ pub fn select_reporting(
                         }
                     };
                     let (keys, _) = if algorithm == Algorithm::NearOptimal {
-                        table.near_optimal(poses, count)
+                        table.near_optimal_holding(poses, count, &holds)
                     } else {
-                        table.optimal(count)
+                        table.optimal_holding(count, extract::default_bound(frames, count), &holds)
                     };
                     *cache = Some(CachedTable {
                         recovery: request.recovery,
@@ -507,7 +529,7 @@ pub fn select_reporting(
             (s, None)
         }
     };
-    Ok((selection, threshold))
+    Ok((selection.holding(&holds), threshold))
 }
 
 /// The search a request needs before its selection, when it aims a
@@ -563,7 +585,10 @@ pub fn finish_with(
     let algorithm = request.algorithm;
     let frames = poses.frame_count();
     let selection = if request.refine && !refined && algorithm != Algorithm::Optimal {
-        crate::refine::refine(poses, request.recovery, &selection)
+        let mut r = crate::refine::Refiner::new(poses, request.recovery, &selection)
+            .holding(&holds(poses, request));
+        while !r.step(poses, usize::MAX) {}
+        r.finish()
     } else {
         selection
     };
@@ -602,6 +627,9 @@ fn describe(request: &Request, threshold: Option<f64>) -> String {
     let mut parts = vec![format!("recovery={}", request.recovery.as_str())];
     if request.refine {
         parts.push("refine=true".to_owned());
+    }
+    if request.contact_keys {
+        parts.push("contact_keys=true".to_owned());
     }
     if let Some(t) = threshold {
         parts.push(format!("threshold_deg={t}"));

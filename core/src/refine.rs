@@ -265,6 +265,18 @@ impl Refiner {
         }
     }
 
+    /// Never moves the key frames at `holds` (sorted; the foot contact
+    /// events, [`crate::pipeline::holds`]).
+    #[must_use]
+    pub fn holding(mut self, holds: &[usize]) -> Self {
+        for (a, m) in self.anchors.iter().zip(&mut self.movable) {
+            if holds.binary_search(&a.frame).is_ok() {
+                *m = false;
+            }
+        }
+        self
+    }
+
     /// The share of the anchors tried in this pass (passes after the
     /// first are usually short), 0–1.
     #[must_use]

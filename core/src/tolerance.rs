@@ -15,6 +15,9 @@
 //! - [`single_pass`]: the opening window with the same check: from the
 //!   last key frame the segment grows while it stays feasible; where it
 //!   breaks, the frame before becomes a key frame. One pass, online.
+//!
+//! Both take `holds`, frames that must be key frames (the foot contact
+//! events, [`crate::contact::events`]): no segment spans one.
 
 use crate::extract::Selection;
 use crate::measure::Norm;
@@ -34,16 +37,25 @@ pub struct Reduced {
 /// The opening window at a tolerance: the segment grows while every frame
 /// inside it recovers within `tolerance_mm` under `norm`.
 #[must_use]
-pub fn single_pass(poses: &Poses, mode: Recovery, tolerance_mm: f64, norm: Norm) -> Reduced {
+pub fn single_pass(
+    poses: &Poses,
+    mode: Recovery,
+    tolerance_mm: f64,
+    norm: Norm,
+    holds: &[usize],
+) -> Reduced {
     let frames = poses.frame_count();
+    let mut held = holds.iter().copied().peekable();
     let mut keys = vec![0];
     let mut scratch = Vec::new();
     let mut longest = 1;
     let mut a = 0;
     while a + 1 < frames {
         let from = key(poses, a);
+        while held.next_if(|&h| h <= a).is_some() {}
+        let stop = held.peek().copied().unwrap_or(frames - 1).min(frames - 1);
         let mut b = a + 1;
-        while b + 1 < frames
+        while b < stop
             && segment_within_norm(
                 poses,
                 &from,
@@ -70,7 +82,13 @@ pub fn single_pass(poses: &Poses, mode: Recovery, tolerance_mm: f64, norm: Norm)
 /// every frame recovers within `tolerance_mm` under `norm`, over segments
 /// up to the bound described in the module.
 #[must_use]
-pub fn fewest(poses: &Poses, mode: Recovery, tolerance_mm: f64, norm: Norm) -> Reduced {
+pub fn fewest(
+    poses: &Poses,
+    mode: Recovery,
+    tolerance_mm: f64,
+    norm: Norm,
+    holds: &[usize],
+) -> Reduced {
     let frames = poses.frame_count();
     if frames <= 2 {
         let keys: Vec<usize> = (0..frames).collect();
@@ -79,7 +97,7 @@ pub fn fewest(poses: &Poses, mode: Recovery, tolerance_mm: f64, norm: Norm) -> R
             segment_bound: 1,
         };
     }
-    let greedy = single_pass(poses, mode, tolerance_mm, norm).segment_bound;
+    let greedy = single_pass(poses, mode, tolerance_mm, norm, holds).segment_bound;
     let bound = (4 * greedy).max(64).min(frames - 1);
     let mut from = vec![usize::MAX; frames];
     from[0] = 0;
@@ -90,7 +108,12 @@ pub fn fewest(poses: &Poses, mode: Recovery, tolerance_mm: f64, norm: Norm) -> R
         let mut next = Vec::new();
         for &i in &layer {
             let start = key(poses, i);
-            let end = (i + bound).min(last);
+            // No segment spans a held frame.
+            let next_hold = holds
+                .get(holds.partition_point(|&h| h <= i))
+                .copied()
+                .unwrap_or(last);
+            let end = (i + bound).min(last).min(next_hold);
             for (j, reached) in from.iter_mut().enumerate().take(end + 1).skip(i + 1) {
                 if *reached == usize::MAX
                     && segment_within_norm(

@@ -22,6 +22,7 @@ fn the_key_frame_file_recovers_bit_for_bit() {
                     params: Params::default(),
                     recovery,
                     refine: false,
+                    contact_keys: false,
                 };
                 let o = pipeline::run(&p, &loaded.motion, &request).unwrap();
                 let bytes = &o.keyfile_bytes;

@@ -273,6 +273,7 @@ fn the_stepwise_search_equals_the_search_in_one_call() {
             params: Params::default(),
             recovery: Recovery::Linear,
             refine: false,
+            contact_keys: false,
         };
         let mut search = pipeline::search_for(&p, &request).unwrap();
         let mut steps = 0;

@@ -44,6 +44,7 @@ fn compute() -> Vec<Value> {
                         params: Params::default(),
                         recovery,
                         refine: false,
+                        contact_keys: false,
                     };
                     let o = pipeline::run(&p, &loaded.motion, &request).expect("the pipeline runs");
                     rows.push(json!({

@@ -34,7 +34,7 @@ fn every_frame_is_within_the_tolerance_and_the_minimum_is_at_most_the_single_pas
         let (_, p) = poses(name);
         for recovery in [Recovery::Cubic, Recovery::Linear] {
             for (tolerance, norm) in [(2.0, Norm::Worst), (10.0, Norm::Worst), (2.0, Norm::Mean)] {
-                let once = single_pass(&p, recovery, tolerance, norm);
+                let once = single_pass(&p, recovery, tolerance, norm, &[]);
                 let m = recover_selection(&p, &once.selection, recovery);
                 assert!(
                     worst(&m, norm) <= tolerance,
@@ -42,7 +42,7 @@ fn every_frame_is_within_the_tolerance_and_the_minimum_is_at_most_the_single_pas
                     worst(&m, norm)
                 );
                 if name.ends_with("backflip.bvh") || name.ends_with("test_walking.trc") {
-                    let least = fewest(&p, recovery, tolerance, norm);
+                    let least = fewest(&p, recovery, tolerance, norm, &[]);
                     let m = recover_selection(&p, &least.selection, recovery);
                     assert!(
                         worst(&m, norm) <= tolerance,
@@ -104,7 +104,7 @@ fn the_minimum_is_what_trying_every_key_set_finds() {
                         best = keys.len();
                     }
                 }
-                let least = fewest(&p, recovery, tolerance, norm);
+                let least = fewest(&p, recovery, tolerance, norm, &[]);
                 assert_eq!(
                     least.selection.keyframe_count(),
                     best,
@@ -120,7 +120,7 @@ fn the_single_pass_on_the_frame_mean_is_the_window() {
     for name in FIXTURES {
         let (_, p) = poses(name);
         for tolerance in [1.0, 5.0] {
-            let once = single_pass(&p, Recovery::Linear, tolerance, Norm::Mean);
+            let once = single_pass(&p, Recovery::Linear, tolerance, Norm::Mean, &[]);
             let window = mokey_core::window::window(&p, Recovery::Linear, tolerance);
             assert_eq!(once.selection, window, "{name} {tolerance}");
         }

@@ -260,8 +260,13 @@ impl Engine {
         let (Some(doc), Some(ask)) = (&self.doc, &mut self.ask) else {
             return;
         };
+        // The contact keys, where the request asks for them (a count
+        // search's selection has not had them put in yet).
+        let holds = pipeline::holds(&doc.poses, &ask.request);
+        let selection = selection.holding(&holds);
         if ask.request.refine && ask.request.algorithm != Algorithm::Optimal {
-            let refiner = Refiner::new(&doc.poses, ask.request.recovery, &selection);
+            let refiner =
+                Refiner::new(&doc.poses, ask.request.recovery, &selection).holding(&holds);
             ask.stage = Stage::Refine(theta, Box::new(refiner));
         } else {
             self.answer(&selection, theta, false);

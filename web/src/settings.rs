@@ -36,6 +36,8 @@ pub struct Settings {
     pub tolerance_mm: f64,
     /// `worst` (a frame's worst marker) or `mean`.
     pub norm: String,
+    /// Key frames at the foot contacts' first and last frames.
+    pub contact_keys: bool,
     /// Rotation formats: the skeletal mode (else markers).
     pub skeletal: bool,
     pub side_by_side: bool,
@@ -69,6 +71,7 @@ impl Default for Settings {
             by_tolerance: false,
             tolerance_mm: 2.0,
             norm: Norm::default().as_str().to_owned(),
+            contact_keys: false,
             skeletal: true,
             side_by_side: false,
             up: None,
@@ -136,6 +139,7 @@ impl Settings {
             params,
             recovery: self.recovery(),
             refine: self.refine && algorithm != Algorithm::Optimal && !tolerance,
+            contact_keys: self.contact_keys,
         }
     }
 

@@ -97,6 +97,7 @@ fn main() {
             params: Params::default(),
             recovery: Recovery::Linear,
             refine: false,
+            contact_keys: false,
         };
         time(algorithm.as_str(), &|| {
             let poses = Poses::from_markers(&motion, &skeleton);
@@ -113,6 +114,7 @@ fn main() {
         params: Params::default(),
         recovery: Recovery::Linear,
         refine: false,
+        contact_keys: false,
     };
     time("cluster4_geometry", &|| {
         extract::root_geometry(&poses, &request4.params).0.len() as f64
@@ -152,6 +154,7 @@ fn main() {
             params: Params::default(),
             recovery: Recovery::Linear,
             refine,
+            contact_keys: false,
         };
         time(name, &|| {
             let poses = Poses::from_markers(&motion, &skeleton);
@@ -170,6 +173,7 @@ fn main() {
             params: Params::default(),
             recovery: Recovery::Linear,
             refine: false,
+            contact_keys: false,
         };
         time(&format!("{}@5%", algorithm.as_str()), &|| {
             let poses = Poses::from_markers(&motion, &skeleton);

@@ -191,6 +191,7 @@ pub(crate) fn run(
             "measured_frames": m.frames - m.frames_without_markers,
             "per_marker": per_marker,
             "foot_skate": foot_skate(&poses, &outcome.recovered),
+            "contact_keys": request.contact_keys,
             "warnings": warnings_json(&loaded.warnings),
         });
         let mut out = out;
@@ -277,13 +278,24 @@ pub(crate) fn run(
 /// The feet's skating ratio in the source and in the recovered motion
 /// (`mokey_core::contact`): `null` ratios where no foot is near the ground.
 fn foot_skate(poses: &mokey_core::pose::Poses, recovered: &[glam::DVec3]) -> Value {
-    use mokey_core::contact::Ground;
     let names = poses.skeleton().names();
     let source = poses.originals();
-    let ground = Ground::of_source(names, source, poses.rate_hz(), poses.metres_per_unit());
+    let (ground, feet) = mokey_core::contact::feet_of(poses);
     let of = |s: mokey_core::contact::Skate| json!({"ratio": s.ratio(), "pairs": s.pairs, "contact_pairs": s.contact_pairs, "skating_pairs": s.skating_pairs});
+    let contacts: Vec<Value> = feet
+        .iter()
+        .map(|f| {
+            json!({
+                "side": f.side,
+                "markers": f.markers.iter().map(|&m| names[m].as_str()).collect::<Vec<_>>(),
+                "contacts": f.contacts,
+            })
+        })
+        .collect();
     json!({
         "feet": ground.feet.iter().map(|&(m, _)| names[m].as_str()).collect::<Vec<_>>(),
+        "contacts": contacts,
+        "events": mokey_core::contact::events(&feet, poses.frame_count()),
         "up": match ground.up { mokey_core::axes::Up::Y => "y", mokey_core::axes::Up::Z => "z" },
         "source": of(ground.skate(source, source)),
         "recovered": of(ground.skate(source, recovered)),

@@ -69,6 +69,7 @@ pub fn run(
                 params: Params::default(),
                 recovery,
                 refine: false,
+                contact_keys: false,
             };
             let refused =
                 |e: pipeline::RequestError| InputError(format!("{}: {e}", path.display()));

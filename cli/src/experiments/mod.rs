@@ -223,6 +223,7 @@ fn request(
         params,
         recovery,
         refine,
+        contact_keys: false,
     }
 }
 

@@ -249,12 +249,37 @@ impl SegmentCosts {
     /// table's bound).
     #[must_use]
     pub fn optimal_within(&self, count: usize, longest: usize) -> (Vec<usize>, f64) {
+        self.optimal_holding(count, longest, &[])
+    }
+
+    /// [`Self::optimal_within`] with every frame of `holds` (sorted) a key
+    /// frame: no segment spans one, and the count grows to hold them all.
+    /// On a grid (stride above 1) the holds are not on it and are left
+    /// out: [`Self::near_optimal_holding`] puts them in.
+    #[must_use]
+    pub fn optimal_holding(
+        &self,
+        count: usize,
+        longest: usize,
+        holds: &[usize],
+    ) -> (Vec<usize>, f64) {
         let n = grid_len(self.frames, self.stride);
         if n <= 2 {
             return ((0..n).map(|i| self.grid(i)).collect(), 0.0);
         }
-        let count = count.clamp(2, n);
+        let holds: &[usize] = if self.stride == 1 { holds } else { &[] };
+        let count = count.max(holds.len() + 2).clamp(2, n);
         let limit = (longest / self.stride).clamp(1, self.steps);
+        // Per grid point, the latest held frame before it: no segment
+        // into it starts earlier.
+        let mut floor = vec![0; n];
+        let mut h = 0;
+        for (b, f) in floor.iter_mut().enumerate() {
+            while h < holds.len() && holds[h] < b {
+                h += 1;
+            }
+            *f = if h > 0 { holds[h - 1] } else { 0 };
+        }
         // best[j][b]: least error with j + 1 key frames, the last at b.
         let mut prev = vec![f64::INFINITY; n];
         prev[0] = 0.0;
@@ -263,7 +288,7 @@ impl SegmentCosts {
             let mut next = vec![f64::INFINITY; n];
             let mut from = vec![u32::MAX; n];
             for b in 1..n {
-                let lo = b.saturating_sub(limit);
+                let lo = b.saturating_sub(limit).max(floor[b]);
                 for (a, &base) in prev.iter().enumerate().take(b).skip(lo) {
                     let v = base + finite_cost(self.cost(a, b));
                     if v < next[b] {
@@ -278,6 +303,23 @@ impl SegmentCosts {
         // Fewer keys than asked may be all the bound allows; walk back from
         // the last frame.
         let total = prev[n - 1];
+        if !total.is_finite() && !holds.is_empty() {
+            // Too few key frames for the holds and the bound together: the
+            // optimum without them, each held frame in the place of the
+            // nearest key frame.
+            let (keys, _) = self.optimal_holding(count, longest, &[]);
+            let keys = Selection::from_keyframes(self.frames, &keys)
+                .holding(holds)
+                .keyframes();
+            let total = keys
+                .windows(2)
+                .map(|w| {
+                    self.segment_cost(w[0], w[1])
+                        .map_or(f64::INFINITY, finite_cost)
+                })
+                .sum();
+            return (keys, total);
+        }
         let mut keys = vec![n - 1];
         let mut at = n - 1;
         for from in choice.iter().rev() {
@@ -305,10 +347,33 @@ impl SegmentCosts {
     /// (mm).
     #[must_use]
     pub fn near_optimal(&self, poses: &Poses, count: usize) -> (Vec<usize>, f64) {
-        let (mut keys, total) = self.optimal(count);
-        let count = count.clamp(2.min(self.frames), self.frames);
+        self.near_optimal_holding(poses, count, &[])
+    }
+
+    /// [`Self::near_optimal`] with every frame of `holds` (sorted) a key
+    /// frame: with stride 1 the optimum holding them; on a grid, the
+    /// grid's optimum, each held frame in the place of the nearest key
+    /// frame ([`Selection::holding`]), then the banded passes moving only
+    /// the others.
+    #[must_use]
+    pub fn near_optimal_holding(
+        &self,
+        poses: &Poses,
+        count: usize,
+        holds: &[usize],
+    ) -> (Vec<usize>, f64) {
+        let longest = default_bound(self.frames, count);
+        let (mut keys, total) = self.optimal_holding(count, longest, holds);
+        let count = count
+            .max(holds.len() + 2)
+            .clamp(2.min(self.frames), self.frames);
         if self.stride == 1 && keys.len() >= count {
             return (keys, total);
+        }
+        if !holds.is_empty() {
+            keys = Selection::from_keyframes(self.frames, &keys)
+                .holding(holds)
+                .keyframes();
         }
         // A grid with fewer points than the count: split the longest
         // segments at their middle first.
@@ -335,7 +400,7 @@ impl SegmentCosts {
         loop {
             step = step.div_ceil(2).max(1);
             for _ in 0..NEAR_PASSES {
-                let (moved, t) = banded(&mut memo, &keys, step);
+                let (moved, t) = banded(&mut memo, &keys, step, holds);
                 total = t;
                 if moved == keys {
                     break;
@@ -395,7 +460,7 @@ const NEAR_PASSES: usize = 6;
 /// programming with exact segment costs. The current set is one of the
 /// candidates, so the error never rises. Returns the keys and their total
 /// error (mm).
-fn banded(memo: &mut Memo<'_>, keys: &[usize], step: usize) -> (Vec<usize>, f64) {
+fn banded(memo: &mut Memo<'_>, keys: &[usize], step: usize, holds: &[usize]) -> (Vec<usize>, f64) {
     let frames = memo.poses.frame_count();
     let k = keys.len();
     if k <= 2 || frames <= 2 {
@@ -406,7 +471,7 @@ fn banded(memo: &mut Memo<'_>, keys: &[usize], step: usize) -> (Vec<usize>, f64)
     let layers: Vec<Vec<usize>> = (0..k)
         .map(|i| {
             let at = keys[i];
-            if i == 0 || i == k - 1 {
+            if i == 0 || i == k - 1 || holds.binary_search(&at).is_ok() {
                 vec![at]
             } else {
                 let mut w = Vec::with_capacity(3);

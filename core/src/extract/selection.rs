@@ -140,6 +140,45 @@ impl Selection {
         }
     }
 
+    /// This selection with every frame of `holds` a key frame (the foot
+    /// contact events, [`crate::contact::events`]): a held frame that is
+    /// not an anchor yet takes the place of the nearest anchor that is
+    /// neither the first nor the last frame nor held, so the anchor count
+    /// stays; with none left, it is added. A held reference frame becomes
+    /// a key frame.
+    #[must_use]
+    pub fn holding(&self, holds: &[usize]) -> Self {
+        let frames = self.kinds.len();
+        let mut kinds = self.kinds.clone();
+        let held = |f: usize| holds.binary_search(&f).is_ok();
+        let mut free: std::collections::BTreeSet<usize> = (1..frames.saturating_sub(1))
+            .filter(|&f| kinds[f] != FrameKind::Interpolated && !held(f))
+            .collect();
+        for &h in holds.iter().filter(|&&h| h < frames) {
+            match kinds[h] {
+                FrameKind::Key { .. } => continue,
+                FrameKind::Reference { .. } => {}
+                FrameKind::Interpolated => {
+                    let before = free.range(..h).next_back().copied();
+                    let after = free.range(h..).next().copied();
+                    let nearest = match (before, after) {
+                        (Some(b), Some(a)) => Some(if h - b <= a - h { b } else { a }),
+                        (b, a) => b.or(a),
+                    };
+                    if let Some(n) = nearest {
+                        free.remove(&n);
+                        kinds[n] = FrameKind::Interpolated;
+                    }
+                }
+            }
+            kinds[h] = FrameKind::Key { cluster: None };
+        }
+        Self {
+            kinds,
+            centres: self.centres.clone(),
+        }
+    }
+
     /// The anchors recovery passes through: key frames with their own pose,
     /// reference frames with their centre's pose at their own root.
     #[must_use]
