@@ -155,12 +155,20 @@ impl MokeyApp {
             now - asked.started_ms,
             now - t0
         ));
+        let source = doc.poses.originals();
+        let skate = doc
+            .ground
+            .skate(source, source)
+            .ratio()
+            .zip(doc.ground.skate(source, &outcome.recovered).ratio())
+            .filter(|_| doc.feet.iter().any(|f| !f.contacts.is_empty()));
         self.computed = Some(Computed {
             request,
             mode: asked.mode,
             outcome,
             elapsed_ms: now - asked.started_ms,
             red_mm,
+            skate,
         });
     }
 

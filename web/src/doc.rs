@@ -30,6 +30,10 @@ pub struct Doc {
     pub hi: Vec3,
     pub depth: usize,
     pub mode_warnings: Vec<String>,
+    /// The feet and when each stands on the ground, from the source
+    /// (shown on the timeline; the contact keys hold their events).
+    pub feet: Vec<mokey_core::contact::Foot>,
+    pub ground: mokey_core::contact::Ground,
     /// The optimum's and the near-optimum's segment-cost tables, kept
     /// while the knobs move.
     pub(crate) tables: Arc<Mutex<pipeline::Tables>>,
@@ -84,6 +88,7 @@ impl Doc {
         let (kappa, tau) = extract::root_geometry(&poses, &params);
         let s = poses.skeleton();
         let depth = (0..s.len()).map(|i| s.depth(i)).max().unwrap_or(0);
+        let (ground, feet) = mokey_core::contact::feet_of(&poses);
         Ok(Self {
             name,
             motion: Arc::new(loaded.motion.clone()),
@@ -97,6 +102,8 @@ impl Doc {
             hi: hi.as_vec3(),
             depth,
             mode_warnings: warnings.iter().map(ToString::to_string).collect(),
+            feet,
+            ground,
             tables: Arc::new(Mutex::new(pipeline::Tables::default())),
             loaded,
         })
@@ -123,6 +130,9 @@ pub struct Computed {
     pub elapsed_ms: f64,
     /// The largest single-marker error (mm): red on the tint scale.
     pub red_mm: f64,
+    /// The feet's skating ratio in the source and in the recovery
+    /// (`mokey_core::contact`), when the capture has feet on the ground.
+    pub skate: Option<(f64, f64)>,
 }
 
 /// One point of the rate-distortion plot.

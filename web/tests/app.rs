@@ -450,3 +450,46 @@ fn a_tolerance_gives_the_fewest_key_frames_within_it() {
     assert!(worst(&h) <= 10.0);
     assert!(keyframes(&h) < tight, "{} against {tight}", keyframes(&h));
 }
+
+#[test]
+fn contact_keys_put_key_frames_where_the_feet_land_and_lift() {
+    // A walk: its feet's contacts are on the timeline (the document holds
+    // them) and the foot skate among the numbers; the "contact keys" box
+    // puts a key frame at every contact's first and last frame, at the
+    // same count.
+    let mut h = harness(Settings::default());
+    open(&mut h, "opensim-core/hist_walk1.trc");
+    run_until(&mut h, "θ search", 400, |a| a.computed.is_some());
+    h.run_steps(1);
+    let events = {
+        let doc = h.state().doc.as_ref().unwrap();
+        assert_eq!(doc.feet.len(), 2);
+        mokey_core::contact::events(&doc.feet, doc.poses.frame_count())
+    };
+    assert!(events.len() >= 8, "{events:?}");
+    assert!(
+        h.query_by_label_contains("Foot skate").is_some(),
+        "no skate row"
+    );
+    let keys = |h: &Harness<'static, MokeyApp>| {
+        h.state()
+            .computed
+            .as_ref()
+            .unwrap()
+            .outcome
+            .selection
+            .keyframes()
+    };
+    let before = keys(&h);
+    assert!(!events.iter().all(|e| before.contains(e)));
+    h.get_by_label("contact keys").click();
+    run_until(&mut h, "θ search", 400, |a| {
+        a.computed.as_ref().is_some_and(|c| c.request.contact_keys)
+    });
+    let after = keys(&h);
+    assert!(
+        events.iter().all(|e| after.contains(e)),
+        "{after:?} {events:?}"
+    );
+    assert_eq!(after.len(), before.len());
+}

@@ -143,6 +143,14 @@ impl MokeyApp {
             ui.checkbox(&mut s.refine, "refine key frames")
                 .on_hover_text("Move each key frame between its neighbours while the error falls (same count).");
         }
+        if self
+            .doc
+            .as_ref()
+            .is_some_and(|d| d.feet.iter().any(|f| !f.contacts.is_empty()))
+        {
+            ui.checkbox(&mut s.contact_keys, "contact keys")
+                .on_hover_text("A key frame where each foot contact begins and ends (the green and teal strips on the timeline), so a planted foot stays planted; they take the places of the nearest key frames.");
+        }
         if self.doc.as_ref().is_some_and(|d| d.loaded.figure.is_some()) {
             ui.horizontal(|ui| {
                 ui.label("Frame:");

@@ -62,6 +62,16 @@ impl MokeyApp {
                         m.max_error_mm, m.max_error_frame
                     ));
                     ui.end_row();
+                    if let Some((source, recovered)) = c.skate {
+                        ui.label("Foot skate")
+                            .on_hover_text("The share of a foot marker's frame pairs near the ground (5 cm) in which it moves faster than 0.5 m/s horizontally: the recovery's, then the source's.");
+                        ui.label(format!(
+                            "{:.1} % (source {:.1} %)",
+                            100.0 * recovered,
+                            100.0 * source
+                        ));
+                        ui.end_row();
+                    }
                     let unmeasured = m.per_marker_samples.iter().filter(|n| **n == 0).count();
                     if unmeasured > 0 {
                         ui.label("Not measured");

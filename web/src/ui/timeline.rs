@@ -83,6 +83,25 @@ impl MokeyApp {
                     }
                 }
             }
+            // Each foot's contacts, a strip per foot along the top: where
+            // it stands on the ground in the source.
+            if let Some(doc) = &self.doc {
+                for (i, foot) in doc.feet.iter().enumerate().take(4) {
+                    let colour = if foot.side == "right" {
+                        Color32::from_rgb(80, 190, 200)
+                    } else {
+                        Color32::from_rgb(110, 200, 90)
+                    };
+                    let top = rect.top() + 1.0 + 4.0 * i as f32;
+                    for &(a, b) in &foot.contacts {
+                        let r = egui::Rect::from_min_max(
+                            egui::pos2(x(a), top),
+                            egui::pos2(x(b).max(x(a) + 1.0), top + 3.0),
+                        );
+                        painter.rect_filled(r, 1.0, colour);
+                    }
+                }
+            }
             let cx = x(self.current_frame());
             painter.line_segment(
                 [egui::pos2(cx, rect.top()), egui::pos2(cx, rect.bottom())],
@@ -97,6 +116,12 @@ impl MokeyApp {
                 self.frame = (u * (n - 1) as f32).round() as f64;
             }
         }
-        response.on_hover_text("key frames (orange), reference frames (purple); drag to scrub");
+        let feet = self.doc.as_ref().map_or(0, |d| d.feet.len());
+        let hint = if feet > 0 {
+            "key frames (orange), reference frames (purple), a foot on the ground (green: left, teal: right, along the top); drag to scrub"
+        } else {
+            "key frames (orange), reference frames (purple); drag to scrub"
+        };
+        response.on_hover_text(hint);
     }
 }
