@@ -126,3 +126,64 @@ fn the_single_pass_on_the_frame_mean_is_the_window() {
         }
     }
 }
+
+/// Every capture among the fixtures (TRC, C3D, BVH), by path.
+fn every_capture() -> Vec<String> {
+    let mut out = Vec::new();
+    let root = mokey_tests::fixtures_dir();
+    for dir in std::fs::read_dir(&root).into_iter().flatten().flatten() {
+        for file in std::fs::read_dir(dir.path()).into_iter().flatten().flatten() {
+            let name = file.file_name().to_string_lossy().into_owned();
+            if [".trc", ".c3d", ".bvh"].iter().any(|e| name.ends_with(e)) {
+                out.push(format!("{}/{name}", dir.file_name().to_string_lossy()));
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+#[test]
+fn on_every_fixture_every_sample_recovers_within_the_tolerance() {
+    // The product's path (the default mode, the key-frame file, its
+    // recovery measured) at 1, 2, 5 and 10 mm on the worst marker, by
+    // the default's single pass; the exact minimum on the first 300
+    // frames (markers), never more key frames than the single pass.
+    let captures = every_capture();
+    assert!(captures.len() >= 25, "{captures:?}");
+    for name in &captures {
+        let (loaded, markers) = poses(name);
+        let (p, _, _) = loaded.poses(None).expect("the default mode");
+        for recovery in [Recovery::Cubic, Recovery::Linear] {
+            for mm in [1.0, 2.0, 5.0, 10.0] {
+                let request = mokey_core::pipeline::Request {
+                    target: mokey_core::pipeline::Target::MaxError {
+                        mm,
+                        norm: Norm::Worst,
+                    },
+                    recovery,
+                    ..mokey_core::pipeline::Request::default()
+                };
+                let o = mokey_core::pipeline::run(&p, &loaded.motion, &request).expect("runs");
+                let worst = o.measures.worst.map_or(0.0, |w| w.error_mm);
+                assert!(worst <= mm, "{name} {recovery:?} {mm} mm: {worst}");
+                let frames = markers.frame_count().min(300);
+                if mm == 2.0 && frames >= 3 {
+                    let cut = excerpt(name, 0, frames);
+                    let least = fewest(&cut, recovery, mm, Norm::Worst, &[]);
+                    let once = single_pass(&cut, recovery, mm, Norm::Worst, &[]);
+                    let m = recover_selection(&cut, &least.selection, recovery);
+                    assert!(worst_of(&m) <= mm, "{name} {recovery:?}: the minimum");
+                    assert!(
+                        least.selection.keyframe_count() <= once.selection.keyframe_count(),
+                        "{name}"
+                    );
+                }
+            }
+        }
+    }
+}
+
+fn worst_of(m: &Measures) -> f64 {
+    worst(m, Norm::Worst)
+}

@@ -55,6 +55,7 @@ struct Row {
     keyframe_rate: Option<f64>,
     mean_error_mm: Option<f64>,
     max_error_mm: Option<f64>,
+    worst_sample_mm: Option<f64>,
     payload_bytes: Option<usize>,
     raw_bytes: Option<usize>,
     elapsed_ms: f64,
@@ -203,6 +204,7 @@ fn one(batch: &Batch<'_>, job: &Job) -> Row {
         keyframe_rate: None,
         mean_error_mm: None,
         max_error_mm: None,
+        worst_sample_mm: None,
         payload_bytes: None,
         raw_bytes: None,
         elapsed_ms: 0.0,
@@ -247,6 +249,7 @@ fn fill(batch: &Batch<'_>, job: &Job, row: &mut Row) -> Result<()> {
     row.keyframe_rate = Some(m.keyframe_rate);
     row.mean_error_mm = m.mean_error();
     row.max_error_mm = m.measured().then_some(m.max_error_mm);
+    row.worst_sample_mm = m.worst.map(|w| w.error_mm);
     row.payload_bytes = Some(outcome.payload_bytes);
     row.raw_bytes = Some(outcome.raw_bytes);
     if let Some(dir) = batch.out_dir {
@@ -277,12 +280,12 @@ fn to_csv(rows: &[Row]) -> String {
         v.map_or_else(String::new, |v| v.to_string())
     }
     let mut out = String::from(
-        "file,format,mode,frames,nodes,keyframes,keyframe_rate,mean_error_mm,max_error_mm,payload_bytes,raw_bytes,elapsed_ms,warnings,error\n",
+        "file,format,mode,frames,nodes,keyframes,keyframe_rate,mean_error_mm,max_error_mm,worst_sample_mm,payload_bytes,raw_bytes,elapsed_ms,warnings,error\n",
     );
     for r in rows {
         let _ = writeln!(
             out,
-            "{},{},{},{},{},{},{},{},{},{},{},{:.3},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{:.3},{},{}",
             field(&r.path),
             r.format,
             r.mode,
@@ -292,6 +295,7 @@ fn to_csv(rows: &[Row]) -> String {
             opt(r.keyframe_rate.map(|v| format!("{v:.6}"))),
             opt(r.mean_error_mm.map(|v| format!("{v:.6}"))),
             opt(r.max_error_mm.map(|v| format!("{v:.6}"))),
+            opt(r.worst_sample_mm.map(|v| format!("{v:.6}"))),
             opt(r.payload_bytes),
             opt(r.raw_bytes),
             r.elapsed_ms,
