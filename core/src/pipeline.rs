@@ -471,14 +471,18 @@ pub fn select_reporting(
             return Err(RequestError::ThresholdForBaseline(algorithm.as_str()));
         }
         (_, Target::MaxError { mm, norm }) => {
-            // The exact minimum is the optimum's; the default and the
-            // window take the single pass (1.00–1.07× the minimum's count
-            // on three experiment motions, up to 1.33× on the standing
-            // take: docs/decisions.md).
-            let reduced = if algorithm == Algorithm::Optimal {
-                crate::tolerance::fewest(poses, request.recovery, mm, norm, &holds)
-            } else {
-                crate::tolerance::single_pass(poses, request.recovery, mm, norm, &holds)
+            // The optimum: the exact minimum; the default: the single pass
+            // with one segment of look-ahead (the minimum's count on the
+            // four experiment motions at 1–10 mm); the window: the plain
+            // opening window (docs/decisions.md).
+            let reduced = match algorithm {
+                Algorithm::Optimal => {
+                    crate::tolerance::fewest(poses, request.recovery, mm, norm, &holds)
+                }
+                Algorithm::Window => {
+                    crate::tolerance::opening_window(poses, request.recovery, mm, norm, &holds)
+                }
+                _ => crate::tolerance::single_pass(poses, request.recovery, mm, norm, &holds),
             };
             (reduced.selection, None)
         }

@@ -8,7 +8,7 @@ use mokey_core::extract::Selection;
 use mokey_core::measure::{Measures, Norm};
 use mokey_core::pose::Poses;
 use mokey_core::recover::Recovery;
-use mokey_core::tolerance::{fewest, single_pass};
+use mokey_core::tolerance::{fewest, opening_window, single_pass};
 use mokey_tests::{poses, recover_selection};
 
 const FIXTURES: [&str; 5] = [
@@ -116,11 +116,52 @@ fn the_minimum_is_what_trying_every_key_set_finds() {
 }
 
 #[test]
-fn the_single_pass_on_the_frame_mean_is_the_window() {
+fn on_the_experiment_motions_the_single_pass_finds_the_minimum_count() {
+    // The target: at 1, 2, 5, 10 mm on the worst marker, in the
+    // default mode with the default recovery, the single pass within
+    // 1.15x of the exact minimum (measured: equal on all 16).
+    for (name, zeros) in [
+        ("bmc/static_run.trc", false),
+        ("opensim-core/test_walking.trc", true),
+        ("mass-snu/backflip.bvh", false),
+        ("kineticstoolkit/kinematics_tennis_serve.c3d", false),
+    ] {
+        let options = mokey_core::LoadOptions {
+            trc: mokey_core::trc::ReadOptions {
+                zeros_are_missing: zeros,
+            },
+        };
+        let bytes = mokey_tests::fixture(name);
+        let loaded = mokey_core::load(name, &bytes, None, &options).expect("loads");
+        let (p, _, _) = loaded.poses(None).expect("the default mode");
+        for mm in [1.0, 2.0, 5.0, 10.0] {
+            let least = fewest(&p, Recovery::Cubic, mm, Norm::Worst, &[]);
+            let once = single_pass(&p, Recovery::Cubic, mm, Norm::Worst, &[]);
+            let (k, k1) = (
+                least.selection.keyframe_count(),
+                once.selection.keyframe_count(),
+            );
+            assert!(
+                k <= k1 && k1 as f64 <= 1.15 * k as f64,
+                "{name} {mm} mm: {k1} against {k}"
+            );
+            for s in [&least.selection, &once.selection] {
+                let worst = worst(&recover_selection(&p, s, Recovery::Cubic), Norm::Worst);
+                assert!(worst <= mm, "{name} {mm}: {worst}");
+            }
+        }
+    }
+}
+
+#[test]
+fn the_opening_window_on_the_frame_mean_is_the_window() {
+    // Two ways to one answer: the tolerance module's fast check (running
+    // sums, a witness frame, an exact confirmation) and the window's
+    // bounded one.
     for name in FIXTURES {
         let (_, p) = poses(name);
         for tolerance in [1.0, 5.0] {
-            let once = single_pass(&p, Recovery::Linear, tolerance, Norm::Mean, &[]);
+            let once = opening_window(&p, Recovery::Linear, tolerance, Norm::Mean, &[]);
             let window = mokey_core::window::window(&p, Recovery::Linear, tolerance);
             assert_eq!(once.selection, window, "{name} {tolerance}");
         }
@@ -132,7 +173,11 @@ fn every_capture() -> Vec<String> {
     let mut out = Vec::new();
     let root = mokey_tests::fixtures_dir();
     for dir in std::fs::read_dir(&root).into_iter().flatten().flatten() {
-        for file in std::fs::read_dir(dir.path()).into_iter().flatten().flatten() {
+        for file in std::fs::read_dir(dir.path())
+            .into_iter()
+            .flatten()
+            .flatten()
+        {
             let name = file.file_name().to_string_lossy().into_owned();
             if [".trc", ".c3d", ".bvh"].iter().any(|e| name.ends_with(e)) {
                 out.push(format!("{}/{name}", dir.file_name().to_string_lossy()));

@@ -130,6 +130,19 @@ impl<V> Normal<V>
 where
     V: Copy + Default + Add<Output = V> + AddAssign + Mul<f64, Output = V> + Div<f64, Output = V>,
 {
+    /// The normal equations from their sums over `count` samples (as
+    /// [`Self::add_weighted`] would have summed them).
+    pub(crate) fn from_sums(s00: f64, s01: f64, s11: f64, r0: V, r1: V, count: u32) -> Self {
+        Self {
+            s00,
+            s01,
+            s11,
+            r0,
+            r1,
+            count,
+        }
+    }
+
     /// Adds a sample's residual `r` from the chord, with the tangents'
     /// weights at its `u`.
     #[inline]
