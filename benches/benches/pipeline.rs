@@ -95,6 +95,7 @@ fn bench(c: &mut Criterion) {
                 recovery,
                 refine: false,
                 contact_keys: false,
+                weights: mokey_core::weights::Weights::default(),
             };
             g.bench_function(
                 BenchmarkId::new(
@@ -126,6 +127,7 @@ fn bench(c: &mut Criterion) {
         recovery: Recovery::Linear,
         refine: false,
         contact_keys: false,
+        weights: mokey_core::weights::Weights::default(),
     };
     g.bench_function(BenchmarkId::new("optimal_linear_5pct", frames), |b| {
         b.iter(|| {

@@ -212,6 +212,12 @@ pub(crate) struct Knobs {
     /// default) | mean (over its markers).
     #[arg(long, requires = "max_error")]
     pub(crate) norm: Option<String>,
+    /// Per-marker weights for --max-error: `NAME=W,…`, `ends` (hands and
+    /// feet at 4: held to a quarter of the tolerance), `ends=W`, or
+    /// `@FILE` with such items on lines. A weight w holds its marker to
+    /// the tolerance / w; 0 leaves it out.
+    #[arg(long, requires = "max_error")]
+    pub(crate) weights: Option<String>,
     /// A: weight of the root's curvature (Cluster 4).
     #[arg(long, allow_negative_numbers = true)]
     pub(crate) curvature_weight: Option<f64>,
@@ -284,7 +290,27 @@ impl Knobs {
             recovery,
             refine: self.refine,
             contact_keys: self.contact_keys,
+            weights: self.weights()?,
         })
+    }
+}
+
+impl Knobs {
+    /// `--weights`, read (from its file with `@FILE`).
+    fn weights(&self) -> Result<mokey_core::weights::Weights> {
+        let Some(spec) = &self.weights else {
+            return Ok(mokey_core::weights::Weights::default());
+        };
+        let (text, place) = match spec.strip_prefix('@') {
+            Some(path) => (
+                std::fs::read_to_string(path)
+                    .map_err(|e| InputError(format!("--weights: {path}: {e}")))?,
+                path.to_owned(),
+            ),
+            None => (spec.clone(), "--weights".to_owned()),
+        };
+        Ok(mokey_core::weights::Weights::parse(&text)
+            .map_err(|e| InputError(format!("{place}: {e}")))?)
     }
 }
 

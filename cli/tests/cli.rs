@@ -602,3 +602,56 @@ fn max_error_gives_a_recovery_within_it_and_says_so() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--max-error"));
 }
+
+#[test]
+fn weights_guard_the_hands_and_feet_and_bad_ones_are_refused_with_the_place() {
+    let path = fixture_path("kineticstoolkit/kinematics_tennis_serve.c3d");
+    let file = scratch("weights.txt");
+    std::fs::write(&file, "# hands and feet\nends\nRFIN=8, LFIN = 8\n").unwrap();
+    let at = format!("@{}", file.display());
+    let out = mokey(&[
+        "extract",
+        &path,
+        "--max-error",
+        "4",
+        "--weights",
+        &at,
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let weights = v["weights"].as_array().unwrap();
+    assert_eq!(weights.len(), 12, "{weights:?}");
+    let fin = weights
+        .iter()
+        .find(|w| w["marker"] == "Derrick:RFIN")
+        .unwrap();
+    assert_eq!(
+        (fin["weight"].as_f64(), fin["tolerance_mm"].as_f64()),
+        (Some(8.0), Some(0.5))
+    );
+    for (spec, says) in [
+        (
+            "RFIN=x",
+            "--weights: line 1, `RFIN=x`: the weight is not a number",
+        ),
+        ("NOSE=2", "no marker or joint named \"NOSE\""),
+        ("RFIN", "expected NAME=WEIGHT or ends"),
+    ] {
+        let out = mokey(&["extract", &path, "--max-error", "4", "--weights", spec]);
+        assert_eq!(out.status.code(), Some(2), "{spec}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(says), "{spec}: {err}");
+    }
+    std::fs::write(&file, "ends\nRFIN=-1\n").unwrap();
+    let out = mokey(&["extract", &path, "--max-error", "4", "--weights", &at]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("weights.txt: line 2"), "{err}");
+    // Weights bound a tolerance: without one they are refused.
+    let out = mokey(&["extract", &path, "--weights", "ends"]);
+    assert_eq!(out.status.code(), Some(2));
+}

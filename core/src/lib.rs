@@ -32,6 +32,7 @@ pub mod segment;
 pub mod skeleton;
 pub mod tolerance;
 pub mod trc;
+pub mod weights;
 pub mod window;
 
 pub use diagnostics::{Location, ParseError, Warning, WarningCode};

@@ -63,6 +63,47 @@ pub fn frame_error_norm(
     }
 }
 
+/// A frame's error as a tolerance reads it: under `norm`, each marker's
+/// (or joint's) distance multiplied by its weight (`weights`, per node;
+/// empty: every weight 1). Under the worst norm a weight w holds its
+/// marker to the tolerance / w; 0 leaves it out; the mean is the weighted
+/// mean.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FrameNorm<'a> {
+    pub norm: Norm,
+    pub weights: &'a [f64],
+}
+
+impl<'a> FrameNorm<'a> {
+    /// Every weight 1.
+    #[must_use]
+    pub const fn plain(norm: Norm) -> Self {
+        Self { norm, weights: &[] }
+    }
+
+    /// The recovered frame's error (mm); `None` if the file has no marker
+    /// in that frame (or, for the mean, none with a weight).
+    #[must_use]
+    #[inline]
+    pub fn error(&self, poses: &Poses, frame: usize, recovered: &[DVec3]) -> Option<f64> {
+        if self.weights.is_empty() {
+            return frame_error_norm(poses, frame, recovered, self.norm);
+        }
+        let (mut worst, mut sum, mut total) = (f64::NEG_INFINITY, 0.0, 0.0);
+        frame_error_with(poses, frame, recovered, |m, d| {
+            let w = self.weights.get(m).copied().unwrap_or(1.0);
+            worst = worst.max(w * d);
+            sum += w * d;
+            total += w;
+        })?;
+        let mm = poses.mm_per_unit();
+        match self.norm {
+            Norm::Worst => Some(worst * mm),
+            Norm::Mean => (total > 0.0).then(|| sum / total * mm),
+        }
+    }
+}
+
 /// [`frame_error_mm`], handing `each` every sample's marker and distance
 /// (file units) on the way, so callers need not take them again.
 #[inline]

@@ -58,6 +58,11 @@ pub struct Request {
     /// ([`crate::contact::events`]), so a planted foot stays planted
     /// ([`holds`]).
     pub contact_keys: bool,
+    /// With a tolerance ([`Target::MaxError`]): weights by marker or joint
+    /// name, and the hands-and-feet preset (a weight w holds its marker to
+    /// the tolerance / w under the worst norm; [`crate::weights`]); empty:
+    /// every weight 1.
+    pub weights: crate::weights::Weights,
 }
 
 /// The frames a request must keep as key frames: the foot contact events
@@ -85,6 +90,7 @@ impl Default for Request {
             recovery: Recovery::default(),
             refine: false,
             contact_keys: false,
+            weights: crate::weights::Weights::default(),
         }
     }
 }
@@ -169,6 +175,12 @@ impl Request {
                 return Err(RequestError::ToleranceFor(self.algorithm.as_str()));
             }
             _ => {}
+        }
+        if !self.weights.is_empty() && !matches!(self.target, Target::MaxError { .. }) {
+            return Err(RequestError::knob(
+                "weights",
+                "per-marker weights bound a tolerance: they go with --max-error",
+            ));
         }
         let p = &self.params;
         for (knob, v) in [
@@ -475,14 +487,23 @@ pub fn select_reporting(
             // with one segment of look-ahead (the minimum's count on the
             // four experiment motions at 1–10 mm); the window: the plain
             // opening window (docs/decisions.md).
+            let weights = request
+                .weights
+                .resolve(poses)
+                .map_err(|e| RequestError::knob("weights", e.to_string()))?;
+            let bound = crate::tolerance::Bound {
+                mm,
+                norm,
+                weights: &weights,
+            };
             let reduced = match algorithm {
                 Algorithm::Optimal => {
-                    crate::tolerance::fewest(poses, request.recovery, mm, norm, &holds)
+                    crate::tolerance::fewest(poses, request.recovery, &bound, &holds)
                 }
                 Algorithm::Window => {
-                    crate::tolerance::opening_window(poses, request.recovery, mm, norm, &holds)
+                    crate::tolerance::opening_window(poses, request.recovery, &bound, &holds)
                 }
-                _ => crate::tolerance::single_pass(poses, request.recovery, mm, norm, &holds),
+                _ => crate::tolerance::single_pass(poses, request.recovery, &bound, &holds),
             };
             (reduced.selection, None)
         }

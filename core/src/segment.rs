@@ -7,7 +7,7 @@
 
 use glam::DVec3;
 
-use crate::measure::{Norm, frame_error_mm, frame_error_norm};
+use crate::measure::{FrameNorm, Norm, frame_error_mm};
 use crate::motion::is_present;
 use crate::pose::{Poses, reconstruct};
 use crate::recover::{Anchor, Recovery, Segment};
@@ -27,7 +27,15 @@ pub(crate) fn walk_segment(
     scratch: &mut Vec<DVec3>,
     each: impl FnMut(usize, f64) -> bool,
 ) -> bool {
-    walk_segment_norm(poses, a, b, mode, scratch, Norm::Mean, each)
+    walk_segment_norm(
+        poses,
+        a,
+        b,
+        mode,
+        scratch,
+        FrameNorm::plain(Norm::Mean),
+        each,
+    )
 }
 
 /// [`walk_segment`] with each frame's error under `norm`.
@@ -37,7 +45,7 @@ pub(crate) fn walk_segment_norm(
     b: &Anchor,
     mode: Recovery,
     scratch: &mut Vec<DVec3>,
-    norm: Norm,
+    norm: FrameNorm<'_>,
     mut each: impl FnMut(usize, f64) -> bool,
 ) -> bool {
     if b.frame <= a.frame + 1 {
@@ -51,7 +59,7 @@ pub(crate) fn walk_segment_norm(
     scratch.resize(poses.node_count(), DVec3::ZERO);
     for t in a.frame + 1..b.frame {
         seg.frame_into(t, scratch);
-        if let Some(e) = frame_error_norm(poses, t, scratch, norm)
+        if let Some(e) = norm.error(poses, t, scratch)
             && !each(t, e)
         {
             return false;
@@ -96,7 +104,15 @@ pub(crate) fn segment_within(
     scratch: &mut Vec<DVec3>,
     tolerance_mm: f64,
 ) -> bool {
-    segment_within_norm(poses, a, b, mode, scratch, tolerance_mm, Norm::Mean)
+    segment_within_norm(
+        poses,
+        a,
+        b,
+        mode,
+        scratch,
+        tolerance_mm,
+        FrameNorm::plain(Norm::Mean),
+    )
 }
 
 /// [`segment_within`] with each frame's error under `norm`.
@@ -107,7 +123,7 @@ pub(crate) fn segment_within_norm(
     mode: Recovery,
     scratch: &mut Vec<DVec3>,
     tolerance_mm: f64,
-    norm: Norm,
+    norm: FrameNorm<'_>,
 ) -> bool {
     // A frame fails only where its error is above the tolerance (a NaN
     // error does not fail it).

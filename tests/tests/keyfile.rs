@@ -23,6 +23,7 @@ fn the_key_frame_file_recovers_bit_for_bit() {
                     recovery,
                     refine: false,
                     contact_keys: false,
+                    weights: mokey_core::weights::Weights::default(),
                 };
                 let o = pipeline::run(&p, &loaded.motion, &request).unwrap();
                 let bytes = &o.keyfile_bytes;

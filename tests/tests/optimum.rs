@@ -274,6 +274,7 @@ fn the_stepwise_search_equals_the_search_in_one_call() {
             recovery: Recovery::Linear,
             refine: false,
             contact_keys: false,
+            weights: mokey_core::weights::Weights::default(),
         };
         let mut search = pipeline::search_for(&p, &request).unwrap();
         let mut steps = 0;

@@ -45,6 +45,7 @@ fn compute() -> Vec<Value> {
                         recovery,
                         refine: false,
                         contact_keys: false,
+                        weights: mokey_core::weights::Weights::default(),
                     };
                     let o = pipeline::run(&p, &loaded.motion, &request).expect("the pipeline runs");
                     rows.push(json!({

@@ -168,6 +168,7 @@ fn the_key_frame_file_recovers_bit_for_bit_in_the_skeletal_mode() {
                 recovery,
                 refine: false,
                 contact_keys: false,
+                weights: mokey_core::weights::Weights::default(),
             };
             let o = pipeline::run(&p, &loaded.motion, &request).unwrap();
             let back = KeyFile::from_bytes(&o.keyfile_bytes).unwrap();

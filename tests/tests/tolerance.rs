@@ -8,7 +8,7 @@ use mokey_core::extract::Selection;
 use mokey_core::measure::{Measures, Norm};
 use mokey_core::pose::Poses;
 use mokey_core::recover::Recovery;
-use mokey_core::tolerance::{fewest, opening_window, single_pass};
+use mokey_core::tolerance::{Bound, fewest, opening_window, single_pass};
 use mokey_tests::{poses, recover_selection};
 
 const FIXTURES: [&str; 5] = [
@@ -34,7 +34,7 @@ fn every_frame_is_within_the_tolerance_and_the_minimum_is_at_most_the_single_pas
         let (_, p) = poses(name);
         for recovery in [Recovery::Cubic, Recovery::Linear] {
             for (tolerance, norm) in [(2.0, Norm::Worst), (10.0, Norm::Worst), (2.0, Norm::Mean)] {
-                let once = single_pass(&p, recovery, tolerance, norm, &[]);
+                let once = single_pass(&p, recovery, &Bound::new(tolerance, norm), &[]);
                 let m = recover_selection(&p, &once.selection, recovery);
                 assert!(
                     worst(&m, norm) <= tolerance,
@@ -42,7 +42,7 @@ fn every_frame_is_within_the_tolerance_and_the_minimum_is_at_most_the_single_pas
                     worst(&m, norm)
                 );
                 if name.ends_with("backflip.bvh") || name.ends_with("test_walking.trc") {
-                    let least = fewest(&p, recovery, tolerance, norm, &[]);
+                    let least = fewest(&p, recovery, &Bound::new(tolerance, norm), &[]);
                     let m = recover_selection(&p, &least.selection, recovery);
                     assert!(
                         worst(&m, norm) <= tolerance,
@@ -104,7 +104,7 @@ fn the_minimum_is_what_trying_every_key_set_finds() {
                         best = keys.len();
                     }
                 }
-                let least = fewest(&p, recovery, tolerance, norm, &[]);
+                let least = fewest(&p, recovery, &Bound::new(tolerance, norm), &[]);
                 assert_eq!(
                     least.selection.keyframe_count(),
                     best,
@@ -135,8 +135,8 @@ fn on_the_experiment_motions_the_single_pass_finds_the_minimum_count() {
         let loaded = mokey_core::load(name, &bytes, None, &options).expect("loads");
         let (p, _, _) = loaded.poses(None).expect("the default mode");
         for mm in [1.0, 2.0, 5.0, 10.0] {
-            let least = fewest(&p, Recovery::Cubic, mm, Norm::Worst, &[]);
-            let once = single_pass(&p, Recovery::Cubic, mm, Norm::Worst, &[]);
+            let least = fewest(&p, Recovery::Cubic, &Bound::new(mm, Norm::Worst), &[]);
+            let once = single_pass(&p, Recovery::Cubic, &Bound::new(mm, Norm::Worst), &[]);
             let (k, k1) = (
                 least.selection.keyframe_count(),
                 once.selection.keyframe_count(),
@@ -161,7 +161,12 @@ fn the_opening_window_on_the_frame_mean_is_the_window() {
     for name in FIXTURES {
         let (_, p) = poses(name);
         for tolerance in [1.0, 5.0] {
-            let once = opening_window(&p, Recovery::Linear, tolerance, Norm::Mean, &[]);
+            let once = opening_window(
+                &p,
+                Recovery::Linear,
+                &Bound::new(tolerance, Norm::Mean),
+                &[],
+            );
             let window = mokey_core::window::window(&p, Recovery::Linear, tolerance);
             assert_eq!(once.selection, window, "{name} {tolerance}");
         }
@@ -215,8 +220,8 @@ fn on_every_fixture_every_sample_recovers_within_the_tolerance() {
                 let frames = markers.frame_count().min(300);
                 if mm == 2.0 && frames >= 3 {
                     let cut = excerpt(name, 0, frames);
-                    let least = fewest(&cut, recovery, mm, Norm::Worst, &[]);
-                    let once = single_pass(&cut, recovery, mm, Norm::Worst, &[]);
+                    let least = fewest(&cut, recovery, &Bound::new(mm, Norm::Worst), &[]);
+                    let once = single_pass(&cut, recovery, &Bound::new(mm, Norm::Worst), &[]);
                     let m = recover_selection(&cut, &least.selection, recovery);
                     assert!(worst_of(&m) <= mm, "{name} {recovery:?}: the minimum");
                     assert!(
@@ -231,4 +236,99 @@ fn on_every_fixture_every_sample_recovers_within_the_tolerance() {
 
 fn worst_of(m: &Measures) -> f64 {
     worst(m, Norm::Worst)
+}
+
+#[test]
+fn weights_hold_each_marker_to_the_tolerance_over_its_weight() {
+    // The end-effector preset on captures with hands and feet named three
+    // ways: every guarded marker's every sample within tolerance / 4, the
+    // rest within the tolerance, at the cost of key frames; a
+    // weight of 0 leaves a marker out.
+    use mokey_core::pipeline::{Request, Target, run};
+    use mokey_core::weights::{ENDS_WEIGHT, Weights, ends};
+    let mut more = 0;
+    for (name, hands_and_feet) in [
+        ("kineticstoolkit/kinematics_tennis_serve.c3d", 12),
+        ("opensim-core/test_walking.trc", 10),
+        ("pose2sim/S00_P00_T01_BalancingTrial_0-100.trc", 10),
+        ("mass-snu/backflip.bvh", 10),
+    ] {
+        let (loaded, _) = poses(name);
+        let (p, _, _) = loaded.poses(None).expect("the default mode");
+        let guarded = ends(&p);
+        let names = p.skeleton().names();
+        assert_eq!(
+            guarded.len(),
+            hands_and_feet,
+            "{name}: {:?}",
+            guarded.iter().map(|&m| &names[m]).collect::<Vec<_>>()
+        );
+        let mm = 4.0;
+        let request = |weights: Weights| Request {
+            target: Target::MaxError {
+                mm,
+                norm: Norm::Worst,
+            },
+            weights,
+            ..Request::default()
+        };
+        let plain = run(&p, &loaded.motion, &request(Weights::default())).expect("runs");
+        let weights = Weights::parse("ends").expect("reads");
+        let o = run(&p, &loaded.motion, &request(weights)).expect("runs");
+        let (k, k0) = (
+            o.selection.keyframe_count(),
+            plain.selection.keyframe_count(),
+        );
+        assert!(k >= k0, "{name}: {k} against {k0}");
+        more += usize::from(k > k0);
+        let source = p.originals();
+        let n = p.node_count();
+        for (m, marker) in names.iter().enumerate() {
+            let bound = if guarded.contains(&m) {
+                mm / ENDS_WEIGHT
+            } else {
+                mm
+            };
+            let worst = (0..p.frame_count())
+                .map(|f| (f * n + m, f))
+                .filter(|(i, _)| source[*i].is_finite())
+                .map(|(i, _)| source[i].distance(o.recovered[i]) * p.mm_per_unit())
+                .fold(0.0, f64::max);
+            assert!(
+                worst <= bound,
+                "{name} {}: {worst} mm against {bound}",
+                names[m]
+            );
+        }
+        // A weight of 0: the marker may go past the tolerance.
+        let free = Weights::parse(&format!("{}=0", names[guarded[0]])).expect("reads");
+        let o = run(&p, &loaded.motion, &request(free)).expect("runs");
+        assert!(
+            o.selection.keyframe_count() <= plain.selection.keyframe_count(),
+            "{name}"
+        );
+    }
+    assert!(
+        more >= 3,
+        "guarding the ends cost key frames on {more} captures"
+    );
+    // Unknown names and weights off a tolerance are refused.
+    let (loaded, p) = poses("opensim-core/test_walking.trc");
+    let bad = Request {
+        target: Target::MaxError {
+            mm: 2.0,
+            norm: Norm::Worst,
+        },
+        weights: Weights::parse("NOSE=2").expect("reads"),
+        ..Request::default()
+    };
+    let e = run(&p, &loaded.motion, &bad)
+        .expect_err("no NOSE")
+        .to_string();
+    assert!(e.contains("NOSE") && e.contains("weights"), "{e}");
+    let off = Request {
+        weights: Weights::parse("ends").expect("reads"),
+        ..Request::default()
+    };
+    assert!(run(&p, &loaded.motion, &off).is_err());
 }

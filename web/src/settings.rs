@@ -5,6 +5,7 @@ use mokey_core::extract::{Algorithm, CentreUpdate, Params};
 use mokey_core::measure::Norm;
 use mokey_core::pipeline::{self, Request, Target};
 use mokey_core::recover::Recovery;
+use mokey_core::weights::{self, Weights};
 use mokey_core::{Loaded, Mode};
 
 use crate::view::UpAxis;
@@ -38,6 +39,9 @@ pub struct Settings {
     pub norm: String,
     /// Key frames at the foot contacts' first and last frames.
     pub contact_keys: bool,
+    /// With a max error: the hands and feet held to a fraction of it
+    /// (`mokey_core::weights`).
+    pub guard_ends: bool,
     /// Rotation formats: the skeletal mode (else markers).
     pub skeletal: bool,
     pub side_by_side: bool,
@@ -72,6 +76,7 @@ impl Default for Settings {
             tolerance_mm: 2.0,
             norm: Norm::default().as_str().to_owned(),
             contact_keys: false,
+            guard_ends: false,
             skeletal: true,
             side_by_side: false,
             up: None,
@@ -140,6 +145,13 @@ impl Settings {
             recovery: self.recovery(),
             refine: self.refine && algorithm != Algorithm::Optimal && !tolerance,
             contact_keys: self.contact_keys,
+            weights: if tolerance && self.guard_ends {
+                Weights {
+                    items: vec![(weights::Item::Ends, weights::ENDS_WEIGHT)],
+                }
+            } else {
+                Weights::default()
+            },
         }
     }
 

@@ -449,6 +449,15 @@ fn a_tolerance_gives_the_fewest_key_frames_within_it() {
     });
     assert!(worst(&h) <= 10.0);
     assert!(keyframes(&h) < tight, "{} against {tight}", keyframes(&h));
+    // Guarding the hands and feet holds the feet to a quarter of it.
+    let loose = keyframes(&h);
+    h.get_by_label("guard hands and feet").click();
+    run_until(&mut h, "θ search", 400, |a| {
+        a.computed
+            .as_ref()
+            .is_some_and(|c| !c.request.weights.is_empty())
+    });
+    assert!(keyframes(&h) > loose, "{} against {loose}", keyframes(&h));
 }
 
 #[test]

@@ -98,6 +98,7 @@ fn main() {
             recovery: Recovery::Linear,
             refine: false,
             contact_keys: false,
+            weights: mokey_core::weights::Weights::default(),
         };
         time(algorithm.as_str(), &|| {
             let poses = Poses::from_markers(&motion, &skeleton);
@@ -115,6 +116,7 @@ fn main() {
         recovery: Recovery::Linear,
         refine: false,
         contact_keys: false,
+        weights: mokey_core::weights::Weights::default(),
     };
     time("cluster4_geometry", &|| {
         extract::root_geometry(&poses, &request4.params).0.len() as f64
@@ -155,6 +157,7 @@ fn main() {
             recovery: Recovery::Linear,
             refine,
             contact_keys: false,
+            weights: mokey_core::weights::Weights::default(),
         };
         time(name, &|| {
             let poses = Poses::from_markers(&motion, &skeleton);
@@ -174,6 +177,7 @@ fn main() {
             recovery: Recovery::Linear,
             refine: false,
             contact_keys: false,
+            weights: mokey_core::weights::Weights::default(),
         };
         time(&format!("{}@5%", algorithm.as_str()), &|| {
             let poses = Poses::from_markers(&motion, &skeleton);

@@ -14,7 +14,7 @@ use std::time::Instant;
 use mokey_core::LoadOptions;
 use mokey_core::measure::Norm;
 use mokey_core::recover::Recovery;
-use mokey_core::tolerance::{fewest, single_pass};
+use mokey_core::tolerance::{Bound, fewest, single_pass};
 use mokey_core::trc::ReadOptions;
 
 const MOTIONS: [(&str, &str, bool); 4] = [
@@ -49,10 +49,10 @@ fn main() {
         let (poses, _, _) = loaded.poses(None).unwrap_or_else(|e| panic!("{path}: {e}"));
         for mm in [1.0, 2.0, 5.0, 10.0] {
             let t = Instant::now();
-            let once = single_pass(&poses, recovery, mm, Norm::Worst, &[]);
+            let once = single_pass(&poses, recovery, &Bound::new(mm, Norm::Worst), &[]);
             let single_ms = t.elapsed().as_secs_f64() * 1e3;
             let t = Instant::now();
-            let least = fewest(&poses, recovery, mm, Norm::Worst, &[]);
+            let least = fewest(&poses, recovery, &Bound::new(mm, Norm::Worst), &[]);
             let exact_ms = t.elapsed().as_secs_f64() * 1e3;
             let (k, k1) = (
                 least.selection.keyframe_count(),

@@ -198,6 +198,15 @@ pub(crate) fn run(
         if let (pipeline::Target::MaxError { mm, norm }, Some(map)) =
             (request.target, out.as_object_mut())
         {
+            // The weights other than 1, as resolved on this capture.
+            let weights = request.weights.resolve(&poses).unwrap_or_default();
+            let weighed: Vec<Value> = weights
+                .iter()
+                .enumerate()
+                .filter(|(_, w)| **w != 1.0)
+                .map(|(m, w)| json!({"marker": names[m], "weight": w, "tolerance_mm": mm / w}))
+                .collect();
+            map.insert("weights".to_owned(), json!(weighed));
             map.insert("tolerance_mm".to_owned(), json!(mm));
             map.insert("norm".to_owned(), json!(norm.as_str()));
         }

@@ -70,6 +70,7 @@ pub fn run(
                 recovery,
                 refine: false,
                 contact_keys: false,
+                weights: mokey_core::weights::Weights::default(),
             };
             let refused =
                 |e: pipeline::RequestError| InputError(format!("{}: {e}", path.display()));

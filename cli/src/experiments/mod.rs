@@ -224,6 +224,7 @@ fn request(
         recovery,
         refine,
         contact_keys: false,
+        weights: mokey_core::weights::Weights::default(),
     }
 }
 

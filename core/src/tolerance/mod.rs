@@ -36,6 +36,29 @@ use crate::measure::Norm;
 use crate::pose::Poses;
 use crate::recover::Recovery;
 
+/// What a tolerance bounds: every frame's error, under `norm` with each
+/// marker's distance multiplied by its weight
+/// ([`crate::measure::FrameNorm`]), within `mm`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Bound<'a> {
+    pub mm: f64,
+    pub norm: Norm,
+    /// Per node (empty: every weight 1).
+    pub weights: &'a [f64],
+}
+
+impl Bound<'_> {
+    /// Every weight 1.
+    #[must_use]
+    pub const fn new(mm: f64, norm: Norm) -> Self {
+        Self {
+            mm,
+            norm,
+            weights: &[],
+        }
+    }
+}
+
 /// A selection within a tolerance, and the longest segment tried for it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Reduced {
@@ -52,11 +75,10 @@ pub struct Reduced {
 pub fn opening_window(
     poses: &Poses,
     mode: Recovery,
-    tolerance_mm: f64,
-    norm: Norm,
+    bound: &Bound<'_>,
     holds: &[usize],
 ) -> Reduced {
-    let checker = Checker::new(poses, mode, tolerance_mm, norm);
+    let checker = Checker::new(poses, mode, bound);
     pass(poses.frame_count(), holds, |a, stop| {
         let mut start = checker.start(a);
         let mut b = a + 1;
@@ -74,14 +96,8 @@ pub fn opening_window(
 /// from which the segment after reaches farthest. Online, two segments
 /// behind.
 #[must_use]
-pub fn single_pass(
-    poses: &Poses,
-    mode: Recovery,
-    tolerance_mm: f64,
-    norm: Norm,
-    holds: &[usize],
-) -> Reduced {
-    let checker = Checker::new(poses, mode, tolerance_mm, norm);
+pub fn single_pass(poses: &Poses, mode: Recovery, bound: &Bound<'_>, holds: &[usize]) -> Reduced {
+    let checker = Checker::new(poses, mode, bound);
     let frames = poses.frame_count();
     pass(frames, holds, |a, stop| {
         // The ends are screened (`probe`): the one taken is checked
@@ -167,13 +183,7 @@ fn pass(frames: usize, holds: &[usize], mut next: impl FnMut(usize, usize) -> us
 /// every frame recovers within `tolerance_mm` under `norm`, over segments
 /// up to the bound described in the module.
 #[must_use]
-pub fn fewest(
-    poses: &Poses,
-    mode: Recovery,
-    tolerance_mm: f64,
-    norm: Norm,
-    holds: &[usize],
-) -> Reduced {
+pub fn fewest(poses: &Poses, mode: Recovery, bound: &Bound<'_>, holds: &[usize]) -> Reduced {
     let frames = poses.frame_count();
     if frames <= 2 {
         let keys: Vec<usize> = (0..frames).collect();
@@ -182,12 +192,12 @@ pub fn fewest(
             segment_bound: 1,
         };
     }
-    let greedy = opening_window(poses, mode, tolerance_mm, norm, holds).segment_bound;
-    let bound = (4 * greedy).max(64).min(frames - 1);
+    let greedy = opening_window(poses, mode, bound, holds).segment_bound;
+    let longest = (4 * greedy).max(64).min(frames - 1);
     let mut from = vec![usize::MAX; frames];
     from[0] = 0;
     let mut layer = vec![0];
-    let checker = Checker::new(poses, mode, tolerance_mm, norm);
+    let checker = Checker::new(poses, mode, bound);
     let last = frames - 1;
     // The end of the segments from `i`: its bound, or the next held frame
     // (no segment spans one).
@@ -196,7 +206,7 @@ pub fn fewest(
             .get(holds.partition_point(|&h| h <= i))
             .copied()
             .unwrap_or(last);
-        (i + bound).min(last).min(next_hold)
+        (i + longest).min(last).min(next_hold)
     };
     while from[last] == usize::MAX {
         // The last frame first: when a frame of this layer reaches it,
@@ -233,6 +243,6 @@ pub fn fewest(
     keys.reverse();
     Reduced {
         selection: Selection::from_keyframes(frames, &keys),
-        segment_bound: bound,
+        segment_bound: longest,
     }
 }

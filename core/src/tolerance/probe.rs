@@ -23,11 +23,13 @@
 use glam::DVec3;
 
 use crate::cubic::{Normal, Tangents, at_into};
-use crate::measure::{Norm, frame_error_norm};
+use crate::measure::FrameNorm;
 use crate::motion::is_present;
 use crate::pose::Poses;
 use crate::recover::Recovery;
 use crate::segment::{key, segment_within_norm};
+
+use super::Bound;
 
 /// An end is turned down by the approximate check only past the
 /// tolerance by more than this (mm): a micron, far above the
@@ -44,7 +46,7 @@ pub(super) struct Checker<'a> {
     poses: &'a Poses,
     mode: Recovery,
     tolerance_mm: f64,
-    norm: Norm,
+    norm: FrameNorm<'a>,
     /// Every frame's reconstructed positions, frame-major, on a marker
     /// rig under linear or cubic recovery (the fast path); else empty.
     rows: Vec<DVec3>,
@@ -66,7 +68,14 @@ pub(super) struct Start {
 }
 
 impl<'a> Checker<'a> {
-    pub(super) fn new(poses: &'a Poses, mode: Recovery, tolerance_mm: f64, norm: Norm) -> Self {
+    pub(super) fn new(poses: &'a Poses, mode: Recovery, bound: &Bound<'a>) -> Self {
+        let (tolerance_mm, norm) = (
+            bound.mm,
+            FrameNorm {
+                norm: bound.norm,
+                weights: bound.weights,
+            },
+        );
         let fast = !poses.rig().local && matches!(mode, Recovery::Linear | Recovery::Cubic);
         Self {
             poses,
@@ -171,7 +180,7 @@ impl<'a> Checker<'a> {
                 *o = p.lerp(*q, u);
             }
         }
-        frame_error_norm(self.poses, t, &start.scratch, self.norm)
+        self.norm.error(self.poses, t, &start.scratch)
     }
 
     /// Puts frames up to `last` into `start`'s sums.

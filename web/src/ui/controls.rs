@@ -51,6 +51,10 @@ impl MokeyApp {
                 ui.radio_value(&mut s.norm, "worst".to_owned(), "worst marker");
                 ui.radio_value(&mut s.norm, "mean".to_owned(), "mean");
             });
+            ui.checkbox(&mut s.guard_ends, "guard hands and feet").on_hover_text(format!(
+                "Hold the hands' and feet's markers to 1/{} of the max error (found by name: heel, toe, ankle, wrist, finger, …).",
+                mokey_core::weights::ENDS_WEIGHT
+            ));
         } else if s.by_threshold && algorithm.is_clustering() {
             ui.add(
                 egui::Slider::new(&mut s.threshold_deg, 0.1..=60.0)
