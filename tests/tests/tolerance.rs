@@ -296,8 +296,7 @@ fn weights_hold_each_marker_to_the_tolerance_over_its_weight() {
                 .fold(0.0, f64::max);
             assert!(
                 worst <= bound,
-                "{name} {}: {worst} mm against {bound}",
-                names[m]
+                "{name} {marker}: {worst} mm against {bound}"
             );
         }
         // A weight of 0: the marker may go past the tolerance.
