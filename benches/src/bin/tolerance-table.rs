@@ -2,7 +2,8 @@
 //! `docs/experiments/`, in the default mode with the default recovery
 //! (cubic) and the worst-marker norm, at 1, 2, 5 and 10 mm: the exact
 //! minimum's key count and the single pass's, with the time each took.
-//! Printed as `motion mm exact single ratio exact_ms single_ms`;
+//! The plain opening window beside them. Printed as `motion mm exact
+//! single window single/exact window/exact exact_ms single_ms window_ms`;
 //! arguments pick motions.
 
 /// The system allocator with large blocks on huge pages (see `alloc/`).
@@ -14,7 +15,7 @@ use std::time::Instant;
 use mokey_core::LoadOptions;
 use mokey_core::measure::Norm;
 use mokey_core::recover::Recovery;
-use mokey_core::tolerance::{Bound, fewest, single_pass};
+use mokey_core::tolerance::{Bound, fewest, opening_window, single_pass};
 use mokey_core::trc::ReadOptions;
 
 const MOTIONS: [(&str, &str, bool); 4] = [
@@ -52,15 +53,20 @@ fn main() {
             let once = single_pass(&poses, recovery, &Bound::new(mm, Norm::Worst), &[]);
             let single_ms = t.elapsed().as_secs_f64() * 1e3;
             let t = Instant::now();
+            let window = opening_window(&poses, recovery, &Bound::new(mm, Norm::Worst), &[]);
+            let window_ms = t.elapsed().as_secs_f64() * 1e3;
+            let t = Instant::now();
             let least = fewest(&poses, recovery, &Bound::new(mm, Norm::Worst), &[]);
             let exact_ms = t.elapsed().as_secs_f64() * 1e3;
             let (k, k1) = (
                 least.selection.keyframe_count(),
                 once.selection.keyframe_count(),
             );
+            let kw = window.selection.keyframe_count();
             println!(
-                "{name} {mm} {k} {k1} {:.3} {exact_ms:.1} {single_ms:.1}",
-                k1 as f64 / k as f64
+                "{name} {mm} {k} {k1} {kw} {:.3} {:.3} {exact_ms:.1} {single_ms:.1} {window_ms:.1}",
+                k1 as f64 / k as f64,
+                kw as f64 / k as f64
             );
         }
     }

@@ -20,6 +20,7 @@ use crate::input::{InputError, load};
 mod c1;
 mod cubic;
 mod page;
+mod tolerance;
 use page::write_page;
 
 /// One motion of the experiments.
@@ -298,6 +299,8 @@ struct MotionResults {
     smoothing: Vec<(String, f64, f64)>,
     /// Cubic recovery against the linear optimum, per rate.
     cubic: Vec<cubic::CubicRow>,
+    /// Reduction to a tolerance, per tolerance.
+    tolerance: Vec<tolerance::ToleranceRow>,
 }
 
 fn measure_motion(m: &Loaded4, grid: Grid) -> Result<MotionResults> {
@@ -440,6 +443,7 @@ fn measure_motion(m: &Loaded4, grid: Grid) -> Result<MotionResults> {
         heat,
         smoothing,
         cubic: cubic::measure_cubic(m, grid)?,
+        tolerance: tolerance::measure_tolerance(m)?,
     })
 }
 

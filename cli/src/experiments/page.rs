@@ -22,6 +22,7 @@ pub(super) fn write_page(results: &[MotionResults], out: &Path, grid: Grid) -> R
     answers(&mut md, results, grid, &best, best_ratio);
     against_optimum(&mut md, results);
     super::cubic::section(&mut md, results);
+    super::tolerance::section(&mut md, results);
     open_questions(&mut md, results, grid, out)?;
     figures(&mut md, results, out)?;
     write_file(out, "results.csv", &csv(results))?;
