@@ -37,7 +37,13 @@ pub(super) fn measure_tolerance(m: &Loaded4) -> Result<Vec<ToleranceRow>> {
             Algorithm::NearOptimal,
             Algorithm::Window,
         ]) {
-            let r = request(algorithm, target, Default::default(), Recovery::Cubic, false);
+            let r = request(
+                algorithm,
+                target,
+                Default::default(),
+                Recovery::Cubic,
+                false,
+            );
             let o = run_one(m, &r, &mut None)?;
             *slot = (
                 o.measures.keyframes,
