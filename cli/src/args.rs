@@ -190,6 +190,14 @@ pub(crate) struct Knobs {
     /// Move the chosen key frames while the recovery error falls.
     #[arg(long)]
     pub(crate) refine: bool,
+    /// Cluster 1 reaching for the target rate or count in one pass by the
+    /// thesis' threshold adjustment 1 or 2 (§7.1.2) instead of the θ
+    /// search.
+    #[arg(long)]
+    pub(crate) adaptive: Option<String>,
+    /// The seed of --adaptive's random draws.
+    #[arg(long, default_value_t = 1, requires = "adaptive")]
+    pub(crate) seed: u64,
     /// Key frames at every foot contact's first and last frame (feet and
     /// contacts found in the source), so a planted foot stays planted.
     #[arg(long)]
@@ -283,6 +291,14 @@ impl Knobs {
             params.centre = extract::CentreUpdate::LearningRate(eta);
         }
         params.level_weights.clone_from(&self.level_weights);
+        if let Some(a) = &self.adaptive {
+            let scheme = extract::AdaptScheme::from_name(a)
+                .ok_or_else(|| InputError(format!("--adaptive: expected 1 or 2, found {a:?}")))?;
+            params.adapt = Some(extract::Adapt {
+                scheme,
+                seed: self.seed,
+            });
+        }
         Ok(pipeline::Request {
             algorithm,
             target,

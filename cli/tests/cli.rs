@@ -655,3 +655,48 @@ fn weights_guard_the_hands_and_feet_and_bad_ones_are_refused_with_the_place() {
     let out = mokey(&["extract", &path, "--weights", "ends"]);
     assert_eq!(out.status.code(), Some(2));
 }
+
+#[test]
+fn adaptive_thresholds_run_in_one_pass_and_repeat_with_their_seed() {
+    let path = fixture_path("opensim-core/hist_walk1.trc");
+    let run = |extra: &[&str]| {
+        let mut args = vec![
+            "extract",
+            path.as_str(),
+            "--algorithm",
+            "cluster1",
+            "--json",
+        ];
+        args.extend_from_slice(extra);
+        mokey(&args)
+    };
+    let keys = |o: &std::process::Output| {
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let v: Value = serde_json::from_slice(&o.stdout).unwrap();
+        v["keyframes"].as_array().unwrap().clone()
+    };
+    let a = keys(&run(&["--adaptive", "2", "--seed", "5"]));
+    assert_eq!(a, keys(&run(&["--adaptive", "2", "--seed", "5"])));
+    assert_ne!(a, keys(&run(&["--adaptive", "2", "--seed", "6"])));
+    keys(&run(&["--adaptive", "1", "--count", "30"]));
+    for (extra, says) in [
+        (&["--adaptive", "3"][..], "--adaptive: expected 1 or 2"),
+        (&["--adaptive", "1", "--threshold", "5"][..], "adaptive"),
+    ] {
+        let o = run(extra);
+        assert_eq!(o.status.code(), Some(2), "{extra:?}");
+        assert!(
+            String::from_utf8_lossy(&o.stderr).contains(says),
+            "{extra:?}"
+        );
+    }
+    let o = mokey(&[
+        "extract",
+        &path,
+        "--algorithm",
+        "cluster4",
+        "--adaptive",
+        "1",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+}

@@ -176,6 +176,15 @@ impl Request {
             }
             _ => {}
         }
+        if self.params.adapt.is_some()
+            && (self.algorithm != Algorithm::Cluster1
+                || !matches!(self.target, Target::Rate(_) | Target::Count(_)))
+        {
+            return Err(RequestError::knob(
+                "adaptive",
+                "the thesis' adjustment is written for Cluster 1 at a target rate or count (--algorithm cluster1 --rate R or --count K)",
+            ));
+        }
         if !self.weights.is_empty() && !matches!(self.target, Target::MaxError { .. }) {
             return Err(RequestError::knob(
                 "weights",
@@ -464,6 +473,17 @@ pub fn select_reporting(
             };
             (extract::cluster(poses, algorithm, &p), Some(theta))
         }
+        (true, target) if request.params.adapt.is_some() => {
+            // The thesis' adjustment toward the count, one pass, no search.
+            let count = target.count(frames).unwrap_or(2);
+            let adapt = request
+                .params
+                .adapt
+                .unwrap_or_else(|| unreachable!("matched"));
+            let a = extract::adaptive::cluster_adaptive(poses, &request.params, adapt, count);
+            let theta = a.thetas.last().copied();
+            (a.selection, theta)
+        }
         (true, target) => {
             let count = target.count(frames).unwrap_or(2);
             let mut search = crate::search::CountSearch::threshold(
@@ -566,6 +586,8 @@ pub fn search_for(poses: &Poses, request: &Request) -> Option<crate::search::Cou
     request.validate(poses.rate_hz()).ok()?;
     let count = request.target.count(poses.frame_count())?;
     match request.algorithm {
+        // The adaptive thresholds take no search: one pass.
+        _ if request.params.adapt.is_some() => None,
         a if a.is_clustering() => Some(crate::search::CountSearch::threshold(
             poses,
             a,
@@ -675,6 +697,9 @@ fn describe(request: &Request, threshold: Option<f64>) -> String {
             p.smoothing_hz
                 .map_or_else(|| "none".to_owned(), |h| h.to_string())
         ));
+    }
+    if let Some(a) = p.adapt {
+        parts.push(format!("adaptive={};seed={}", a.scheme.as_str(), a.seed));
     }
     if request.algorithm.is_clustering() {
         match p.centre {

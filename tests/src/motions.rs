@@ -81,3 +81,20 @@ pub fn turns(angles_deg: &[f64]) -> Motion {
         .collect();
     motion(frames, 100.0)
 }
+
+/// Two poses, 0° and `angle_deg`, alternating every `hold` frames for
+/// `frames` frames; the root stays put.
+#[must_use]
+pub fn alternation(frames: usize, hold: usize, angle_deg: f64) -> Motion {
+    let out = (0..frames)
+        .map(|k| {
+            let angle = if (k / hold.max(1)).is_multiple_of(2) {
+                0.0
+            } else {
+                angle_deg
+            };
+            pose(DVec3::new(0.0, 0.0, 1000.0), angle)
+        })
+        .collect();
+    motion(out, 100.0)
+}

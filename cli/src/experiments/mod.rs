@@ -17,6 +17,7 @@ use mokey_core::{Loaded, Motion};
 use crate::args::ReadArgs;
 use crate::input::{InputError, load};
 
+mod adaptive;
 mod c1;
 mod cubic;
 mod page;
@@ -301,6 +302,8 @@ struct MotionResults {
     cubic: Vec<cubic::CubicRow>,
     /// Reduction to a tolerance, per tolerance.
     tolerance: Vec<tolerance::ToleranceRow>,
+    /// The thesis' adaptive thresholds, per rate and scheme.
+    adaptive: Vec<adaptive::AdaptiveRow>,
 }
 
 fn measure_motion(m: &Loaded4, grid: Grid) -> Result<MotionResults> {
@@ -444,6 +447,7 @@ fn measure_motion(m: &Loaded4, grid: Grid) -> Result<MotionResults> {
         smoothing,
         cubic: cubic::measure_cubic(m, grid)?,
         tolerance: tolerance::measure_tolerance(m)?,
+        adaptive: adaptive::measure_adaptive(m)?,
     })
 }
 

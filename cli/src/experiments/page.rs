@@ -23,6 +23,7 @@ pub(super) fn write_page(results: &[MotionResults], out: &Path, grid: Grid) -> R
     against_optimum(&mut md, results);
     super::cubic::section(&mut md, results);
     super::tolerance::section(&mut md, results);
+    super::adaptive::section(&mut md, results);
     open_questions(&mut md, results, grid, out)?;
     figures(&mut md, results, out)?;
     write_file(out, "results.csv", &csv(results))?;

@@ -31,6 +31,47 @@ pub struct Params {
     /// `None` differences the raw path.
     pub smoothing_hz: Option<f64>,
     pub guards: Guards,
+    /// The thesis' online threshold adjustment toward a target count
+    /// (§7.1.2) instead of the θ search: Cluster 1 only.
+    pub adapt: Option<Adapt>,
+}
+
+/// One of the thesis' two threshold adjustment algorithms (§7.1.2), with
+/// the seed of its random draws ([`super::cluster::adaptive`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Adapt {
+    pub scheme: AdaptScheme,
+    pub seed: u64,
+}
+
+/// Adjustment algorithm 1 or 2.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum AdaptScheme {
+    /// Far above θ: a key frame, θ grows; above θ: a key frame with
+    /// probability (keys still wanted) / (frames left); below: θ shrinks.
+    One,
+    /// A key frame with probability 1 / (1 + e^−(x − θ)); θ shrinks when
+    /// the count falls behind the target's pace, grows past the target.
+    Two,
+}
+
+impl AdaptScheme {
+    #[must_use]
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "1" => Some(Self::One),
+            "2" => Some(Self::Two),
+            _ => None,
+        }
+    }
+
+    #[must_use]
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::One => "1",
+            Self::Two => "2",
+        }
+    }
 }
 
 impl Default for Params {
@@ -43,6 +84,7 @@ impl Default for Params {
             level_weights: Vec::new(),
             smoothing_hz: Some(2.0),
             guards: Guards::default(),
+            adapt: None,
         }
     }
 }

@@ -16,6 +16,7 @@ use super::selection::{Algorithm, Centre, FrameKind, Selection};
 use crate::pose::{Poses, canonical};
 use crate::quat;
 
+pub mod adaptive;
 mod prune;
 use prune::CentreSearch;
 
