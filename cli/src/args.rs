@@ -184,7 +184,7 @@ pub(crate) enum Command {
 /// The knobs of `extract` (SPEC §11).
 #[derive(Args, Debug, Clone)]
 pub(crate) struct Knobs {
-    /// near-optimal (the default) | optimal | cluster1 | cluster2 | cluster3 | cluster4 | window | uniform | simplify.
+    /// near-optimal (the default) | optimal | cluster1 | cluster2 | cluster3 | cluster4 | window | uniform | simplify | cmeans.
     #[arg(long)]
     pub(crate) algorithm: Option<String>,
     /// Move the chosen key frames while the recovery error falls.

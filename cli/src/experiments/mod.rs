@@ -19,6 +19,7 @@ use crate::input::{InputError, load};
 
 mod adaptive;
 mod c1;
+mod cmeans;
 mod cubic;
 mod page;
 mod tolerance;
@@ -304,6 +305,8 @@ struct MotionResults {
     tolerance: Vec<tolerance::ToleranceRow>,
     /// The thesis' adaptive thresholds, per rate and scheme.
     adaptive: Vec<adaptive::AdaptiveRow>,
+    /// The thesis' C-means, per rate.
+    cmeans: Vec<cmeans::CMeansRow>,
 }
 
 fn measure_motion(m: &Loaded4, grid: Grid) -> Result<MotionResults> {
@@ -448,6 +451,7 @@ fn measure_motion(m: &Loaded4, grid: Grid) -> Result<MotionResults> {
         cubic: cubic::measure_cubic(m, grid)?,
         tolerance: tolerance::measure_tolerance(m)?,
         adaptive: adaptive::measure_adaptive(m)?,
+        cmeans: cmeans::measure_cmeans(m)?,
     })
 }
 

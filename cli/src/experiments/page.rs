@@ -24,6 +24,7 @@ pub(super) fn write_page(results: &[MotionResults], out: &Path, grid: Grid) -> R
     super::cubic::section(&mut md, results);
     super::tolerance::section(&mut md, results);
     super::adaptive::section(&mut md, results);
+    super::cmeans::section(&mut md, results);
     open_questions(&mut md, results, grid, out)?;
     figures(&mut md, results, out)?;
     write_file(out, "results.csv", &csv(results))?;
@@ -574,7 +575,7 @@ fn find<'a>(
         .find(|p| p.method == method && p.recovery == recovery && (p.rate - rate).abs() < 1e-12)
 }
 
-fn mean_at(r: &MotionResults, method: &str, recovery: Recovery, rate: f64) -> f64 {
+pub(super) fn mean_at(r: &MotionResults, method: &str, recovery: Recovery, rate: f64) -> f64 {
     find(r, method, recovery, rate).map_or(f64::NAN, |p| p.mean_mm)
 }
 

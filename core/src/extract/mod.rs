@@ -13,12 +13,14 @@
 
 mod baseline;
 mod cluster;
+mod cmeans;
 mod optimum;
 mod params;
 mod selection;
 
 pub use baseline::*;
 pub use cluster::*;
+pub use cmeans::*;
 pub use optimum::*;
 pub use params::*;
 pub use selection::*;

@@ -32,10 +32,13 @@ pub enum Algorithm {
     /// Single pass on the recovery error: a segment grows while every
     /// frame in it recovers within a tolerance ([`crate::window::window`]).
     Window,
+    /// The thesis' sequential C-means for an offline count (§7.1.2):
+    /// each cluster's member nearest its mean ([`super::cmeans`]).
+    CMeans,
 }
 
 impl Algorithm {
-    pub const ALL: [Self; 9] = [
+    pub const ALL: [Self; 10] = [
         Self::Cluster1,
         Self::Cluster2,
         Self::Cluster3,
@@ -45,6 +48,7 @@ impl Algorithm {
         Self::Optimal,
         Self::NearOptimal,
         Self::Window,
+        Self::CMeans,
     ];
 
     #[must_use]
@@ -59,6 +63,7 @@ impl Algorithm {
             Self::Optimal => "optimal",
             Self::NearOptimal => "near-optimal",
             Self::Window => "window",
+            Self::CMeans => "cmeans",
         }
     }
 

@@ -410,6 +410,7 @@ pub fn select_reporting(
             let count = target.count(frames).unwrap_or(2);
             let s = match algorithm {
                 Algorithm::Uniform => extract::uniform(frames, count),
+                Algorithm::CMeans => extract::cmeans(poses, &request.params, count),
                 Algorithm::Simplify => {
                     extract::simplify(poses, request.recovery, Some(count), None)
                 }

@@ -10,7 +10,7 @@ mod plots;
 mod timeline;
 mod view3d;
 
-pub(crate) const ALGORITHMS: [Algorithm; 9] = [
+pub(crate) const ALGORITHMS: [Algorithm; 10] = [
     Algorithm::NearOptimal,
     Algorithm::Cluster1,
     Algorithm::Cluster2,
@@ -20,6 +20,7 @@ pub(crate) const ALGORITHMS: [Algorithm; 9] = [
     Algorithm::Uniform,
     Algorithm::Simplify,
     Algorithm::Optimal,
+    Algorithm::CMeans,
 ];
 
 pub(crate) fn algorithm_label(a: Algorithm) -> &'static str {
@@ -33,6 +34,7 @@ pub(crate) fn algorithm_label(a: Algorithm) -> &'static str {
         Algorithm::Optimal => "Optimal (least total error)",
         Algorithm::NearOptimal => "Near-optimal (default)",
         Algorithm::Window => "Window (single pass on the error)",
+        Algorithm::CMeans => "C-means (thesis, offline)",
     }
 }
 
@@ -63,6 +65,9 @@ pub(crate) fn algorithm_hint(a: Algorithm) -> &'static str {
         }
         Algorithm::Window => {
             "One pass: a key frame wherever the recovery error would pass a tolerance."
+        }
+        Algorithm::CMeans => {
+            "The thesis' sequential C-means on the poses, as many clusters as key frames; each cluster's member nearest its mean is a key frame (time plays no part, as in Cluster 1)."
         }
     }
 }
