@@ -9,17 +9,8 @@
 mod common;
 
 use common::mokey;
+use mokey_tests::WALKS;
 use serde_json::Value;
-
-const WALKS: [&str; 7] = [
-    "opensim-core/walk_free_01.trc",
-    "bmc/walk.trc",
-    "opensim-core/test_walking.trc",
-    "bmc/Gait.c3d",
-    "mass-snu/walk.bvh",
-    "pybvh/cmu_12_01_walk.bvh",
-    "opensim-core/hist_walk1.trc",
-];
 
 fn skate(file: &str, extra: &[&str]) -> Value {
     let path = mokey_tests::fixtures_dir().join(file).display().to_string();

@@ -75,6 +75,38 @@ pub fn poses(name: &str) -> (mokey_core::Loaded, mokey_core::pose::Poses) {
     (loaded, poses)
 }
 
+/// Frames `from .. from + frames` of a fixture, as markers: a short real
+/// excerpt for exhaustive checks.
+///
+/// # Panics
+/// If the fixture does not load or is shorter.
+#[must_use]
+pub fn excerpt(name: &str, from: usize, frames: usize) -> mokey_core::pose::Poses {
+    let (loaded, _) = poses(name);
+    let m = &loaded.motion;
+    let n = m.marker_count();
+    let cut = mokey_core::Motion::new(
+        m.marker_names.clone(),
+        m.frame_rate_hz,
+        m.units.clone(),
+        m.frame_numbers[from..from + frames].to_vec(),
+        m.times_secs[from..from + frames].to_vec(),
+        m.positions()[from * n..(from + frames) * n].to_vec(),
+    );
+    mokey_core::pose::Poses::from_markers(&cut, &loaded.skeleton)
+}
+
+/// The walking fixtures (the foot-contact and skate checks).
+pub const WALKS: [&str; 7] = [
+    "opensim-core/walk_free_01.trc",
+    "bmc/walk.trc",
+    "opensim-core/test_walking.trc",
+    "bmc/Gait.c3d",
+    "mass-snu/walk.bvh",
+    "pybvh/cmu_12_01_walk.bvh",
+    "opensim-core/hist_walk1.trc",
+];
+
 /// A long motion made at test time from a real fixture (no big file is
 /// committed): the fixture repeated end to end until it has at least
 /// `min_frames` frames, frame numbers and times continuing across the

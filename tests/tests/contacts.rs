@@ -9,17 +9,7 @@ use mokey_core::extract::Algorithm;
 use mokey_core::measure::Norm;
 use mokey_core::pipeline::{self, Request, Target};
 use mokey_core::recover::Recovery;
-use mokey_tests::poses;
-
-const WALKS: [&str; 7] = [
-    "opensim-core/walk_free_01.trc",
-    "bmc/walk.trc",
-    "opensim-core/test_walking.trc",
-    "bmc/Gait.c3d",
-    "mass-snu/walk.bvh",
-    "pybvh/cmu_12_01_walk.bvh",
-    "opensim-core/hist_walk1.trc",
-];
+use mokey_tests::{WALKS, poses};
 
 #[test]
 fn both_feet_are_found_and_stand() {
@@ -129,19 +119,8 @@ fn the_optimum_holding_frames_is_the_least_error_over_every_key_set_holding_them
     // 16 frames of a walk, frames 5 and 11 held, 5 key frames: every set
     // holding 0, 5, 11, 15 and one more, each recovered through the
     // key-frame file.
-    let (loaded, _) = poses("opensim-core/hist_walk1.trc");
-    let m = &loaded.motion;
-    let n = m.marker_count();
-    let (from, frames) = (80, 16);
-    let cut = mokey_core::Motion::new(
-        m.marker_names.clone(),
-        m.frame_rate_hz,
-        m.units.clone(),
-        m.frame_numbers[from..from + frames].to_vec(),
-        m.times_secs[from..from + frames].to_vec(),
-        m.positions()[from * n..(from + frames) * n].to_vec(),
-    );
-    let p = mokey_core::pose::Poses::from_markers(&cut, &loaded.skeleton);
+    let frames = 16;
+    let p = mokey_tests::excerpt("opensim-core/hist_walk1.trc", 80, frames);
     let holds = [5, 11];
     for recovery in [Recovery::Linear, Recovery::Cubic] {
         let mut best = (f64::INFINITY, 0);

@@ -6,10 +6,9 @@
 
 use mokey_core::extract::Selection;
 use mokey_core::measure::{Measures, Norm};
-use mokey_core::pose::Poses;
 use mokey_core::recover::Recovery;
 use mokey_core::tolerance::{Bound, fewest, opening_window, single_pass};
-use mokey_tests::{poses, recover_selection};
+use mokey_tests::{excerpt, poses, recover_selection};
 
 const FIXTURES: [&str; 5] = [
     "opensim-core/test_walking.trc",
@@ -61,22 +60,6 @@ fn every_frame_is_within_the_tolerance_and_the_minimum_is_at_most_the_single_pas
             }
         }
     }
-}
-
-/// The first `frames` frames of a fixture.
-fn excerpt(name: &str, from: usize, frames: usize) -> Poses {
-    let (loaded, _) = poses(name);
-    let m = &loaded.motion;
-    let n = m.marker_count();
-    let cut = mokey_core::Motion::new(
-        m.marker_names.clone(),
-        m.frame_rate_hz,
-        m.units.clone(),
-        m.frame_numbers[from..from + frames].to_vec(),
-        m.times_secs[from..from + frames].to_vec(),
-        m.positions()[from * n..(from + frames) * n].to_vec(),
-    );
-    Poses::from_markers(&cut, &loaded.skeleton)
 }
 
 #[test]

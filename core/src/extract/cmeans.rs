@@ -50,9 +50,13 @@ fn squared(a: &[f64], b: &[f64]) -> f64 {
 /// clusters, and the passes it took.
 #[must_use]
 pub fn cmeans_partition(poses: &Poses, params: &Params, c: usize) -> (Vec<usize>, usize) {
-    let frames = poses.frame_count();
-    let c = c.clamp(1, frames.max(1));
     let (y, dim) = vectors(poses, params);
+    partition(&y, dim, poses.frame_count(), c)
+}
+
+/// [`cmeans_partition`] on the frames' vectors `y`, `dim` values each.
+fn partition(y: &[f64], dim: usize, frames: usize, c: usize) -> (Vec<usize>, usize) {
+    let c = c.clamp(1, frames.max(1));
     let mut of: Vec<usize> = (0..frames).map(|f| f * c / frames.max(1)).collect();
     let mut count = vec![0usize; c];
     let mut sums = vec![0.0; c * dim];
@@ -119,9 +123,8 @@ pub fn cmeans(poses: &Poses, params: &Params, count: usize) -> Selection {
         let keys: Vec<usize> = (0..frames).collect();
         return Selection::from_keyframes(frames, &keys);
     }
-    let c = count.saturating_sub(2).max(1);
-    let (of, _) = cmeans_partition(poses, params, c);
     let (y, dim) = vectors(poses, params);
+    let (of, _) = partition(&y, dim, frames, count.saturating_sub(2).max(1));
     let c = of.iter().max().map_or(0, |m| m + 1);
     let mut means = vec![0.0; c * dim];
     let mut members = vec![0usize; c];

@@ -21,9 +21,9 @@ use rand_core::{Rng as _, SeedableRng as _};
 use rand_xorshift::XorShiftRng;
 
 use super::super::params::{Adapt, AdaptScheme, Params, node_weights};
-use super::super::selection::{Centre, FrameKind, Selection};
+use super::super::selection::{FrameKind, Selection};
 use super::prune::CentreSearch;
-use super::{ClusterState, update};
+use super::{ClusterState, selection, update};
 use crate::pose::Poses;
 
 /// Algorithm 1's "far above θ" (≫): this many times θ.
@@ -106,15 +106,8 @@ pub fn cluster_adaptive(poses: &Poses, params: &Params, adapt: Adapt, target: us
         }
         thetas.push(theta);
     }
-    let centres = clusters
-        .into_iter()
-        .map(|c| Centre {
-            lengths: c.length_sums.iter().map(|l| l / c.members as f64).collect(),
-            rotations: c.rotations,
-        })
-        .collect();
     Adapted {
-        selection: Selection { kinds, centres },
+        selection: selection(kinds, clusters),
         thetas,
     }
 }

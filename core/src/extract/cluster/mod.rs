@@ -146,6 +146,12 @@ pub(crate) fn cluster_with(
             }
         }
     }
+    Ok(selection(kinds, clusters))
+}
+
+/// The selection of a finished clustering: each cluster's centre is its
+/// rotations and its members' mean lengths.
+fn selection(kinds: Vec<FrameKind>, clusters: Vec<ClusterState>) -> Selection {
     let centres = clusters
         .into_iter()
         .map(|c| Centre {
@@ -153,7 +159,7 @@ pub(crate) fn cluster_with(
             rotations: c.rotations,
         })
         .collect();
-    Ok(Selection { kinds, centres })
+    Selection { kinds, centres }
 }
 
 /// What a frame becomes, given its nearest centre `j` at distance `dj`
