@@ -128,6 +128,42 @@ pub(crate) enum Command {
         #[command(flatten)]
         limits: LimitArgs,
     },
+    /// Index a library by its takes' key poses (thesis §7.1.4): every
+    /// capture under the folders given and the files given, each as the
+    /// key poses of Cluster 1 (centres held at their key frames) with its
+    /// bones, in one JSON file for `mokey similar`.
+    Index {
+        /// Folders or files.
+        #[arg(required = true)]
+        paths: Vec<PathBuf>,
+        /// The index file to write.
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Print a JSON summary instead of the line.
+        #[arg(long)]
+        json: bool,
+        #[command(flatten)]
+        mode: ModeArgs,
+        #[command(flatten)]
+        read: ReadArgs,
+    },
+    /// Rank an index's takes by how like FILE they are: the symmetric mean
+    /// of nearest key-pose distances, on the bones they share by name.
+    Similar {
+        file: PathBuf,
+        /// An index written by `mokey index`.
+        #[arg(long)]
+        index: PathBuf,
+        /// How many takes to list.
+        #[arg(long, default_value_t = 10)]
+        top: usize,
+        #[arg(long)]
+        json: bool,
+        #[command(flatten)]
+        mode: ModeArgs,
+        #[command(flatten)]
+        read: ReadArgs,
+    },
     /// Rate against error for several algorithms: a CSV table and an SVG plot.
     Sweep {
         file: PathBuf,

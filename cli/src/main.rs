@@ -37,7 +37,7 @@ use anyhow::Result;
 use clap::Parser;
 
 use crate::args::{Cli, Command};
-use crate::commands::{batch, convert, extract, info, recover, sweep};
+use crate::commands::{batch, convert, extract, info, recover, similar, sweep};
 use crate::input::InputError;
 
 fn main() -> ExitCode {
@@ -155,6 +155,21 @@ fn run(cli: Cli) -> Result<()> {
             outln!("{}", page.display());
             Ok(())
         }
+        Command::Index {
+            paths,
+            output,
+            json,
+            mode,
+            read,
+        } => similar::index(&paths, &output, json, &mode, read),
+        Command::Similar {
+            file,
+            index,
+            top,
+            json,
+            mode,
+            read,
+        } => similar::similar(&file, &index, top, json, &mode, read),
         Command::Sweep {
             file,
             algorithms,

@@ -29,6 +29,7 @@ pub mod recover;
 pub mod refine;
 pub mod search;
 pub mod segment;
+pub mod similar;
 pub mod skeleton;
 pub mod tolerance;
 pub mod trc;

@@ -11,6 +11,7 @@ use eframe::egui::{self, Color32, RichText};
 use crate::compute::{Asked, SLICE_MS};
 use crate::doc::{Computed, Doc, SweepPoint};
 use crate::examples::EXAMPLES;
+use crate::library::Library;
 use crate::link::Link;
 use crate::platform;
 use crate::render::Renderer;
@@ -44,6 +45,10 @@ pub struct MokeyApp {
     pub(crate) camera: Camera,
     pub(crate) has_gpu: bool,
     pub(crate) inbox: Inbox,
+    /// "Similar takes": the takes brought in and the ranking.
+    pub library: Library,
+    /// Files on their way to the library.
+    pub(crate) library_inbox: Inbox,
     pub(crate) title: String,
     /// Work in place runs in slices across frames; else at once (tests).
     pub sliced: bool,
@@ -106,6 +111,8 @@ impl MokeyApp {
             camera: Camera::default(),
             has_gpu,
             inbox: Arc::new(Mutex::new(Vec::new())),
+            library: Library::default(),
+            library_inbox: Arc::new(Mutex::new(Vec::new())),
             title: String::new(),
             sliced: false,
             slice_ms: SLICE_MS,
@@ -218,17 +225,47 @@ impl MokeyApp {
                 Err(e) => self.error = Some(format!("{name}: cannot read: {e}")),
             }
         }
+        let incoming: Vec<_> = self
+            .library_inbox
+            .lock()
+            .map(|mut v| std::mem::take(&mut *v))
+            .unwrap_or_default();
+        for (name, bytes) in incoming {
+            match bytes {
+                Ok(b) => self.add_to_library(&name, b),
+                Err(e) => self
+                    .library
+                    .failed
+                    .push((name, format!("cannot read: {e}"))),
+            }
+        }
+    }
+
+    /// A take for "Similar takes": the engine reads it into key poses.
+    pub fn add_to_library(&mut self, name: &str, bytes: Vec<u8>) {
+        self.library.pending += 1;
+        self.link.send(ToEngine::Index {
+            name: name.to_owned(),
+            bytes,
+        });
     }
 
     pub(crate) fn take_dropped(&mut self, ctx: &egui::Context) {
         let dropped = ctx.input(|i| i.raw.dropped_files.clone());
+        // One file opens; several at once are takes for "Similar takes".
+        let to_library = dropped.len() > 1;
         for file in dropped {
             let name = file.path().file_name().map_or_else(
                 || "dropped file".to_owned(),
                 |n| n.to_string_lossy().into_owned(),
             );
-            let early = self.link.early_opener(&self.settings);
-            platform::read_dropped(file, name, Arc::clone(&self.inbox), ctx.clone(), early);
+            if to_library {
+                let inbox = Arc::clone(&self.library_inbox);
+                platform::read_dropped(file, name, inbox, ctx.clone(), None);
+            } else {
+                let early = self.link.early_opener(&self.settings);
+                platform::read_dropped(file, name, Arc::clone(&self.inbox), ctx.clone(), early);
+            }
         }
     }
 

@@ -101,6 +101,9 @@ impl MokeyApp {
                         self.error = Some(message);
                     }
                 }
+                FromEngine::Indexed { name, take } => {
+                    self.library.add(name, take.and_then(|w| w.take()));
+                }
                 FromEngine::Swept { id, points } => {
                     if self.sweep_asked == Some(id) {
                         self.sweep = points;

@@ -13,7 +13,18 @@ use mokey_core::search::CountSearch;
 use crate::doc::{Doc, SweepPoint};
 use crate::platform;
 use crate::settings::Settings;
-use crate::wire::{Bar, FromEngine, ToEngine, WireSelection};
+use crate::wire::{Bar, FromEngine, ToEngine, WireSelection, WireTake};
+
+/// A take's key poses for "Similar takes", in its default mode.
+fn key_poses(name: &str, bytes: &[u8]) -> Result<mokey_core::similar::TakePoses, String> {
+    let loaded = mokey_core::load(name, bytes, None, &mokey_core::LoadOptions::default())
+        .map_err(|e| e.to_string())?;
+    let (poses, _, _) = loaded.poses(None).map_err(|e| e.to_string())?;
+    if poses.frame_count() == 0 {
+        return Err("no frames".to_owned());
+    }
+    Ok(mokey_core::similar::key_poses(&poses))
+}
 
 /// Where the current request stands.
 enum Stage {
@@ -98,6 +109,12 @@ impl Engine {
             ToEngine::Sweep { id, settings } => {
                 self.follow_mode(&settings);
                 self.sweep = Some((id, SlicedSweep::new(&settings.request())));
+            }
+            ToEngine::Index { name, bytes } => {
+                // At once: reading a take and its Cluster 1 are short beside
+                // the tables, and the open file's work resumes after.
+                let take = key_poses(&name, &bytes).map(|t| WireTake::from(&t));
+                self.out.push(FromEngine::Indexed { name, take });
             }
         }
     }

@@ -7,6 +7,7 @@ mod compute;
 pub mod doc;
 pub mod engine;
 pub mod examples;
+pub mod library;
 mod link;
 mod platform;
 pub mod render;

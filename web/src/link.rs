@@ -130,9 +130,14 @@ mod imp {
                         };
                         if let Some(m) = message {
                             engine.receive(m);
-                            continue;
+                            // Busy: read what else is waiting first. Idle
+                            // (a take indexed at once): answer now.
+                            if engine.busy() {
+                                continue;
+                            }
+                        } else {
+                            engine.step(SLICE_MS);
                         }
-                        engine.step(SLICE_MS);
                         for reply in engine.take_replies() {
                             if outbox.send(reply).is_err() {
                                 return;
@@ -229,7 +234,7 @@ mod imp {
         let set = |k: &str, v: &JsValue| js_sys::Reflect::set(&object, &k.into(), v).is_ok();
         let mut ok = set("head", &wire::to_json(message).into());
         let transfer = js_sys::Array::new();
-        if let ToEngine::Open { bytes, .. } = message {
+        if let ToEngine::Open { bytes, .. } | ToEngine::Index { bytes, .. } = message {
             let array = js_sys::Uint8Array::from(bytes.as_slice());
             transfer.push(&array.buffer());
             ok &= set("bytes", &array);

@@ -7,6 +7,9 @@ use eframe::egui;
 
 type Inbox = Arc<Mutex<Vec<(String, Result<Vec<u8>, String>)>>>;
 
+/// The extensions of the captures Mokey reads.
+const EXTENSIONS: [&str; 4] = ["trc", "c3d", "bvh", "htr"];
+
 fn deliver(inbox: &Inbox, name: String, bytes: Result<Vec<u8>, String>, ctx: &egui::Context) {
     if let Ok(mut v) = inbox.lock() {
         v.push((name, bytes));
@@ -65,6 +68,66 @@ mod imp {
                 &ctx,
             );
         });
+    }
+
+    /// Several captures, each delivered as it is read.
+    pub fn pick_files(inbox: Inbox, ctx: egui::Context) {
+        std::thread::spawn(move || {
+            let Some(paths) = rfd::FileDialog::new()
+                .add_filter("motion capture", &super::EXTENSIONS)
+                .pick_files()
+            else {
+                return;
+            };
+            for path in paths {
+                deliver_path(&inbox, &path, &ctx);
+            }
+        });
+    }
+
+    /// Every capture under a folder (by extension, recursively).
+    pub fn pick_folder(inbox: Inbox, ctx: egui::Context) {
+        std::thread::spawn(move || {
+            let Some(dir) = rfd::FileDialog::new().pick_folder() else {
+                return;
+            };
+            let mut found = Vec::new();
+            walk(&dir, &mut found);
+            found.sort();
+            for path in found {
+                deliver_path(&inbox, &path, &ctx);
+            }
+        });
+    }
+
+    fn walk(dir: &std::path::Path, out: &mut Vec<std::path::PathBuf>) {
+        let Ok(entries) = std::fs::read_dir(dir) else {
+            return;
+        };
+        for entry in entries.flatten() {
+            let path = entry.path();
+            if path.is_dir() {
+                walk(&path, out);
+            } else if path
+                .extension()
+                .and_then(|e| e.to_str())
+                .is_some_and(|e| super::EXTENSIONS.contains(&e.to_ascii_lowercase().as_str()))
+            {
+                out.push(path);
+            }
+        }
+    }
+
+    fn deliver_path(inbox: &Inbox, path: &std::path::Path, ctx: &egui::Context) {
+        let name = path
+            .file_name()
+            .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+        deliver(
+            inbox,
+            name,
+            std::fs::read(path).map_err(|e| e.to_string()),
+            ctx,
+        );
     }
 
     pub fn save(name: &str, bytes: Vec<u8>) {
@@ -133,6 +196,24 @@ mod imp {
             let name = file.file_name();
             let bytes = file.read().await;
             deliver(&inbox, name, Ok(bytes), &ctx);
+        });
+    }
+
+    /// Several captures, each delivered as it is read.
+    pub fn pick_files(inbox: Inbox, ctx: egui::Context) {
+        wasm_bindgen_futures::spawn_local(async move {
+            let Some(files) = rfd::AsyncFileDialog::new()
+                .add_filter("motion capture", &super::EXTENSIONS)
+                .pick_files()
+                .await
+            else {
+                return;
+            };
+            for file in files {
+                let name = file.file_name();
+                let bytes = file.read().await;
+                deliver(&inbox, name, Ok(bytes), &ctx);
+            }
         });
     }
 

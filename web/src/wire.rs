@@ -2,8 +2,9 @@
 //! the tests the messages pass as values; to a Web Worker as JSON (the
 //! file's bytes beside it, transferred), every f64 exact.
 
-use glam::DQuat;
+use glam::{DQuat, DVec3};
 use mokey_core::extract::{Centre, FrameKind, Selection};
+use mokey_core::similar::TakePoses;
 
 use crate::doc::SweepPoint;
 use crate::settings::Settings;
@@ -24,6 +25,14 @@ pub enum ToEngine {
     Ask { id: u64, settings: Settings },
     /// The rate-distortion sweep for these settings' recovery and mode.
     Sweep { id: u64, settings: Settings },
+    /// A take for "Similar takes": read it and find its key poses (the
+    /// open file stays).
+    Index {
+        name: String,
+        /// Beside the JSON, not in it.
+        #[serde(skip)]
+        bytes: Vec<u8>,
+    },
 }
 
 /// The engine to the app.
@@ -44,6 +53,74 @@ pub enum FromEngine {
     Failed { id: u64, message: String },
     /// The sweep asked for by `id`.
     Swept { id: u64, points: Vec<SweepPoint> },
+    /// A take's key poses, or why it cannot be read.
+    Indexed {
+        name: String,
+        take: Result<WireTake, String>,
+    },
+}
+
+/// A take's key poses ([`TakePoses`]); a sample the file lacked is `None`.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct WireTake {
+    names: Vec<String>,
+    bones: Vec<[usize; 2]>,
+    frames: Vec<usize>,
+    positions: Vec<Option<[f64; 3]>>,
+    frame_count: usize,
+    rate_hz: f64,
+    turned_from_z_up: bool,
+}
+
+impl From<&TakePoses> for WireTake {
+    fn from(t: &TakePoses) -> Self {
+        Self {
+            names: t.names.clone(),
+            bones: t.bones.clone(),
+            frames: t.frames.clone(),
+            positions: t
+                .positions
+                .iter()
+                .map(|p| p.is_finite().then(|| p.to_array()))
+                .collect(),
+            frame_count: t.frame_count,
+            rate_hz: t.rate_hz,
+            turned_from_z_up: t.turned_from_z_up,
+        }
+    }
+}
+
+impl WireTake {
+    /// The key poses back, or what is wrong with the message.
+    ///
+    /// # Errors
+    /// Positions that are not poses × names, or a bone naming no node.
+    pub fn take(&self) -> Result<TakePoses, String> {
+        let n = self.names.len();
+        if self.positions.len() != self.frames.len() * n {
+            return Err(format!(
+                "{} positions for {} poses of {n} nodes",
+                self.positions.len(),
+                self.frames.len()
+            ));
+        }
+        if let Some(b) = self.bones.iter().position(|b| b.iter().any(|&i| i >= n)) {
+            return Err(format!("bone {b} names a node past {n}"));
+        }
+        Ok(TakePoses {
+            names: self.names.clone(),
+            bones: self.bones.clone(),
+            frames: self.frames.clone(),
+            positions: self
+                .positions
+                .iter()
+                .map(|p| p.map_or(DVec3::NAN, DVec3::from_array))
+                .collect(),
+            frame_count: self.frame_count,
+            rate_hz: self.rate_hz,
+            turned_from_z_up: self.turned_from_z_up,
+        })
+    }
 }
 
 /// A progress bar.
@@ -185,6 +262,43 @@ mod tests {
             panic!("not a selection")
         };
         assert_eq!(s.selection().unwrap(), selection);
+    }
+
+    #[test]
+    fn key_poses_go_and_come_back_exactly_with_the_missing_samples() {
+        let take = TakePoses {
+            names: vec!["a".to_owned(), "b".to_owned()],
+            bones: vec![[0, 1]],
+            frames: vec![0, 5],
+            positions: vec![
+                DVec3::new(0.1, 0.2, 1.0 / 3.0),
+                DVec3::NAN,
+                DVec3::ZERO,
+                DVec3::new(-0.0, 1e-300, 7.0),
+            ],
+            frame_count: 9,
+            rate_hz: 120.0,
+            turned_from_z_up: true,
+        };
+        let message = FromEngine::Indexed {
+            name: "t.trc".to_owned(),
+            take: Ok(WireTake::from(&take)),
+        };
+        let back: FromEngine = from_json(&to_json(&message)).unwrap();
+        let FromEngine::Indexed { take: Ok(wire), .. } = back else {
+            panic!("not key poses")
+        };
+        let got = wire.take().unwrap();
+        assert!(got.positions[1].is_nan());
+        assert_eq!(got.positions[0], take.positions[0]);
+        assert_eq!(
+            got.positions[3].to_array().map(f64::to_bits),
+            take.positions[3].to_array().map(f64::to_bits)
+        );
+        assert_eq!(
+            (got.names, got.bones, got.frames),
+            (take.names, take.bones, take.frames)
+        );
     }
 
     #[test]

@@ -22,7 +22,9 @@ thread_local! {
 #[wasm_bindgen]
 pub fn worker_message(head: &str, bytes: Option<Vec<u8>>) -> Result<(), JsValue> {
     let mut message: ToEngine = wire::from_json(head).map_err(|e| JsValue::from_str(&e))?;
-    if let (ToEngine::Open { bytes: into, .. }, Some(bytes)) = (&mut message, bytes) {
+    if let (ToEngine::Open { bytes: into, .. } | ToEngine::Index { bytes: into, .. }, Some(bytes)) =
+        (&mut message, bytes)
+    {
         *into = bytes;
     }
     ENGINE.with_borrow_mut(|e| e.receive(message));

@@ -502,3 +502,45 @@ fn contact_keys_put_key_frames_where_the_feet_land_and_lift() {
     );
     assert_eq!(after.len(), before.len());
 }
+
+#[test]
+fn similar_takes_rank_the_walks_first_and_say_what_was_not_read() {
+    // A gait-lab walk open; two walks, a backflip and a broken file
+    // brought in: the panel lists the walks first, the backflip as not
+    // compared (its joints' names share nothing with the markers), and the
+    // broken file among those not read.
+    let mut h = harness(Settings::default());
+    open(&mut h, "opensim-core/std_walking2_markers.trc");
+    for name in [
+        "mass-snu/backflip.bvh",
+        "opensim-core/test_walking.c3d",
+        "opensim-core/dataWithBlanksForMissingMarkers.trc",
+    ] {
+        let file = name.rsplit('/').next().unwrap();
+        h.state_mut().add_to_library(file, fixture(name));
+    }
+    h.state_mut()
+        .add_to_library("broken.trc", b"PathFileType\t4\n".to_vec());
+    run_until(&mut h, "reading", 400, |a| a.library.pending == 0);
+    assert_eq!(h.state().library.takes.len(), 3);
+    assert_eq!(h.state().library.failed.len(), 1);
+    h.get_by_label("Similar takes").click();
+    h.run_steps(2);
+    assert!(h.query_by_label_contains("test_walking.c3d").is_some());
+    assert!(h.query_by_label_contains("1 not read").is_some());
+    assert!(
+        h.query_by_label_contains("share fewer than 3 bones")
+            .is_some(),
+        "the backflip is said to be not compared"
+    );
+    let app = h.state_mut();
+    let poses = std::sync::Arc::clone(&app.doc.as_ref().unwrap().poses);
+    let ranked = app.library.ranking(&poses).to_vec();
+    let names: Vec<&str> = ranked
+        .iter()
+        .map(|(i, _)| app.library.takes[*i].name.as_str())
+        .collect();
+    assert_eq!(names[2], "backflip.bvh", "{names:?}");
+    assert!(ranked[0].1.distance_deg.unwrap() <= ranked[1].1.distance_deg.unwrap());
+    assert_eq!(ranked[2].1.distance_deg, None);
+}

@@ -226,6 +226,38 @@ fn the_desktop_app_is_answered_from_the_engine_thread() {
     let direct = pipeline::run(&doc.poses, &doc.motion, &request).unwrap();
     let got = &h.state().computed.as_ref().unwrap().outcome;
     assert_eq!(got.keyfile_bytes, direct.keyfile_bytes);
+    // A take for "Similar takes" when the thread is idle is answered too,
+    // with the key poses the core finds.
+    let other = fixture("opensim-core/dataWithBlanksForMissingMarkers.trc");
+    h.state_mut().add_to_library("blanks.trc", other.clone());
+    let mut frames = 0;
+    while h.state().library.pending > 0 {
+        h.run_steps(1);
+        std::thread::sleep(std::time::Duration::from_millis(5));
+        frames += 1;
+        assert!(frames < 4_000, "no key poses from the engine's thread");
+    }
+    let loaded = mokey_core::load(
+        "blanks.trc",
+        &other,
+        None,
+        &mokey_core::LoadOptions::default(),
+    )
+    .unwrap();
+    let (poses, _, _) = loaded.poses(None).unwrap();
+    let (got, want) = (
+        &h.state().library.takes[0].take,
+        mokey_core::similar::key_poses(&poses),
+    );
+    assert_eq!(got.frames, want.frames);
+    // Bit for bit where the file has the sample; missing either way.
+    let bits = |t: &mokey_core::similar::TakePoses| -> Vec<Option<[u64; 3]>> {
+        t.positions
+            .iter()
+            .map(|p| p.is_finite().then(|| p.to_array().map(f64::to_bits)))
+            .collect()
+    };
+    assert!(bits(got) == bits(&want), "the key poses differ");
 }
 
 #[test]

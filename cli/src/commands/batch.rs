@@ -39,8 +39,8 @@ pub(crate) struct Batch<'a> {
 
 /// A file to run: where it is and the name its outputs take (its path
 /// under the folder it was found in).
-struct Job {
-    path: PathBuf,
+pub(crate) struct Job {
+    pub(crate) path: PathBuf,
     name: PathBuf,
 }
 
@@ -125,7 +125,7 @@ pub(crate) fn run(batch: &Batch<'_>) -> Result<()> {
 
 /// The captures under `paths` (folders searched recursively, by extension),
 /// and the files given, each once, in path order.
-fn collect(paths: &[PathBuf]) -> Result<Vec<Job>> {
+pub(crate) fn collect(paths: &[PathBuf]) -> Result<Vec<Job>> {
     let mut jobs = Vec::new();
     for root in paths {
         let meta = std::fs::metadata(root)

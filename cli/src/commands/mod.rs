@@ -9,6 +9,7 @@ pub(crate) mod convert;
 pub(crate) mod extract;
 pub(crate) mod info;
 pub(crate) mod recover;
+pub(crate) mod similar;
 pub(crate) mod sweep;
 
 pub(crate) fn write_trc(path: &Path, motion: &mokey_core::Motion) -> Result<()> {

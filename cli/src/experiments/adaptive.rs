@@ -5,13 +5,15 @@
 //! reached (linear recovery, the thesis').
 
 use std::fmt::Write as _;
+use std::path::Path;
 
-use anyhow::Result;
+use anyhow::{Context as _, Result};
 use mokey_core::extract::{Adapt, AdaptScheme, Algorithm, Params};
 use mokey_core::pipeline::Target;
 use mokey_core::recover::Recovery;
 
 use super::{Loaded4, MotionResults, request, run_one};
+use crate::plot;
 
 const RATES: [f64; 3] = [0.02, 0.05, 0.1];
 const SEEDS: [u64; 5] = [1, 2, 3, 4, 5];
@@ -87,7 +89,7 @@ fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
     })
 }
 
-pub(super) fn section(md: &mut String, results: &[MotionResults]) {
+pub(super) fn section(md: &mut String, results: &[MotionResults], out: &Path) -> Result<()> {
     let _ = writeln!(md, "\n## Adaptive thresholds (thesis §7.1.2)\n");
     let _ = writeln!(
         md,
@@ -126,4 +128,40 @@ pub(super) fn section(md: &mut String, results: &[MotionResults]) {
             );
         }
     }
+    // The figure: the count reached over the target, per motion and scheme
+    // (the seeds' mean).
+    let mut series = Vec::new();
+    for scheme in [AdaptScheme::One, AdaptScheme::Two] {
+        for r in results {
+            let points = r
+                .adaptive
+                .iter()
+                .filter(|a| a.scheme == scheme)
+                .map(|a| {
+                    let mean = a.reached.iter().sum::<usize>() as f64 / a.reached.len() as f64;
+                    (a.rate * 100.0, mean / a.target as f64)
+                })
+                .collect();
+            series.push(plot::Series::new(
+                format!("scheme {}: {}", scheme.as_str(), r.spec.kind),
+                points,
+            ));
+        }
+    }
+    let svg = plot::lines(
+        &series,
+        "Adaptive thresholds: key frames reached over the target (mean of seeds 1-5)",
+        "target rate (%)",
+        "reached ÷ target, log",
+        false,
+        true,
+    );
+    let path = out.join("adaptive.svg");
+    std::fs::write(&path, svg).with_context(|| format!("{}: cannot write", path.display()))?;
+    let _ = writeln!(
+        md,
+        "
+![key frames reached over the target](adaptive.svg)"
+    );
+    Ok(())
 }

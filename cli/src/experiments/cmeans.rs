@@ -3,13 +3,15 @@
 //! at the same rate (their θ searched for the count) and the optimum's.
 
 use std::fmt::Write as _;
+use std::path::Path;
 
-use anyhow::Result;
+use anyhow::{Context as _, Result};
 use mokey_core::extract::{Algorithm, Params, cmeans_partition};
 use mokey_core::pipeline::Target;
 use mokey_core::recover::Recovery;
 
 use super::{Loaded4, MotionResults, request, run_one};
+use crate::plot;
 
 const RATES: [f64; 3] = [0.02, 0.05, 0.1];
 
@@ -57,7 +59,7 @@ pub(super) fn measure_cmeans(m: &Loaded4) -> Result<Vec<CMeansRow>> {
     Ok(rows)
 }
 
-pub(super) fn section(md: &mut String, results: &[MotionResults]) {
+pub(super) fn section(md: &mut String, results: &[MotionResults], out: &Path) -> Result<()> {
     let _ = writeln!(md, "\n## C-means (thesis §7.1.2)\n");
     let _ = writeln!(
         md,
@@ -90,4 +92,41 @@ pub(super) fn section(md: &mut String, results: &[MotionResults]) {
             );
         }
     }
+    // The figure: each method's error over the optimum's, per motion.
+    let mut series = Vec::new();
+    for r in results {
+        let ratio = |mm: &dyn Fn(&CMeansRow) -> f64| -> Vec<(f64, f64)> {
+            r.cmeans
+                .iter()
+                .map(|c| {
+                    let opt = super::page::mean_at(r, "optimal", Recovery::Linear, c.rate);
+                    (c.rate * 100.0, mm(c) / opt)
+                })
+                .collect()
+        };
+        series.push(plot::Series::new(
+            format!("{}: C-means", r.spec.kind),
+            ratio(&|c| c.mean_mm),
+        ));
+        series.push(plot::Series::new(
+            format!("{}: cluster1", r.spec.kind),
+            ratio(&|c| c.cluster1_mm),
+        ));
+    }
+    let svg = plot::lines(
+        &series,
+        "C-means and Cluster 1 against the optimum (linear)",
+        "key-frame rate (%)",
+        "mean error ÷ the optimum's, log",
+        false,
+        true,
+    );
+    let path = out.join("cmeans.svg");
+    std::fs::write(&path, svg).with_context(|| format!("{}: cannot write", path.display()))?;
+    let _ = writeln!(
+        md,
+        "
+![C-means and Cluster 1 over the optimum](cmeans.svg)"
+    );
+    Ok(())
 }

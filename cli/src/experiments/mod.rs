@@ -22,6 +22,7 @@ mod c1;
 mod cmeans;
 mod cubic;
 mod page;
+mod similar;
 mod tolerance;
 use page::write_page;
 
@@ -465,6 +466,8 @@ pub fn run(fixtures: &Path, out: &Path, grid: Grid) -> Result<PathBuf> {
         let m = load_motion(fixtures, spec)?;
         results.push(measure_motion(&m, grid)?);
     }
-    let page = write_page(&results, out, grid)?;
+    eprintln!("mokey report: similar takes (every labelled fixture)");
+    let retrieval = similar::measure(fixtures)?;
+    let page = write_page(&results, &retrieval, out, grid)?;
     Ok(page)
 }

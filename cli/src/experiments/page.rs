@@ -14,7 +14,12 @@ use super::{Grid, METHODS, MotionResults, Point};
 use crate::plot::{self, Series};
 
 /// Writes the page, its figures and `results.csv` into `out`.
-pub(super) fn write_page(results: &[MotionResults], out: &Path, grid: Grid) -> Result<PathBuf> {
+pub(super) fn write_page(
+    results: &[MotionResults],
+    retrieval: &super::similar::Retrieval,
+    out: &Path,
+    grid: Grid,
+) -> Result<PathBuf> {
     let mut md = String::new();
     let (best, best_ratio) = best_single_pass(results);
     intro(&mut md, results, grid);
@@ -23,8 +28,9 @@ pub(super) fn write_page(results: &[MotionResults], out: &Path, grid: Grid) -> R
     against_optimum(&mut md, results);
     super::cubic::section(&mut md, results);
     super::tolerance::section(&mut md, results);
-    super::adaptive::section(&mut md, results);
-    super::cmeans::section(&mut md, results);
+    super::adaptive::section(&mut md, results, out)?;
+    super::cmeans::section(&mut md, results, out)?;
+    super::similar::section(&mut md, retrieval, out)?;
     open_questions(&mut md, results, grid, out)?;
     figures(&mut md, results, out)?;
     write_file(out, "results.csv", &csv(results))?;

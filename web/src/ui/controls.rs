@@ -164,5 +164,7 @@ impl MokeyApp {
         }
         ui.separator();
         self.numbers_ui(ui);
+        ui.separator();
+        self.similar_ui(ui);
     }
 }

@@ -7,6 +7,7 @@ mod controls;
 mod menu;
 mod numbers;
 mod plots;
+mod similar;
 mod timeline;
 mod view3d;
 
