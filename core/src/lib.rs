@@ -9,6 +9,7 @@ pub mod articulated;
 pub mod axes;
 pub mod bvh;
 pub mod c3d;
+pub mod channels;
 pub mod contact;
 pub mod cost;
 pub mod cubic;

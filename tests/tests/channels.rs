@@ -1,0 +1,105 @@
+//! Per-channel key times (issue 29, part 1): the Lagrange split hits the
+//! budget exactly, is never below the exact allocation (which is the
+//! least error there is), and is within 1.05× of it on real excerpts; a
+//! still marker keeps its two keys while a moving one takes the rest.
+
+use glam::DVec3;
+use mokey_core::channels::ChannelTables;
+use mokey_core::recover::Recovery;
+use mokey_core::{Motion, Units};
+use mokey_tests::poses;
+
+/// Frames `from .. from + frames` of a fixture's motion.
+fn excerpt(name: &str, from: usize, frames: usize) -> Motion {
+    let (loaded, _) = poses(name);
+    let m = &loaded.motion;
+    let n = m.marker_count();
+    Motion::new(
+        m.marker_names.clone(),
+        m.frame_rate_hz,
+        m.units.clone(),
+        m.frame_numbers[from..from + frames].to_vec(),
+        m.times_secs[from..from + frames].to_vec(),
+        m.positions()[from * n..(from + frames) * n].to_vec(),
+    )
+}
+
+#[test]
+fn the_split_hits_the_budget_and_is_within_five_percent_of_the_exact_allocation() {
+    for (name, from, frames) in [
+        ("opensim-core/test_walking.trc", 200, 120),
+        ("opensim-core/walk_free_01.trc", 0, 73),
+        ("kineticstoolkit/kinematics_tennis_serve.c3d", 500, 100),
+    ] {
+        let motion = excerpt(name, from, frames);
+        for mode in [Recovery::Linear, Recovery::Cubic] {
+            let tables = ChannelTables::new(&motion, mode, 64);
+            let channels = tables.channel_count();
+            assert!(channels > 10, "{name}: {channels} channels");
+            for per_channel in [4, 8, 16] {
+                let budget = per_channel * channels;
+                let split = tables.split(budget);
+                let exact = tables.exact(budget);
+                assert_eq!(split.total_keys(), budget, "{name} {mode:?}");
+                assert_eq!(exact.total_keys(), budget, "{name} {mode:?}");
+                for keys in split.keys.iter().chain(&exact.keys) {
+                    assert_eq!(keys[0], 0);
+                    assert_eq!(*keys.last().unwrap(), frames - 1);
+                    assert!(keys.windows(2).all(|w| w[0] < w[1] && w[1] - w[0] <= 64));
+                }
+                let (s, e) = (split.total_error(), exact.total_error());
+                assert!(
+                    e <= s * (1.0 + 1e-9),
+                    "{name} {mode:?} {per_channel}: exact {e} above the split {s}"
+                );
+                assert!(
+                    s <= 1.05 * e + 1e-9,
+                    "{name} {mode:?} {per_channel}: split {s} against exact {e}"
+                );
+                // Shared pose keys (here every channel keyed at the same
+                // evenly spaced frames) are one allocation of the same
+                // budget: never below the exact one.
+                let even: Vec<usize> = (0..per_channel)
+                    .map(|i| i * (frames - 1) / (per_channel - 1))
+                    .collect();
+                let shared = tables.shared(&even);
+                assert_eq!(shared.total_keys(), budget);
+                assert!(
+                    e <= shared.total_error() * (1.0 + 1e-9),
+                    "{name} {mode:?} {per_channel}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn a_still_marker_keeps_two_keys_and_the_moving_one_takes_the_rest() {
+    // Synthetic: marker "still" stands; marker "swing" goes round a
+    // circle, 100 frames.
+    let frames = 100;
+    let mut positions = Vec::new();
+    for f in 0..frames {
+        let t = f as f64 / 10.0;
+        positions.push(DVec3::new(1.0, 2.0, 3.0));
+        positions.push(DVec3::new(t.cos(), 1.0, t.sin()) * 100.0);
+    }
+    let motion = Motion::new(
+        vec!["still".to_owned(), "swing".to_owned()],
+        100.0,
+        Units::new("mm"),
+        (1..=frames as i64).collect(),
+        (0..frames).map(|f| f as f64 / 100.0).collect(),
+        positions,
+    );
+    let tables = ChannelTables::new(&motion, Recovery::Linear, 99);
+    let split = tables.split(20);
+    assert_eq!(split.keys[0], vec![0, frames - 1], "{split:?}");
+    assert_eq!(split.keys[1].len(), 18);
+    assert!(split.errors[0] < 1e-9);
+    // Shared keys at the same budget (10 evenly spaced frames for both)
+    // leave more error.
+    let even: Vec<usize> = (0..10).map(|i| i * (frames - 1) / 9).collect();
+    let shared = tables.shared(&even);
+    assert!(shared.total_error() > 1.5 * split.total_error());
+}
