@@ -3,7 +3,8 @@
 # fixture exported with `mokey export --json` (the default request: the
 # near-optimum at 5 %, cubic recovery, CUBICSPLINE channels with fitted
 # tangents; each fixture also with linear recovery, LINEAR channels; each
-# BVH also with slerp, as the joint tree with rotation channels), then
+# BVH also with slerp, as the joint tree with rotation channels; each TRC
+# and C3D also with per-channel keys, cubic and linear), then
 #   - the Khronos glTF-Validator (npm gltf-validator, pinned) must report
 #     no error;
 #   - three.js (npm three, pinned: GLTFLoader, AnimationMixer and its own
@@ -54,6 +55,17 @@ while read -r f; do
     "$(python3 -c "print(100 * $linear / $src)")"
   printf ',{"glb": "%s", "report": "%s", "source": "%s"}\n' "$out/$s.linear.glb" \
     "$out/$s.linear.json" "$out/$s.source.trc" >>"$manifest"
+  # Per-channel keys (each marker its own key times), cubic and linear.
+  case "$f" in
+    *.trc | *.c3d)
+      for r in cubic linear; do
+        "$mokey" export --json --per-channel --recovery "$r" "$f" "$out/$s.channels-$r.glb" \
+          >"$out/$s.channels-$r.json" 2>/dev/null
+        printf ',{"glb": "%s", "report": "%s", "source": "%s"}\n' "$out/$s.channels-$r.glb" \
+          "$out/$s.channels-$r.json" "$out/$s.source.trc" >>"$manifest"
+      done
+      ;;
+  esac
   # A skeleton's slerp recovery: the joint tree with rotation channels.
   case "$f" in
     *.bvh)

@@ -74,6 +74,11 @@ pub(crate) enum Command {
         out: PathBuf,
         #[command(flatten)]
         knobs: Knobs,
+        /// Each marker its own key frames: the keys per marker that
+        /// --rate or --count ask for, on average, split across the markers
+        /// where they save the most error (markers mode, linear or cubic).
+        #[arg(long)]
+        per_channel: bool,
         /// Print one JSON object instead of text (extract's, with the
         /// error of the animation as written, and a `gltf` object).
         #[arg(long)]

@@ -37,7 +37,7 @@ use anyhow::Result;
 use clap::Parser;
 
 use crate::args::{Cli, Command};
-use crate::commands::{batch, convert, extract, info, recover, similar, sweep};
+use crate::commands::{batch, channels, convert, extract, info, recover, similar, sweep};
 use crate::input::InputError;
 
 fn main() -> ExitCode {
@@ -90,6 +90,17 @@ fn run(cli: Cli) -> Result<()> {
             file,
             out,
             knobs,
+            per_channel: true,
+            json,
+            mode,
+            read,
+            limits,
+        } => channels::export(&file, &out, &knobs, json, &mode, read, limits.limits()?),
+        Command::Export {
+            file,
+            out,
+            knobs,
+            per_channel: false,
             json,
             mode,
             read,

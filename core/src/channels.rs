@@ -19,17 +19,20 @@
 //!   over the channels: the true least total error at the budget, for
 //!   short takes (it costs a channel's optimum at every count).
 //!
-//! Every channel has a key at the first and the last frame. A marker the
-//! take never has is no channel.
+//! A channel's keys are frames where the source has its sample (nothing
+//! invented, issue 7): its first and last sample are keys, and no segment
+//! is longer than the bound unless the source has no sample inside it (a
+//! gap, which costs nothing: there is nothing there to measure). A marker
+//! the take never has is no channel.
 
 use crate::extract::SegmentCosts;
-use crate::motion::Motion;
+use crate::motion::{Motion, is_present};
 use crate::pose::Poses;
 use crate::recover::Recovery;
 use crate::skeleton::Skeleton;
 
-/// Bisection steps on λ: down to 2⁻⁶⁰ of where every channel is at its
-/// fewest keys.
+/// Bisection steps on λ at most: down to 2⁻⁶⁰ of where every channel is
+/// at its fewest keys.
 const BISECTIONS: usize = 60;
 
 /// Key frames per channel.
@@ -60,11 +63,15 @@ impl ChannelKeys {
 /// The segment-cost table of each channel.
 #[derive(Debug)]
 pub struct ChannelTables {
-    frames: usize,
     bound: usize,
     markers: Vec<usize>,
     tables: Vec<SegmentCosts>,
+    /// Per channel, the frames where the source has its sample, in order.
+    present: Vec<Vec<usize>>,
 }
+
+/// One channel's answer: its keys and its error.
+type Answer = (Vec<usize>, f64);
 
 impl ChannelTables {
     /// One table per marker the take has, segments up to `bound` frames.
@@ -73,13 +80,18 @@ impl ChannelTables {
         let frames = motion.frame_count();
         let n = motion.marker_count();
         let bound = bound.clamp(1, frames.saturating_sub(1).max(1));
-        let mut markers = Vec::new();
-        let mut tables = Vec::new();
+        let mut out = Self {
+            bound,
+            markers: Vec::new(),
+            tables: Vec::new(),
+            present: Vec::new(),
+        };
         for m in 0..n {
-            if motion.missing_per_marker()[m] == frames {
+            let positions: Vec<_> = (0..frames).map(|f| motion.frame(f)[m]).collect();
+            let present: Vec<usize> = (0..frames).filter(|&f| is_present(positions[f])).collect();
+            if present.is_empty() {
                 continue;
             }
-            let positions: Vec<_> = (0..frames).map(|f| motion.frame(f)[m]).collect();
             let one = Motion::new(
                 vec![motion.marker_names[m].clone()],
                 motion.frame_rate_hz,
@@ -90,15 +102,11 @@ impl ChannelTables {
             );
             let (skeleton, _) = Skeleton::infer(&one);
             let poses = Poses::from_markers(&one, &skeleton);
-            markers.push(m);
-            tables.push(SegmentCosts::new(&poses, mode, bound));
+            out.markers.push(m);
+            out.tables.push(SegmentCosts::new(&poses, mode, bound));
+            out.present.push(present);
         }
-        Self {
-            frames,
-            bound,
-            markers,
-            tables,
-        }
+        out
     }
 
     /// The channels (markers the take has).
@@ -107,80 +115,98 @@ impl ChannelTables {
         self.tables.len()
     }
 
-    /// The fewest keys a channel can have: both ends, and no segment past
-    /// the bound.
+    /// The fewest keys over all channels (each channel's first and last
+    /// sample, and no segment past the bound with a sample inside).
     #[must_use]
-    pub fn min_keys(&self) -> usize {
-        if self.frames <= 1 {
-            self.frames
-        } else {
-            (self.frames - 1).div_ceil(self.bound) + 1
-        }
+    pub fn min_total(&self) -> usize {
+        self.all_penalised(1e300).iter().map(|(k, _)| k.len()).sum()
     }
 
+    /// The most keys over all channels: every sample a key.
+    #[must_use]
+    pub fn max_total(&self) -> usize {
+        self.present.iter().map(Vec::len).sum()
+    }
+
+    /// Channel `c`'s error between its keys at (present) frames `a` < `b`.
     fn cost(&self, c: usize, a: usize, b: usize) -> f64 {
-        self.tables[c].segment_cost(a, b).unwrap_or(f64::INFINITY)
+        if let Some(e) = self.tables[c].segment_cost(a, b) {
+            return e;
+        }
+        // Past the bound: free where the source has nothing inside.
+        let p = &self.present[c];
+        let inside = p.partition_point(|&f| f < b) - p.partition_point(|&f| f <= a);
+        if inside == 0 { 0.0 } else { f64::INFINITY }
+    }
+
+    /// The places (indices into channel `c`'s samples) a segment ending at
+    /// sample `j` can start from: those within the bound, and the sample
+    /// just before `j` when a gap puts it past the bound.
+    fn starts(&self, c: usize, j: usize) -> std::ops::Range<usize> {
+        let p = &self.present[c];
+        let first = p.partition_point(|&f| f + self.bound < p[j]);
+        first.min(j.saturating_sub(1))..j
     }
 
     /// Channel `c`'s keys that minimise its error + λ·keys; ties go to
     /// fewer keys.
-    fn penalised(&self, c: usize, lambda: f64) -> (Vec<usize>, f64) {
-        let n = self.frames;
-        if n <= 1 {
-            return ((0..n).collect(), 0.0);
-        }
-        // best[b]: (error + λ·keys, keys, error, previous key).
+    fn penalised(&self, c: usize, lambda: f64) -> Answer {
+        let p = &self.present[c];
+        let n = p.len();
+        // best[j]: (error + λ·keys, keys, error, previous key) to sample j.
         let mut best = vec![(f64::INFINITY, 0_usize, 0.0, 0_usize); n];
         best[0] = (lambda, 1, 0.0, 0);
-        for b in 1..n {
-            for a in b.saturating_sub(self.bound)..b {
-                let (score, keys, error, _) = best[a];
-                let cost = self.cost(c, a, b);
-                let candidate = (score + cost + lambda, keys + 1, error + cost, a);
-                if candidate.0 < best[b].0 || (candidate.0 == best[b].0 && candidate.1 < best[b].1)
+        for j in 1..n {
+            for i in self.starts(c, j) {
+                let (score, keys, error, _) = best[i];
+                let cost = self.cost(c, p[i], p[j]);
+                let candidate = (score + cost + lambda, keys + 1, error + cost, i);
+                if candidate.0 < best[j].0 || (candidate.0 == best[j].0 && candidate.1 < best[j].1)
                 {
-                    best[b] = candidate;
+                    best[j] = candidate;
                 }
             }
         }
-        let mut keys = vec![n - 1];
+        let mut keys = vec![p[n - 1]];
         let mut at = n - 1;
         while at > 0 {
             at = best[at].3;
-            keys.push(at);
+            keys.push(p[at]);
         }
         keys.reverse();
         (keys, best[n - 1].2)
     }
 
-    fn all_penalised(&self, lambda: f64) -> Vec<(Vec<usize>, f64)> {
+    fn all_penalised(&self, lambda: f64) -> Vec<Answer> {
         (0..self.channel_count())
             .map(|c| self.penalised(c, lambda))
             .collect()
     }
 
-    /// The least total error with `budget` keys over all channels (at
-    /// least [`Self::min_keys`] per channel, at most every frame), by the
-    /// Lagrange split.
+    /// The least total error with `budget` keys over all channels (clamped
+    /// to [`Self::min_total`]..=[`Self::max_total`]), by the Lagrange
+    /// split.
     #[must_use]
     pub fn split(&self, budget: usize) -> ChannelKeys {
-        let channels = self.channel_count();
-        let budget = budget.clamp(channels * self.min_keys(), channels * self.frames);
-        let count = |s: &[(Vec<usize>, f64)]| s.iter().map(|(k, _)| k.len()).sum::<usize>();
-        // λ = 0 keys every frame worth a key; λ doubled from 1 mm until
-        // every channel keys as few as the bound lets.
-        let floor = channels * self.min_keys();
-        let mut top = 1.0;
-        while count(&self.all_penalised(top)) > floor && top < 1e30 {
-            top *= 2.0;
-        }
+        let count = |s: &[Answer]| s.iter().map(|(k, _)| k.len()).sum::<usize>();
+        let fewest = self.all_penalised(1e300);
+        let budget = budget.clamp(count(&fewest), self.max_total());
+        // λ = 0 keys every sample worth a key; past a channel's whole
+        // error at its fewest keys, no key it adds can pay for itself.
+        let top = fewest.iter().map(|(_, e)| *e).fold(0.0, f64::max) + 1.0;
         let (mut lo, mut hi) = (0.0, top);
         let mut rich = self.all_penalised(lo);
         let mut lean = self.all_penalised(hi);
         if count(&rich) <= budget {
             lean.clone_from(&rich);
         } else {
+            let mut counts = (count(&rich), count(&lean));
             for _ in 0..BISECTIONS {
+                // Close enough: the channels that jump and single keys
+                // make up the rest.
+                if counts.0 - counts.1 <= self.channel_count() {
+                    break;
+                }
                 let mid = 0.5 * (lo + hi);
                 let s = self.all_penalised(mid);
                 let k = count(&s);
@@ -192,9 +218,11 @@ impl ChannelTables {
                 if k > budget {
                     lo = mid;
                     rich = s;
+                    counts.0 = k;
                 } else {
                     hi = mid;
                     lean = s;
+                    counts.1 = k;
                 }
             }
         }
@@ -202,7 +230,7 @@ impl ChannelTables {
         // most error per key move to it while the budget holds.
         let mut chosen = lean;
         let mut total = count(&chosen);
-        let mut moves: Vec<(f64, usize)> = (0..channels)
+        let mut moves: Vec<(f64, usize)> = (0..self.channel_count())
             .filter(|&c| rich[c].0.len() > chosen[c].0.len())
             .map(|c| {
                 let keys = (rich[c].0.len() - chosen[c].0.len()) as f64;
@@ -231,15 +259,17 @@ impl ChannelTables {
 
     /// The one key whose insertion saves the most error: (channel, place
     /// in its keys, frame, error saved).
-    fn best_insertion(&self, chosen: &[(Vec<usize>, f64)]) -> Option<(usize, usize, usize, f64)> {
+    fn best_insertion(&self, chosen: &[Answer]) -> Option<(usize, usize, usize, f64)> {
         let mut best: Option<(usize, usize, usize, f64)> = None;
         for (c, (keys, _)) in chosen.iter().enumerate() {
+            let p = &self.present[c];
             for (i, pair) in keys.windows(2).enumerate() {
                 let (a, b) = (pair[0], pair[1]);
                 let whole = self.cost(c, a, b);
-                for m in a + 1..b {
+                let inside = &p[p.partition_point(|&f| f <= a)..p.partition_point(|&f| f < b)];
+                for &m in inside {
                     let saved = whole - self.cost(c, a, m) - self.cost(c, m, b);
-                    if best.is_none_or(|(.., s)| saved > s) {
+                    if saved.is_finite() && best.is_none_or(|(.., s)| saved > s) {
                         best = Some((c, i + 1, m, saved));
                     }
                 }
@@ -255,12 +285,19 @@ impl ChannelTables {
     #[must_use]
     pub fn exact(&self, budget: usize) -> ChannelKeys {
         let channels = self.channel_count();
-        let lowest = self.min_keys();
-        let budget = budget.clamp(channels * lowest, channels * self.frames);
-        // Each channel at most the budget less the others' least.
-        let most = (budget - (channels.saturating_sub(1)) * lowest).min(self.frames);
-        let curves: Vec<Vec<(Vec<usize>, f64)>> =
-            (0..channels).map(|c| self.curve(c, lowest, most)).collect();
+        let lowest: Vec<usize> = self
+            .all_penalised(1e300)
+            .iter()
+            .map(|(k, _)| k.len())
+            .collect();
+        let floor: usize = lowest.iter().sum();
+        let budget = budget.clamp(floor, self.max_total());
+        let curves: Vec<Vec<Answer>> = (0..channels)
+            .map(|c| {
+                let most = (budget - (floor - lowest[c])).min(self.present[c].len());
+                self.curve(c, lowest[c], most)
+            })
+            .collect();
         // table[c][b]: least error of channels 0..=c with b keys, and the
         // count channel c took.
         let width = budget + 1;
@@ -268,7 +305,7 @@ impl ChannelTables {
         for c in 0..channels {
             for b in 0..width {
                 for (j, (_, e)) in curves[c].iter().enumerate() {
-                    let k = lowest + j;
+                    let k = lowest[c] + j;
                     if k > b {
                         break;
                     }
@@ -287,7 +324,7 @@ impl ChannelTables {
         let mut b = budget;
         for c in (0..channels).rev() {
             let k = table[c * width + b].1;
-            chosen[c].clone_from(&curves[c][k - lowest]);
+            chosen[c].clone_from(&curves[c][k - lowest[c]]);
             b -= k;
         }
         self.keys_of(chosen)
@@ -295,24 +332,23 @@ impl ChannelTables {
 
     /// Channel `c`'s optimum at every count from `lowest` to `most`, by
     /// one dynamic programme over (count, last key).
-    fn curve(&self, c: usize, lowest: usize, most: usize) -> Vec<(Vec<usize>, f64)> {
-        let n = self.frames;
-        if n <= 1 {
-            return vec![((0..n).collect(), 0.0); most + 1 - lowest];
-        }
-        // best[k·n + b]: least error of k keys from frame 0 to key b.
+    fn curve(&self, c: usize, lowest: usize, most: usize) -> Vec<Answer> {
+        let p = &self.present[c];
+        let n = p.len();
+        // best[k·n + j]: least error of k keys from the first sample to
+        // key j.
         let mut best = vec![f64::INFINITY; (most + 1) * n];
         let mut parent = vec![0_usize; (most + 1) * n];
         best[n] = 0.0;
         for k in 2..=most {
-            for b in (k - 1)..n {
-                for a in b.saturating_sub(self.bound).max(k - 2)..b {
-                    let before = best[(k - 1) * n + a];
+            for j in (k - 1)..n {
+                for i in self.starts(c, j) {
+                    let before = best[(k - 1) * n + i];
                     if before.is_finite() {
-                        let e = before + self.cost(c, a, b);
-                        if e < best[k * n + b] {
-                            best[k * n + b] = e;
-                            parent[k * n + b] = a;
+                        let e = before + self.cost(c, p[i], p[j]);
+                        if e < best[k * n + j] {
+                            best[k * n + j] = e;
+                            parent[k * n + j] = i;
                         }
                     }
                 }
@@ -320,11 +356,11 @@ impl ChannelTables {
         }
         (lowest..=most)
             .map(|k| {
-                let mut keys = vec![n - 1];
+                let mut keys = vec![p[n - 1]];
                 let mut at = n - 1;
                 for j in (2..=k).rev() {
                     at = parent[j * n + at];
-                    keys.push(at);
+                    keys.push(p[at]);
                 }
                 keys.reverse();
                 (keys, best[k * n + n - 1])
@@ -332,20 +368,31 @@ impl ChannelTables {
             .collect()
     }
 
-    /// Channel-major keys shared by every channel (pose key frames): what
-    /// per-channel keys are measured against.
+    /// Every channel keyed at the same frames (pose key frames), each at
+    /// those of them where the source has its sample, with its first and
+    /// last sample: what per-channel keys are measured against.
     #[must_use]
     pub fn shared(&self, keys: &[usize]) -> ChannelKeys {
         let chosen = (0..self.channel_count())
             .map(|c| {
-                let error = keys.windows(2).map(|p| self.cost(c, p[0], p[1])).sum();
-                (keys.to_vec(), error)
+                let p = &self.present[c];
+                let mut own: Vec<usize> = keys
+                    .iter()
+                    .copied()
+                    .filter(|f| p.binary_search(f).is_ok())
+                    .collect();
+                own.push(p[0]);
+                own.push(p[p.len() - 1]);
+                own.sort_unstable();
+                own.dedup();
+                let error = own.windows(2).map(|w| self.cost(c, w[0], w[1])).sum();
+                (own, error)
             })
             .collect();
         self.keys_of(chosen)
     }
 
-    fn keys_of(&self, chosen: Vec<(Vec<usize>, f64)>) -> ChannelKeys {
+    fn keys_of(&self, chosen: Vec<Answer>) -> ChannelKeys {
         let (keys, errors) = chosen.into_iter().unzip();
         ChannelKeys {
             markers: self.markers.clone(),

@@ -103,3 +103,60 @@ fn a_still_marker_keeps_two_keys_and_the_moving_one_takes_the_rest() {
     let shared = tables.shared(&even);
     assert!(shared.total_error() > 1.5 * split.total_error());
 }
+
+/// The longest interior gap (frames between two samples) of any marker
+/// in the first `frames` frames.
+fn longest_gap(motion: &Motion, frames: usize) -> usize {
+    (0..motion.marker_count())
+        .map(|m| {
+            let present: Vec<usize> = (0..frames)
+                .filter(|&f| mokey_core::motion::is_present(motion.frame(f)[m]))
+                .collect();
+            present.windows(2).map(|w| w[1] - w[0]).max().unwrap_or(0)
+        })
+        .max()
+        .unwrap_or(0)
+}
+
+#[test]
+fn keys_are_only_where_the_source_has_the_sample() {
+    // Every fixture with gaps (its first 300 frames), the bound shorter
+    // than its longest gap where it has one inside a marker: every key is
+    // a sample the source has, each channel's first and last sample are
+    // keys, and the split lands on the budget and on the exact allocation.
+    let mut across_gaps = 0;
+    for name in mokey_tests::fixtures_with_gaps() {
+        let (loaded, _) = poses(&name);
+        let frames = loaded.motion.frame_count().min(300);
+        if frames < 20 {
+            continue;
+        }
+        let motion = excerpt(&name, 0, frames);
+        let gap = longest_gap(&motion, frames);
+        let bound = if gap > 3 { gap - 1 } else { 16 };
+        across_gaps += usize::from(gap > 3);
+        let tables = ChannelTables::new(&motion, Recovery::Cubic, bound);
+        let budget = tables.min_total() + (tables.max_total() - tables.min_total()) / 10;
+        let split = tables.split(budget);
+        let exact = tables.exact(budget);
+        assert_eq!(split.total_keys(), budget, "{name}");
+        for (c, keys) in split.keys.iter().enumerate() {
+            let m = split.markers[c];
+            let present: Vec<usize> = (0..frames)
+                .filter(|&f| mokey_core::motion::is_present(motion.frame(f)[m]))
+                .collect();
+            assert!(
+                keys.iter().all(|f| present.binary_search(f).is_ok()),
+                "{name}: {keys:?}"
+            );
+            assert_eq!(keys[0], present[0], "{name}");
+            assert_eq!(keys.last(), present.last(), "{name}");
+        }
+        let (s, e) = (split.total_error(), exact.total_error());
+        assert!(
+            e <= s * (1.0 + 1e-9) && s <= 1.05 * e + 1e-9,
+            "{name}: split {s} exact {e}"
+        );
+    }
+    assert!(across_gaps > 0, "no fixture has a gap inside a marker");
+}

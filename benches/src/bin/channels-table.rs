@@ -68,14 +68,14 @@ fn main() {
                 .map(|f| cut.frame(f).iter().filter(|p| p.is_finite()).count())
                 .sum::<usize>() as f64;
             for per in [4_usize, 8, 16] {
-                let budget = per.max(tables.min_keys()) * channels;
+                let budget = per * channels;
                 let t = Instant::now();
                 let split = tables.split(budget);
                 let split_ms = t.elapsed().as_secs_f64() * 1e3;
                 let t = Instant::now();
                 let exact = tables.exact(budget);
                 let exact_ms = t.elapsed().as_secs_f64() * 1e3;
-                let (keys, _) = whole.optimal_within(per.max(tables.min_keys()), BOUND);
+                let (keys, _) = whole.optimal_within(per, BOUND);
                 let pose = tables.shared(&keys);
                 let mean = |total: f64| total / samples;
                 let (s, e, p) = (

@@ -25,7 +25,7 @@ pub(crate) struct Outputs<'a> {
 }
 
 /// The glTF container a path asks for, by its extension.
-fn container(path: &Path) -> Result<Container, InputError> {
+pub(crate) fn container(path: &Path) -> Result<Container, InputError> {
     match path
         .extension()
         .and_then(|e| e.to_str())

@@ -5,6 +5,7 @@ use std::path::Path;
 use anyhow::{Context as _, Result};
 
 pub(crate) mod batch;
+pub(crate) mod channels;
 pub(crate) mod convert;
 pub(crate) mod extract;
 pub(crate) mod info;

@@ -44,9 +44,12 @@ use crate::pose::Poses;
 use crate::quat;
 use crate::recover::{Anchor, Recovery};
 
+mod channels;
 mod curves;
 mod document;
 mod sphere;
+
+pub use channels::gltf_channels;
 
 use curves::{cubic_keys, curve_keys};
 
@@ -89,6 +92,10 @@ pub enum ExportError {
     Recovery(&'static str),
     #[error("the take has no frames")]
     Empty,
+    #[error(
+        "per-channel keys are markers' positions under linear or cubic recovery: a skeletal take or slerp has none"
+    )]
+    PerChannel,
     #[error("the glTF buffer would be {0} bytes, past the 4 GiB a .glb can hold")]
     TooLarge(usize),
     #[error("the glTF document does not serialise: {0}")]

@@ -1,0 +1,116 @@
+//! `mokey export --per-channel` (issue 29, part 1): each marker its own
+//! key frames in the glTF, one budget shared, the error of the file as
+//! written below the pose key frames' at the same keys per marker; what
+//! it cannot do is refused with why.
+
+mod common;
+
+use common::{mokey, scratch};
+use mokey_tests::fixtures_dir;
+use serde_json::Value;
+
+fn json_of(out: &std::process::Output) -> Value {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("JSON")
+}
+
+#[test]
+fn per_channel_keys_beat_pose_keys_at_the_same_keys_per_marker() {
+    for (name, recovery) in [
+        ("opensim-core/test_walking.c3d", "cubic"),
+        ("opensim-core/test_walking.c3d", "linear"),
+        ("kineticstoolkit/kinematics_tennis_serve.c3d", "cubic"),
+    ] {
+        let path = fixtures_dir().join(name);
+        let path = path.to_str().expect("a UTF-8 path");
+        let channels = scratch(&format!("{}-{recovery}.glb", name.replace('/', "_")));
+        let pose = scratch(&format!("{}-{recovery}-pose.glb", name.replace('/', "_")));
+        let v = json_of(&mokey(&[
+            "export",
+            path,
+            channels.to_str().expect("a UTF-8 path"),
+            "--per-channel",
+            "--rate",
+            "0.05",
+            "--recovery",
+            recovery,
+            "--json",
+        ]));
+        let p = json_of(&mokey(&[
+            "export",
+            path,
+            pose.to_str().expect("a UTF-8 path"),
+            "--rate",
+            "0.05",
+            "--recovery",
+            recovery,
+            "--json",
+        ]));
+        let per = v["keys_per_channel"].as_u64().expect("keys per channel");
+        let markers = v["channels"].as_u64().expect("channels");
+        assert_eq!(v["keys"].as_u64(), Some(per * markers), "{v}");
+        // Keys where the source lacks the sample are left out of the file.
+        assert!(v["gltf"]["keys"].as_u64().expect("keys") <= per * markers);
+        let counts: Vec<u64> = v["channel_keys"]
+            .as_array()
+            .expect("channel_keys")
+            .iter()
+            .map(|c| c["keys"].as_u64().expect("keys"))
+            .collect();
+        assert!(counts.iter().min() < counts.iter().max(), "{counts:?}");
+        let (mine, theirs) = (
+            v["mean_error_mm"].as_f64().expect("error"),
+            p["mean_error_mm"].as_f64().expect("error"),
+        );
+        assert!(
+            mine < theirs,
+            "{name} {recovery}: per channel {mine} mm against pose keys {theirs} mm"
+        );
+    }
+}
+
+#[test]
+fn what_per_channel_keys_cannot_do_is_refused_with_why() {
+    let walk = fixtures_dir().join("mass-snu/walk.bvh");
+    let out = scratch("refused.glb");
+    for (args, expect) in [
+        (
+            vec![walk.to_str().expect("path"), "--per-channel"],
+            "--mode markers",
+        ),
+        (
+            vec![
+                walk.to_str().expect("path"),
+                "--per-channel",
+                "--mode",
+                "markers",
+                "--algorithm",
+                "optimal",
+            ],
+            "--algorithm does not apply",
+        ),
+        (
+            vec![
+                walk.to_str().expect("path"),
+                "--per-channel",
+                "--mode",
+                "markers",
+                "--max-error",
+                "5",
+            ],
+            "--rate or --count",
+        ),
+    ] {
+        let mut all = vec!["export"];
+        all.extend(args);
+        all.push(out.to_str().expect("path"));
+        let o = mokey(&all);
+        assert_eq!(o.status.code(), Some(2));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(expect), "{err}");
+    }
+}
