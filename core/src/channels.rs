@@ -2,11 +2,11 @@
 //! frames under the chosen recovery, one total budget of keys shared by
 //! all the channels, for where markers move at different times.
 //!
-//! - **A channel's costs** are the optimum's segment-cost table of that
-//!   marker alone ([`SegmentCosts`] on a one-marker motion): the error
-//!   (mm, summed over the frames strictly inside) of recovering it between
-//!   two of its keys. A channel's error does not depend on the others'
-//!   keys, so the take's total error is the channels' sum.
+//! - **A channel's costs** are its segment costs: the error (mm, summed
+//!   over its samples strictly inside) of recovering that marker between
+//!   two of its keys, by the chord or by the cubic segment fitted to those
+//!   samples. A channel's error does not depend on the others' keys, so
+//!   the take's total error is the channels' sum.
 //! - **The split** ([`ChannelTables::split`]): the least total error at a
 //!   total key count, by a Lagrange multiplier λ: each channel's keys
 //!   minimise its error + λ·keys (a shortest path), λ bisected until the
@@ -25,11 +25,11 @@
 //! gap, which costs nothing: there is nothing there to measure). A marker
 //! the take never has is no channel.
 
-use crate::extract::SegmentCosts;
+use glam::DVec3;
+
+use crate::cubic::{Normal, at};
 use crate::motion::{Motion, is_present};
-use crate::pose::Poses;
 use crate::recover::Recovery;
-use crate::skeleton::Skeleton;
 
 /// Bisection steps on λ at most: down to 2⁻⁶⁰ of where every channel is
 /// at its fewest keys.
@@ -65,7 +65,10 @@ impl ChannelKeys {
 pub struct ChannelTables {
     bound: usize,
     markers: Vec<usize>,
-    tables: Vec<SegmentCosts>,
+    /// Per channel, `costs[a · bound + (b − a − 1)]`: the error of the
+    /// segment from frame a to frame b (a < b ≤ a + bound), +∞ where
+    /// either end lacks the sample.
+    tables: Vec<Vec<f64>>,
     /// Per channel, the frames where the source has its sample, in order.
     present: Vec<Vec<usize>>,
 }
@@ -80,6 +83,8 @@ impl ChannelTables {
         let frames = motion.frame_count();
         let n = motion.marker_count();
         let bound = bound.clamp(1, frames.saturating_sub(1).max(1));
+        // Errors in mm, as every measure.
+        let mm = motion.units.metres_per_unit().unwrap_or(1e-3) * 1e3;
         let mut out = Self {
             bound,
             markers: Vec::new(),
@@ -87,23 +92,18 @@ impl ChannelTables {
             present: Vec::new(),
         };
         for m in 0..n {
-            let positions: Vec<_> = (0..frames).map(|f| motion.frame(f)[m]).collect();
+            let positions: Vec<DVec3> = (0..frames).map(|f| motion.frame(f)[m]).collect();
             let present: Vec<usize> = (0..frames).filter(|&f| is_present(positions[f])).collect();
             if present.is_empty() {
                 continue;
             }
-            let one = Motion::new(
-                vec![motion.marker_names[m].clone()],
-                motion.frame_rate_hz,
-                motion.units.clone(),
-                motion.frame_numbers.clone(),
-                motion.times_secs.clone(),
-                positions,
-            );
-            let (skeleton, _) = Skeleton::infer(&one);
-            let poses = Poses::from_markers(&one, &skeleton);
             out.markers.push(m);
-            out.tables.push(SegmentCosts::new(&poses, mode, bound));
+            out.tables.push(segment_costs(
+                &positions,
+                mode == Recovery::Cubic,
+                bound,
+                mm,
+            ));
             out.present.push(present);
         }
         out
@@ -130,8 +130,8 @@ impl ChannelTables {
 
     /// Channel `c`'s error between its keys at (present) frames `a` < `b`.
     fn cost(&self, c: usize, a: usize, b: usize) -> f64 {
-        if let Some(e) = self.tables[c].segment_cost(a, b) {
-            return e;
+        if b - a <= self.bound {
+            return self.tables[c][a * self.bound + (b - a - 1)];
         }
         // Past the bound: free where the source has nothing inside.
         let p = &self.present[c];
@@ -400,4 +400,46 @@ impl ChannelTables {
             errors,
         }
     }
+}
+
+/// One marker's segment costs (see [`ChannelTables`]'s `tables`): between
+/// two of its samples, the distance (mm) from each sample strictly inside
+/// to the recovery — the chord, or for cubic the Hermite segment whose two
+/// tangents are fitted by least squares to those samples (as Mokey's cubic
+/// recovery fits them) — summed.
+fn segment_costs(positions: &[DVec3], cubic: bool, bound: usize, mm: f64) -> Vec<f64> {
+    let frames = positions.len();
+    let mut costs = vec![f64::INFINITY; frames * bound];
+    for a in 0..frames {
+        let xa = positions[a];
+        if !is_present(xa) {
+            continue;
+        }
+        for b in a + 1..=(a + bound).min(frames.saturating_sub(1)) {
+            let xb = positions[b];
+            if !is_present(xb) {
+                continue;
+            }
+            let inv = 1.0 / (b - a) as f64;
+            let inside = (a + 1..b).filter(|&t| is_present(positions[t]));
+            let tangents = if cubic {
+                let mut normal = Normal::<DVec3>::default();
+                for t in inside.clone() {
+                    let u = (t - a) as f64 * inv;
+                    normal.add(u, xa.lerp(xb, u), positions[t]);
+                }
+                normal.solve()
+            } else {
+                [DVec3::ZERO; 2]
+            };
+            let total: f64 = inside
+                .map(|t| {
+                    let u = (t - a) as f64 * inv;
+                    (positions[t] - at(xa, xb, &tangents, u)).length()
+                })
+                .sum();
+            costs[a * bound + (b - a - 1)] = total * mm;
+        }
+    }
+    costs
 }

@@ -127,6 +127,10 @@ pub enum WarningCode {
     /// A marker the source has, but at no key frame: the glTF has no keys
     /// for it.
     KeylessMarker,
+    /// Per-channel keys: fewer or more keys written than asked (each marker
+    /// keeps its ends and a key every segment bound, and has no more keys
+    /// than samples).
+    KeyBudget,
 }
 
 impl WarningCode {
@@ -161,6 +165,7 @@ impl WarningCode {
             Self::UnmeasuredMarker => "unmeasured_marker",
             Self::FilledGaps => "filled_gaps",
             Self::KeylessMarker => "keyless_marker",
+            Self::KeyBudget => "key_budget",
         }
     }
 }

@@ -18,6 +18,10 @@ use crate::warnings::warnings_json;
 /// Bytes a channel's table costs per frame and segment length (f64).
 const TABLE_BYTES: u64 = 8;
 
+/// The longest segment between two keys of a marker (frames), unless the
+/// source has no sample inside it.
+const MAX_BOUND: usize = 128;
+
 pub(crate) fn export(
     path: &Path,
     out: &Path,
@@ -63,7 +67,11 @@ pub(crate) fn export(
             InputError(format!("{shown}: the skeleton's nodes are not the markers")).into(),
         );
     }
-    let bound = default_bound(frames, count);
+    // A segment costs its length to measure, so a table costs frames ×
+    // bound² / 2 per marker: the bound is the optimum's for the count, at
+    // most MAX_BOUND frames (a marker then has at least frames / MAX_BOUND
+    // keys, and a smaller budget is raised to that, with a warning).
+    let bound = default_bound(frames, count).min(MAX_BOUND);
     let bytes =
         TABLE_BYTES * (frames as u64) * (bound as u64) * (loaded.motion.marker_count() as u64);
     if bytes > limits.max_bytes {
@@ -75,7 +83,21 @@ pub(crate) fn export(
         .into());
     }
     let tables = ChannelTables::new(&loaded.motion, request.recovery, bound);
-    let keys = tables.split(count * tables.channel_count());
+    let asked = count * tables.channel_count();
+    let keys = tables.split(asked);
+    if keys.total_keys() != asked {
+        loaded.warnings.push(mokey_core::Warning::new(
+            mokey_core::WarningCode::KeyBudget,
+            format!(
+                "{asked} keys asked ({count} per marker), {} written: each marker keeps its first and last sample and a key at least every {bound} frames, and has no more keys than samples",
+                keys.total_keys()
+            ),
+        ));
+        eprintln!(
+            "mokey: warning: {shown}: {}",
+            loaded.warnings[loaded.warnings.len() - 1]
+        );
+    }
     let stem = path
         .file_stem()
         .map_or_else(|| "take".to_owned(), |s| s.to_string_lossy().into_owned());
