@@ -10,8 +10,8 @@
 #     as Mokey measures;
 #   - Mokey at the same keys per channel (pose key frames, cubic; per-channel
 #     keys, linear and cubic) and, at the same file bytes, the least error of
-#     any file Mokey wrote for the motion (a ladder of counts from 0.5 to 75 %
-#     of the frames, pose and per-channel, linear and cubic, and the files at
+#     any file Mokey wrote for the motion (a ladder of counts: 2, 3, 4 keys
+#     and 0.5 to 75 % of the frames, pose and per-channel, linear and cubic, and the files at
 #     the peers' keys) no larger than the peer's.
 # Mokey's errors are its `export --json` (the file as written; three.js plays
 # Mokey's files to the same error within 0.01 mm, scripts/gltf-check.sh).
@@ -98,8 +98,8 @@ for name, path, read in MOTIONS:
         peers.append((label, out))
     # Mokey's ladder, for the same bytes.
     ladder = []
-    for rate in RATES:
-        count = max(2, round(rate * frames))
+    counts = sorted({2, 3, 4, *(max(2, round(rate * frames)) for rate in RATES)})
+    for count in counts:
         for label, extra in [
             ("pose, linear", ["--recovery", "linear"]),
             ("pose, cubic", ["--recovery", "cubic"]),
@@ -135,11 +135,11 @@ for name, frames, label, p, k, same, best_bytes in rows:
     errs = [same[m]["mean_error_mm"] for m in ("pose, cubic", "per-channel, linear", "per-channel, cubic")]
     best = min(errs)
     peer = p["mean_error_mm"]
-    ratio = best / peer if peer > 0 else float("inf")
+    ratio = best / peer if peer > 0 else (1.0 if best == 0 else float("inf"))
     if best_bytes:
         e, l, c, b = best_bytes
         at_bytes = f"{e:.4g} mm ({l}, {c} keys, {b} B)"
-        ratio_bytes = f"{e / peer:.3g}" if peer > 0 else "—"
+        ratio_bytes = f"{e / peer:.3g}" if peer > 0 else ("1" if e == 0 else "—")
     else:
         at_bytes, ratio_bytes = "none as small", "—"
     print(
