@@ -83,17 +83,25 @@ pub fn poses(name: &str) -> (mokey_core::Loaded, mokey_core::pose::Poses) {
 #[must_use]
 pub fn excerpt(name: &str, from: usize, frames: usize) -> mokey_core::pose::Poses {
     let (loaded, _) = poses(name);
-    let m = &loaded.motion;
+    let cut = excerpt_motion(&loaded.motion, from, frames);
+    mokey_core::pose::Poses::from_markers(&cut, &loaded.skeleton)
+}
+
+/// Frames `from .. from + frames` of a motion.
+///
+/// # Panics
+/// If the motion is shorter.
+#[must_use]
+pub fn excerpt_motion(m: &mokey_core::Motion, from: usize, frames: usize) -> mokey_core::Motion {
     let n = m.marker_count();
-    let cut = mokey_core::Motion::new(
+    mokey_core::Motion::new(
         m.marker_names.clone(),
         m.frame_rate_hz,
         m.units.clone(),
         m.frame_numbers[from..from + frames].to_vec(),
         m.times_secs[from..from + frames].to_vec(),
         m.positions()[from * n..(from + frames) * n].to_vec(),
-    );
-    mokey_core::pose::Poses::from_markers(&cut, &loaded.skeleton)
+    )
 }
 
 /// The walking fixtures (the foot-contact and skate checks).

@@ -12,16 +12,7 @@ use mokey_tests::poses;
 /// Frames `from .. from + frames` of a fixture's motion.
 fn excerpt(name: &str, from: usize, frames: usize) -> Motion {
     let (loaded, _) = poses(name);
-    let m = &loaded.motion;
-    let n = m.marker_count();
-    Motion::new(
-        m.marker_names.clone(),
-        m.frame_rate_hz,
-        m.units.clone(),
-        m.frame_numbers[from..from + frames].to_vec(),
-        m.times_secs[from..from + frames].to_vec(),
-        m.positions()[from * n..(from + frames) * n].to_vec(),
-    )
+    mokey_tests::excerpt_motion(&loaded.motion, from, frames)
 }
 
 #[test]
