@@ -23,6 +23,9 @@ globalThis.ProgressEvent ??= class ProgressEvent extends Event {
 };
 const THREE = await import(process.env.GLTF_TOOLS + '/node_modules/three/build/three.module.js');
 const { GLTFLoader } = await import(process.env.GLTF_TOOLS + '/node_modules/three/examples/jsm/loaders/GLTFLoader.js');
+// EXT_meshopt_compression (export --compress): three.js's own decoder.
+const { MeshoptDecoder } = await import(process.env.GLTF_TOOLS + '/node_modules/three/examples/jsm/libs/meshopt_decoder.module.js');
+await MeshoptDecoder.ready;
 
 /** A TRC as Mokey's writer writes it: names, units, rate, rows (null where a sample is missing). */
 function readTrc(path) {
@@ -52,7 +55,12 @@ for (const c of JSON.parse(readFileSync(process.argv[2], 'utf8'))) {
   const result = await validator.validateBytes(new Uint8Array(bytes));
   const errors = result.issues.numErrors;
   const buffer = bytes.buffer.slice(bytes.byteOffset, bytes.byteOffset + bytes.byteLength);
-  const gltf = await new Promise((ok, bad) => new GLTFLoader().parse(buffer, '', ok, bad));
+  const loader = new GLTFLoader().setMeshoptDecoder(MeshoptDecoder);
+  const gltf = await new Promise((ok, bad) => loader.parse(buffer, '', ok, bad));
+  // A compressed export must really be compressed, and a plain one plain.
+  const required = gltf.parser.json.extensionsRequired ?? [];
+  const compressed = required.includes('EXT_meshopt_compression');
+  const asked = (report.gltf?.compression ?? null) === 'EXT_meshopt_compression';
   const extras = gltf.asset.extras.mokey;
   const nodes = await gltf.parser.getDependencies('node');
   const source = readTrc(c.source);
@@ -99,11 +107,11 @@ for (const c of JSON.parse(readFileSync(process.argv[2], 'utf8'))) {
   const threeMean = sum / measuredFrames;
   const mokeyMean = report.mean_error_mm;
   const gap = Math.abs(threeMean - mokeyMean);
-  const ok = errors === 0 && gap <= 0.01 + 1e-5 * Math.max(1, mokeyMean);
+  const ok = errors === 0 && compressed === asked && gap <= 0.01 + 1e-5 * Math.max(1, mokeyMean);
   if (!ok) failed++;
   console.log(
     `${ok ? 'ok  ' : 'FAIL'} ${c.glb}: validator ${errors} errors, ${result.issues.numWarnings} warnings; ` +
-      `three.js mean ${threeMean.toFixed(4)} mm, mokey ${mokeyMean.toFixed(4)} mm (gap ${gap.toExponential(2)})`,
+      `${compressed ? 'meshopt, ' : ''}three.js mean ${threeMean.toFixed(4)} mm, mokey ${mokeyMean.toFixed(4)} mm (gap ${gap.toExponential(2)})`,
   );
   if (errors > 0) console.log(JSON.stringify(result.issues.messages.slice(0, 5)));
 }

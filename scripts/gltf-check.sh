@@ -4,11 +4,15 @@
 # near-optimum at 5 %, cubic recovery, CUBICSPLINE channels with fitted
 # tangents; each fixture also with linear recovery, LINEAR channels; each
 # BVH also with slerp, as the joint tree with rotation channels; each TRC
-# and C3D also with per-channel keys, cubic and linear), then
+# and C3D also with per-channel keys, cubic and linear; and compact, with
+# --compress: the default request, per-channel linear keys, a BVH's slerp),
+# then
 #   - the Khronos glTF-Validator (npm gltf-validator, pinned) must report
 #     no error;
 #   - three.js (npm three, pinned: GLTFLoader, AnimationMixer and its own
-#     LINEAR and CUBICSPLINE interpolants, slerp on rotations) plays each asset at every source frame, and the
+#     LINEAR and CUBICSPLINE interpolants, slerp on rotations, its
+#     MeshoptDecoder for EXT_meshopt_compression) plays each asset at every
+#     source frame, and the
 #     error of what it plays against the source (the source as `mokey
 #     convert` writes it to TRC, gaps kept) must equal the mean_error_mm
 #     Mokey reported, within 0.01 mm.
@@ -55,6 +59,14 @@ while read -r f; do
     "$(python3 -c "print(100 * $linear / $src)")"
   printf ',{"glb": "%s", "report": "%s", "source": "%s"}\n' "$out/$s.linear.glb" \
     "$out/$s.linear.json" "$out/$s.source.trc" >>"$manifest"
+  # Compact (--compress): translations on a 0.01 mm grid, the animation's
+  # views through meshoptimizer's codec.
+  "$mokey" export --json --compress "$f" "$out/$s.compressed.glb" >"$out/$s.compressed.json" 2>/dev/null
+  compressed=$(stat -c %s "$out/$s.compressed.glb")
+  printf '%s (--compress): %s bytes, %.1f%% of the source, %.2fx the plain asset\n' "$f" "$compressed" \
+    "$(python3 -c "print(100 * $compressed / $src)")" "$(python3 -c "print($compressed / $asset)")"
+  printf ',{"glb": "%s", "report": "%s", "source": "%s"}\n' "$out/$s.compressed.glb" \
+    "$out/$s.compressed.json" "$out/$s.source.trc" >>"$manifest"
   # Per-channel keys (each marker its own key times), cubic and linear.
   case "$f" in
     *.trc | *.c3d)
@@ -64,6 +76,10 @@ while read -r f; do
         printf ',{"glb": "%s", "report": "%s", "source": "%s"}\n' "$out/$s.channels-$r.glb" \
           "$out/$s.channels-$r.json" "$out/$s.source.trc" >>"$manifest"
       done
+      "$mokey" export --json --per-channel --recovery linear --compress "$f" \
+        "$out/$s.channels-linear-compressed.glb" >"$out/$s.channels-linear-compressed.json" 2>/dev/null
+      printf ',{"glb": "%s", "report": "%s", "source": "%s"}\n' "$out/$s.channels-linear-compressed.glb" \
+        "$out/$s.channels-linear-compressed.json" "$out/$s.source.trc" >>"$manifest"
       ;;
   esac
   # A skeleton's slerp recovery: the joint tree with rotation channels.
@@ -72,6 +88,10 @@ while read -r f; do
       "$mokey" export --json --recovery slerp "$f" "$out/$s.slerp.glb" >"$out/$s.slerp.json" 2>/dev/null
       printf ',{"glb": "%s", "report": "%s", "source": "%s"}\n' "$out/$s.slerp.glb" \
         "$out/$s.slerp.json" "$out/$s.source.trc" >>"$manifest"
+      "$mokey" export --json --recovery slerp --compress "$f" "$out/$s.slerp-compressed.glb" \
+        >"$out/$s.slerp-compressed.json" 2>/dev/null
+      printf ',{"glb": "%s", "report": "%s", "source": "%s"}\n' "$out/$s.slerp-compressed.glb" \
+        "$out/$s.slerp-compressed.json" "$out/$s.source.trc" >>"$manifest"
       ;;
   esac
 done < <(find tests/fixtures -type f \( -name '*.trc' -o -name '*.c3d' -o -name '*.bvh' \) | sort)

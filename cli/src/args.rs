@@ -79,6 +79,8 @@ pub(crate) enum Command {
         /// where they save the most error (markers mode, linear or cubic).
         #[arg(long)]
         per_channel: bool,
+        #[command(flatten)]
+        storage: GltfArgs,
         /// Print one JSON object instead of text (extract's, with the
         /// error of the animation as written, and a `gltf` object).
         #[arg(long)]
@@ -220,6 +222,24 @@ pub(crate) enum Command {
         #[command(flatten)]
         read: ReadArgs,
     },
+}
+
+/// How `export` stores the key values.
+#[derive(Args, Debug, Clone, Copy)]
+pub(crate) struct GltfArgs {
+    /// Compact: the animation's data through `EXT_meshopt_compression`
+    /// (meshoptimizer's codec, lossless), translations first rounded to
+    /// --grid-mm (gltfpack -c's scheme). The file then requires a reader
+    /// with the extension: three.js with its MeshoptDecoder, Babylon,
+    /// Godot 4, gltfpack.
+    #[arg(long)]
+    pub(crate) compress: bool,
+    /// Round translation keys (and cubic tangents, per second) to a grid of
+    /// this many mm, the coarsest power of two of metres within it, so a
+    /// key moves by at most half of it (the error reported includes it);
+    /// 0 keeps the computed values. Default: 0.01 with --compress, else 0.
+    #[arg(long, value_name = "MM", allow_negative_numbers = true)]
+    pub(crate) grid_mm: Option<f64>,
 }
 
 /// The knobs of `extract` (SPEC §11).

@@ -154,7 +154,7 @@ fn cubic_recovery_answers_with_a_fraction_of_the_linear_error() {
         &c.outcome.keyfile,
         &c.outcome.recovered,
         "take",
-        mokey_core::export::Container::Binary,
+        &mokey_core::export::Format::plain(mokey_core::export::Container::Binary),
     )
     .unwrap();
     let text = String::from_utf8_lossy(&e.bytes);

@@ -10,8 +10,8 @@ use mokey_core::extract::default_bound;
 use mokey_core::pipeline::Target;
 use serde_json::json;
 
-use crate::args::{Knobs, ModeArgs, ReadArgs};
-use crate::commands::extract::container;
+use crate::args::{GltfArgs, Knobs, ModeArgs, ReadArgs};
+use crate::commands::gltf::{Meshopt, format, gltf_json};
 use crate::input::{InputError, load, poses_of};
 use crate::warnings::warnings_json;
 
@@ -24,7 +24,7 @@ const MAX_BOUND: usize = 128;
 
 pub(crate) fn export(
     path: &Path,
-    out: &Path,
+    (out, storage): (&Path, &GltfArgs),
     knobs: &Knobs,
     as_json: bool,
     mode: &ModeArgs,
@@ -39,7 +39,7 @@ pub(crate) fn export(
         .into());
     }
     let request = knobs.request()?;
-    let c = container(out)?;
+    let c = format(out, storage, &Meshopt)?;
     let mut loaded = load(path, read)?;
     let start = std::time::Instant::now();
     let (poses, used) = poses_of(path, &mut loaded, mode)?;
@@ -101,7 +101,7 @@ pub(crate) fn export(
     let stem = path
         .file_stem()
         .map_or_else(|| "take".to_owned(), |s| s.to_string_lossy().into_owned());
-    let e = mokey_core::export::gltf_channels(&poses, &keys, request.recovery, &stem, c)
+    let e = mokey_core::export::gltf_channels(&poses, &keys, request.recovery, &stem, &c)
         .map_err(|e| InputError(format!("{shown}: {e}")))?;
     std::fs::write(out, &e.bytes).with_context(|| format!("{}: cannot write", out.display()))?;
     let elapsed_ms = start.elapsed().as_secs_f64() * 1e3;
@@ -111,7 +111,6 @@ pub(crate) fn export(
     }
     let m = &e.measures;
     if as_json {
-        let source_bytes = std::fs::metadata(path).map_or(0, |m| m.len());
         let per: Vec<_> = keys
             .markers
             .iter()
@@ -133,16 +132,7 @@ pub(crate) fn export(
                 "segment_bound": bound,
                 "elapsed_ms": elapsed_ms,
                 "channel_keys": per,
-                "gltf": {
-                    "file": out.display().to_string(),
-                    "nodes": e.nodes,
-                    "channels": e.channels,
-                    "keys": e.keys,
-                    "bytes": e.bytes.len(),
-                    "source_bytes": source_bytes,
-                    "turned_from_z_up": e.turned_from_z_up,
-                    "hierarchy": false,
-                },
+                "gltf": gltf_json(out, path, &e),
                 "warnings": warnings_json(&loaded.warnings),
             })
         );

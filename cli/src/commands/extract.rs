@@ -4,11 +4,12 @@ use std::path::Path;
 
 use anyhow::{Context as _, Result};
 use mokey_core::Warning;
-use mokey_core::export::{Container, ExportError};
+use mokey_core::export::ExportError;
 use mokey_core::pipeline;
 use serde_json::{Value, json};
 
-use crate::args::{Knobs, ModeArgs, ReadArgs};
+use crate::args::{GltfArgs, Knobs, ModeArgs, ReadArgs};
+use crate::commands::gltf::{Meshopt, format, gltf_json};
 use crate::commands::write_trc;
 use crate::input::{InputError, load, poses_of};
 use crate::progress::ProgressLine;
@@ -20,25 +21,8 @@ pub(crate) struct Outputs<'a> {
     pub(crate) recovered_trc: Option<&'a Path>,
     pub(crate) keyframes_trc: Option<&'a Path>,
     pub(crate) fill_gaps: bool,
-    /// `export`: the glTF asset's path.
-    pub(crate) gltf: Option<&'a Path>,
-}
-
-/// The glTF container a path asks for, by its extension.
-pub(crate) fn container(path: &Path) -> Result<Container, InputError> {
-    match path
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(str::to_ascii_lowercase)
-        .as_deref()
-    {
-        Some("glb") => Ok(Container::Binary),
-        Some("gltf") => Ok(Container::Json),
-        _ => Err(InputError(format!(
-            "{}: expected a .glb or .gltf path for the glTF asset",
-            path.display()
-        ))),
-    }
+    /// `export`: the glTF asset's path, and how it stores its values.
+    pub(crate) gltf: Option<(&'a Path, GltfArgs)>,
 }
 
 /// `request` on one file's poses: its knobs checked, its estimated cost
@@ -72,7 +56,10 @@ pub(crate) fn run(
     limits: mokey_core::cost::Limits,
 ) -> Result<()> {
     let request = knobs.request()?;
-    let gltf_container = outputs.gltf.map(container).transpose()?;
+    let gltf_format = outputs
+        .gltf
+        .map(|(out, args)| format(out, &args, &Meshopt))
+        .transpose()?;
     let mut loaded = load(path, read)?;
     let start = std::time::Instant::now();
     let (poses, mode) = poses_of(path, &mut loaded, mode)?;
@@ -103,13 +90,13 @@ pub(crate) fn run(
             ),
         ));
     }
-    let exported = match (outputs.gltf, gltf_container) {
-        (Some(out), Some(c)) => {
+    let exported = match (outputs.gltf, gltf_format) {
+        (Some((out, _)), Some(f)) => {
             let stem = path
                 .file_stem()
                 .map_or_else(|| "take".to_owned(), |s| s.to_string_lossy().into_owned());
             let e =
-                mokey_core::export::gltf(&poses, &outcome.keyfile, &outcome.recovered, &stem, c)
+                mokey_core::export::gltf(&poses, &outcome.keyfile, &outcome.recovered, &stem, &f)
                     .map_err(|e| InputError(format!("{}: {e}", path.display())))?;
             std::fs::write(out, &e.bytes)
                 .with_context(|| format!("{}: cannot write", out.display()))?;
@@ -211,20 +198,7 @@ pub(crate) fn run(
             map.insert("norm".to_owned(), json!(norm.as_str()));
         }
         if let (Some((file, e)), Some(map)) = (&exported, out.as_object_mut()) {
-            let source_bytes = std::fs::metadata(path).map_or(0, |m| m.len());
-            map.insert(
-                "gltf".to_owned(),
-                json!({
-                    "file": file.display().to_string(),
-                    "nodes": e.nodes,
-                    "channels": e.channels,
-                    "keys": e.keys,
-                    "bytes": e.bytes.len(),
-                    "source_bytes": source_bytes,
-                    "turned_from_z_up": e.turned_from_z_up,
-                    "hierarchy": e.hierarchy,
-                }),
-            );
+            map.insert("gltf".to_owned(), gltf_json(file, path, e));
         }
         outln!("{out}");
     } else {

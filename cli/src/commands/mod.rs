@@ -8,6 +8,7 @@ pub(crate) mod batch;
 pub(crate) mod channels;
 pub(crate) mod convert;
 pub(crate) mod extract;
+pub(crate) mod gltf;
 pub(crate) mod info;
 pub(crate) mod recover;
 pub(crate) mod similar;

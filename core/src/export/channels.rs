@@ -8,7 +8,7 @@
 
 use glam::DVec3;
 
-use super::{Channel, Container, ExportError, Exported, Node, Path, document, play_back, to_gltf};
+use super::{Channel, ExportError, Exported, Format, Node, Path, assemble, play_back, to_gltf};
 use crate::axes::Up;
 use crate::channels::ChannelKeys;
 use crate::cubic::Normal;
@@ -29,7 +29,7 @@ pub fn gltf_channels(
     keys: &ChannelKeys,
     recovery: Recovery,
     name: &str,
-    container: Container,
+    format: &Format<'_>,
 ) -> Result<Exported, ExportError> {
     if poses.rig().local || recovery == Recovery::Slerp {
         return Err(ExportError::PerChannel);
@@ -125,8 +125,7 @@ pub fn gltf_channels(
             "gaps": "a channel has keys only at its key frames where the source has the sample",
         }
     });
-    let (root, bin) = document::document(&nodes, n, &channels, name, &time, &extras)?;
-    let bytes = document::write(&root, bin, container)?;
+    let (bytes, compressed) = assemble(&nodes, &mut channels, name, &time, &extras, format)?;
     let written = play_back(poses, &nodes, &channels, &time, up);
     let total: usize = channels.iter().map(|c| c.frames.len()).sum();
     // The key-frame count the measures carry: the mean per channel.
@@ -163,6 +162,8 @@ pub fn gltf_channels(
         channels: channels.len(),
         turned_from_z_up: up == Up::Z,
         hierarchy: false,
+        grid_m: format.grid_m,
+        compressed,
         measures,
         warnings,
     })

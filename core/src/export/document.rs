@@ -14,6 +14,14 @@ use json::validation::USize64;
 use super::sphere::{MARKER_RADIUS_M, icosahedron, sphere_mesh};
 use super::{Channel, Container, ExportError, Node, Path};
 
+/// The document, its binary buffer, and the views of the animation's data
+/// with their element strides (what a codec compresses).
+pub(super) struct Written {
+    pub(super) root: json::Root,
+    pub(super) bin: Vec<u8>,
+    pub(super) animation_views: Vec<(json::Index<json::buffer::View>, usize)>,
+}
+
 /// The document and its binary buffer. `nodes[scene_root]` is the scene's
 /// one root; `time` turns a frame into seconds.
 pub(super) fn document(
@@ -23,7 +31,7 @@ pub(super) fn document(
     name: &str,
     time: &impl Fn(usize) -> f32,
     extras: &serde_json::Value,
-) -> Result<(json::Root, Vec<u8>), ExportError> {
+) -> Result<Written, ExportError> {
     let mut root = json::Root::default();
     let mut bin: Vec<u8> = Vec::new();
     // Key times first (one accessor per distinct set), then values.
@@ -42,18 +50,34 @@ pub(super) fn document(
         time_sets.push(c.frames.as_slice());
     }
     let times_len = bin.len();
-    let mut value_blocks = Vec::with_capacity(channels.len());
-    for c in channels {
-        let offset = bin.len() - times_len;
-        let width = c.path.width();
-        for v in &c.values {
-            for x in &v[..width] {
-                bin.extend_from_slice(&x.to_le_bytes());
+    // Values in four views: translations and rotations, LINEAR and
+    // CUBICSPLINE. A view's elements are whole keys (a cubic key is its
+    // in-tangent, value and out-tangent), so a codec's deltas run between
+    // neighbouring keys of one kind.
+    let kinds = [
+        (Path::Translation, false),
+        (Path::Translation, true),
+        (Path::Rotation, false),
+        (Path::Rotation, true),
+    ];
+    let mut value_blocks = vec![0; channels.len()];
+    let mut value_lens = [0usize; 4];
+    for (p, &(path, cubic)) in kinds.iter().enumerate() {
+        let start = bin.len();
+        for (k, c) in channels.iter().enumerate() {
+            if (c.path, c.cubic) != (path, cubic) {
+                continue;
+            }
+            value_blocks[k] = bin.len() - start;
+            for v in &c.values {
+                for x in &v[..path.width()] {
+                    bin.extend_from_slice(&x.to_le_bytes());
+                }
             }
         }
-        value_blocks.push(offset);
+        value_lens[p] = bin.len() - start;
     }
-    let values_len = bin.len() - times_len;
+    let view_of = |c: &Channel| kinds.iter().position(|&k| k == (c.path, c.cubic));
     // The marker sphere: positions, normals (the unit vertices), indices.
     let (vertices, triangles) = icosahedron();
     let sphere_at = bin.len();
@@ -103,8 +127,26 @@ pub(super) fn document(
             target,
         })
     };
-    let times_view = view(&mut root, 0, times_len, None);
-    let values_view = view(&mut root, times_len, values_len, None);
+    // The animation's views (none empty) and their element strides.
+    let mut animation_views = Vec::new();
+    let mut at = 0;
+    let mut views = [None; 5];
+    let lengths = [
+        times_len,
+        value_lens[0],
+        value_lens[1],
+        value_lens[2],
+        value_lens[3],
+    ];
+    for (k, (length, stride)) in lengths.into_iter().zip([4, 12, 36, 16, 48]).enumerate() {
+        if length > 0 {
+            let index = view(&mut root, at, length, None);
+            animation_views.push((index, stride));
+            views[k] = Some(index);
+        }
+        at += length;
+    }
+    let times_view = views[0];
     let array = Some(Valid(json::buffer::Target::ArrayBuffer));
     let positions_view = view(&mut root, sphere_at, normals_at - sphere_at, array);
     let normals_view = view(&mut root, normals_at, indices_at - normals_at, array);
@@ -120,7 +162,7 @@ pub(super) fn document(
     let mut times: HashMap<&[usize], json::Index<json::Accessor>> = HashMap::new();
     for (key, &(offset, count, lo, hi)) in time_sets.iter().zip(&time_blocks) {
         let index = root.push(json::Accessor {
-            buffer_view: Some(times_view),
+            buffer_view: times_view,
             byte_offset: Some(USize64::from(offset)),
             count: USize64::from(count),
             component_type: f32_type,
@@ -168,7 +210,7 @@ pub(super) fn document(
     let mut animation_channels = Vec::with_capacity(channels.len());
     for (k, (c, &offset)) in channels.iter().zip(&value_blocks).enumerate() {
         let output = root.push(json::Accessor {
-            buffer_view: Some(values_view),
+            buffer_view: view_of(c).and_then(|k| views[k + 1]),
             byte_offset: Some(USize64::from(offset)),
             count: USize64::from(c.values.len()),
             component_type: f32_type,
@@ -227,7 +269,11 @@ pub(super) fn document(
         min_version: None,
         version: "2.0".to_owned(),
     };
-    Ok((root, bin))
+    Ok(Written {
+        root,
+        bin,
+        animation_views,
+    })
 }
 
 /// The document in its container.

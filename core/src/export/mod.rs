@@ -48,8 +48,10 @@ mod channels;
 mod curves;
 mod document;
 mod sphere;
+mod storage;
 
 pub use channels::gltf_channels;
+pub use storage::{Codec, Format, grid_for};
 
 use curves::{cubic_keys, curve_keys};
 
@@ -77,6 +79,10 @@ pub struct Exported {
     /// Whether the asset is the joint hierarchy with rotation channels
     /// (slerp in the skeletal mode), else one translating node per marker.
     pub hierarchy: bool,
+    /// The grid translation keys were rounded to (metres), if any.
+    pub grid_m: Option<f64>,
+    /// Whether the animation's buffer views are `EXT_meshopt_compression`'s.
+    pub compressed: bool,
     /// The animation as written, played back at every source frame and
     /// measured against the source.
     pub measures: Measures,
@@ -180,7 +186,7 @@ pub fn gltf(
     keyfile: &KeyFile,
     recovered: &[DVec3],
     name: &str,
-    container: Container,
+    format: &Format<'_>,
 ) -> Result<Exported, ExportError> {
     let skeletal = keyfile.rig.local;
     ExportError::check(keyfile.recovery, skeletal)?;
@@ -205,7 +211,7 @@ pub fn gltf(
                 .collect()
         })
         .collect();
-    let (nodes, channels) = if hierarchy {
+    let (nodes, mut channels) = if hierarchy {
         joint_tree(poses, keyfile, &anchors, &keyed, name, up)
     } else {
         marker_nodes(poses, keyfile, recovered, &keyed, name, up)
@@ -241,8 +247,7 @@ pub fn gltf(
             },
         }
     });
-    let (root, bin) = document::document(&nodes, n, &channels, name, &time, &extras)?;
-    let bytes = document::write(&root, bin, container)?;
+    let (bytes, compressed) = assemble(&nodes, &mut channels, name, &time, &extras, format)?;
     let written = play_back(poses, &nodes, &channels, &time, up);
     let (keys, references) = keyfile.counts();
     let measures = if keyless_nodes.is_empty() {
@@ -273,9 +278,47 @@ pub fn gltf(
         channels: channels.len(),
         turned_from_z_up: up == Up::Z,
         hierarchy,
+        grid_m: format.grid_m,
+        compressed,
         measures,
         warnings,
     })
+}
+
+/// The file of `nodes` (the take's root last) and `channels` as `format`
+/// asks: the values rounded to its grid first (in `channels` too, so that
+/// what is played back is what is written), the document, its codec, its
+/// container. `extras` records how it was stored. Also says whether any
+/// view was compressed (none is, where the codec saves nothing worth it).
+fn assemble(
+    nodes: &[Node],
+    channels: &mut [Channel],
+    name: &str,
+    time: &impl Fn(usize) -> f32,
+    extras: &serde_json::Value,
+    format: &Format<'_>,
+) -> Result<(Vec<u8>, bool), ExportError> {
+    if let Some(grid) = format.grid_m {
+        storage::round_to_grid(channels, grid);
+    }
+    let mut extras = extras.clone();
+    if let Some(mokey) = extras.get_mut("mokey").and_then(|m| m.as_object_mut()) {
+        mokey.insert(
+            "translation_grid_m".to_owned(),
+            serde_json::json!(format.grid_m),
+        );
+    }
+    let mut written = document::document(nodes, nodes.len() - 1, channels, name, time, &extras)?;
+    if let Some(codec) = format.codec {
+        let views = &written.animation_views;
+        if let Some(bin) = storage::compress(&mut written.root, &written.bin, views, codec)? {
+            return Ok((document::write(&written.root, bin, format.container)?, true));
+        }
+    }
+    Ok((
+        document::write(&written.root, written.bin, format.container)?,
+        false,
+    ))
 }
 
 /// A point of the source in glTF's metres and axes.

@@ -100,7 +100,7 @@ impl MokeyApp {
                     &c.outcome.keyfile,
                     &c.outcome.recovered,
                     &stem,
-                    mokey_core::export::Container::Binary,
+                    &mokey_core::export::Format::plain(mokey_core::export::Container::Binary),
                 ) {
                     Ok(e) => platform::save(&format!("{stem}.glb"), e.bytes),
                     Err(e) => self.error = Some(format!("{}: {e}", doc.name)),
