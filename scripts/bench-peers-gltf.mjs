@@ -21,6 +21,9 @@ globalThis.ProgressEvent ??= class ProgressEvent extends Event {
 const tools = process.env.GLTF_PEERS;
 const THREE = await import(tools + '/node_modules/three/build/three.module.js');
 const { GLTFLoader } = await import(tools + '/node_modules/three/examples/jsm/loaders/GLTFLoader.js');
+// gltfpack -c's files (EXT_meshopt_compression): three.js's own decoder.
+const { MeshoptDecoder } = await import(tools + '/node_modules/three/examples/jsm/libs/meshopt_decoder.module.js');
+await MeshoptDecoder.ready;
 
 function readTrc(path) {
   const lines = readFileSync(path, 'utf8').split(/\r?\n/);
@@ -47,7 +50,8 @@ const k = Number(metresArg);
 const turn = turnedArg === '1';
 const bytes = readFileSync(file);
 const buffer = bytes.buffer.slice(bytes.byteOffset, bytes.byteOffset + bytes.byteLength);
-const gltf = await new Promise((ok, bad) => new GLTFLoader().parse(buffer, '', ok, bad));
+const loader = new GLTFLoader().setMeshoptDecoder(MeshoptDecoder);
+const gltf = await new Promise((ok, bad) => loader.parse(buffer, '', ok, bad));
 const source = readTrc(sourcePath);
 const json = gltf.parser.json;
 // Keys per channel: the input accessor's count of each channel's sampler.

@@ -4,15 +4,17 @@
 #   - each take written as a full-rate glTF (Mokey, every frame a LINEAR key);
 #   - glTF-Transform 4.5.1 `resample` at a ladder of tolerances (each channel
 #     keeps its own key times), and gltfpack 1.3.0 at its defaults (30 Hz
-#     resampling, quantisation) and with `-af 0`;
+#     resampling, quantisation), with `-af 0`, and with `-c` (its meshopt
+#     compression, EXT_meshopt_compression);
 #   - every peer file played back by three.js 0.187.0 at every source frame
 #     (scripts/bench-peers-gltf.mjs), its error against the source measured
 #     as Mokey measures;
 #   - Mokey at the same keys per channel (pose key frames, cubic; per-channel
 #     keys, linear and cubic) and, at the same file bytes, the least error of
 #     any file Mokey wrote for the motion (a ladder of counts: 2, 3, 4 keys
-#     and 0.5 to 75 % of the frames, pose and per-channel, linear and cubic, and the files at
-#     the peers' keys) no larger than the peer's.
+#     and 0.5 to 75 % of the frames, pose and per-channel, linear and cubic,
+#     each also with --compress, and the files at the peers' keys) no
+#     larger than the peer's.
 # Mokey's errors are its `export --json` (the file as written; three.js plays
 # Mokey's files to the same error within 0.01 mm, scripts/gltf-check.sh).
 # Prints a Markdown table. npm packages go into target/tools/gltf-peers.
@@ -92,8 +94,12 @@ for name, path, read in MOTIONS:
         out = f"{OUT}/{name}.resample-{t:g}.glb"
         run([f"{BIN}/gltf-transform", "resample", full, out, "--tolerance", str(t)])
         peers.append((f"glTF-Transform resample {t:g}", out))
-    for label, flags in [("gltfpack defaults", []), ("gltfpack -af 0", ["-af", "0"])]:
-        out = f"{OUT}/{name}.gltfpack{'-af0' if flags else ''}.glb"
+    for label, flags, tag in [
+        ("gltfpack defaults", [], ""),
+        ("gltfpack -af 0", ["-af", "0"], "-af0"),
+        ("gltfpack -c", ["-c"], "-c"),
+    ]:
+        out = f"{OUT}/{name}.gltfpack{tag}.glb"
         run([f"{BIN}/gltfpack", "-i", full, "-o", out, *flags])
         peers.append((label, out))
     # Mokey's ladder, for the same bytes.
@@ -105,6 +111,10 @@ for name, path, read in MOTIONS:
             ("pose, cubic", ["--recovery", "cubic"]),
             ("per-channel, linear", ["--per-channel", "--recovery", "linear"]),
             ("per-channel, cubic", ["--per-channel", "--recovery", "cubic"]),
+            ("pose, linear, compressed", ["--recovery", "linear", "--compress"]),
+            ("pose, cubic, compressed", ["--recovery", "cubic", "--compress"]),
+            ("per-channel, linear, compressed", ["--per-channel", "--recovery", "linear", "--compress"]),
+            ("per-channel, cubic, compressed", ["--per-channel", "--recovery", "cubic", "--compress"]),
         ]:
             out = f"{OUT}/{name}.mokey-{count}-{label.replace(', ', '-')}.glb"
             m = mokey_export(path, read, out, ["--count", str(count), *extra])

@@ -36,6 +36,7 @@ out=target/gltf-check
 rm -rf "$out"
 mkdir -p "$out"
 manifest="$out/manifest.json"
+larger=0
 echo "[" >"$manifest"
 sep=""
 while read -r f; do
@@ -65,6 +66,10 @@ while read -r f; do
   compressed=$(stat -c %s "$out/$s.compressed.glb")
   printf '%s (--compress): %s bytes, %.1f%% of the source, %.2fx the plain asset\n' "$f" "$compressed" \
     "$(python3 -c "print(100 * $compressed / $src)")" "$(python3 -c "print($compressed / $asset)")"
+  if [ "$compressed" -gt "$asset" ]; then
+    echo "FAIL $f: --compress wrote a larger file than the plain export" >&2
+    larger=1
+  fi
   printf ',{"glb": "%s", "report": "%s", "source": "%s"}\n' "$out/$s.compressed.glb" \
     "$out/$s.compressed.json" "$out/$s.source.trc" >>"$manifest"
   # Per-channel keys (each marker its own key times), cubic and linear.
@@ -97,3 +102,4 @@ while read -r f; do
 done < <(find tests/fixtures -type f \( -name '*.trc' -o -name '*.c3d' -o -name '*.bvh' \) | sort)
 echo "]" >>"$manifest"
 GLTF_TOOLS="$PWD/$tools" node scripts/gltf-check.mjs "$manifest"
+[ "$larger" -eq 0 ]

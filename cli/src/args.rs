@@ -48,6 +48,13 @@ pub(crate) enum Command {
         /// Write the key frames alone (and reference frames) as TRC here.
         #[arg(long)]
         keyframes_trc: Option<PathBuf>,
+        /// Each marker its own key frames: the keys per marker that --rate
+        /// or --count ask for, on average, split across the markers where
+        /// they save the most error (markers mode, linear or cubic); -o
+        /// then writes the per-channel key file (`MOKEYKC1`), which
+        /// `recover` reads.
+        #[arg(long)]
+        per_channel: bool,
         /// Write every sample in the TRC outputs, the source's gaps filled
         /// as the representation fills them (by default a sample is written
         /// only where the source had one).

@@ -66,26 +66,27 @@ fn run(cli: Cli) -> Result<()> {
             output,
             recovered_trc,
             keyframes_trc,
+            per_channel,
             fill_gaps,
             json,
             mode,
             read,
             limits,
-        } => extract::run(
-            &file,
-            &knobs,
-            &extract::Outputs {
+        } => {
+            let outputs = extract::Outputs {
                 keys: output.as_deref(),
                 recovered_trc: recovered_trc.as_deref(),
                 keyframes_trc: keyframes_trc.as_deref(),
                 fill_gaps,
                 gltf: None,
-            },
-            json,
-            &mode,
-            read,
-            limits.limits()?,
-        ),
+            };
+            let run = if per_channel {
+                channels::extract
+            } else {
+                extract::run
+            };
+            run(&file, &knobs, &outputs, json, &mode, read, limits.limits()?)
+        }
         Command::Export {
             file,
             out,

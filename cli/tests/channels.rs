@@ -141,3 +141,127 @@ fn a_budget_below_one_key_per_segment_bound_is_raised_and_said_so() {
         .any(|w| w["code"] == "key_budget");
     assert!(warned, "{v}");
 }
+
+/// A TRC's marker columns, row after row (the frame and time columns left
+/// out: a recovery writes times as first + k / rate).
+fn marker_rows(path: &std::path::Path) -> Vec<String> {
+    std::fs::read_to_string(path)
+        .expect("the TRC")
+        .lines()
+        .skip(6)
+        .map(|l| l.split('\t').skip(2).collect::<Vec<_>>().join("\t"))
+        .collect()
+}
+
+#[test]
+fn extract_writes_the_per_channel_key_file_and_recover_rebuilds_what_it_measured() {
+    let name = "opensim-core/test_walking.c3d";
+    let path = fixtures_dir().join(name);
+    let path = path.to_str().expect("a UTF-8 path");
+    for recovery in ["linear", "cubic"] {
+        let keys = scratch(&format!("walk-{recovery}.mkc"));
+        let extracted = scratch(&format!("walk-{recovery}-extract.trc"));
+        let recovered = scratch(&format!("walk-{recovery}-recover.trc"));
+        let report = json_of(&mokey(&[
+            "extract",
+            path,
+            "--per-channel",
+            "--rate",
+            "0.05",
+            "--recovery",
+            recovery,
+            "--json",
+            "-o",
+            keys.to_str().expect("UTF-8"),
+            "--recovered-trc",
+            extracted.to_str().expect("UTF-8"),
+        ]));
+        assert_eq!(report["per_channel"], true);
+        let bytes = std::fs::read(&keys).expect("the key file");
+        assert_eq!(&bytes[..8], b"MOKEYKC1");
+        assert_eq!(report["payload_bytes"].as_u64(), Some(bytes.len() as u64));
+        let run = mokey(&[
+            "recover",
+            keys.to_str().expect("UTF-8"),
+            "-o",
+            recovered.to_str().expect("UTF-8"),
+        ]);
+        assert!(
+            run.status.success(),
+            "{}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        assert_eq!(
+            marker_rows(&extracted),
+            marker_rows(&recovered),
+            "{recovery}"
+        );
+        // The same keys as the glTF export's, whose f32 file is within a
+        // micrometre of the f64 recovery.
+        let glb = scratch(&format!("walk-{recovery}.glb"));
+        let exported = json_of(&mokey(&[
+            "export",
+            path,
+            glb.to_str().expect("UTF-8"),
+            "--per-channel",
+            "--rate",
+            "0.05",
+            "--recovery",
+            recovery,
+            "--json",
+        ]));
+        assert_eq!(exported["channel_keys"], report["channel_keys"]);
+        let (a, b) = (
+            report["mean_error_mm"].as_f64().expect("measured"),
+            exported["mean_error_mm"].as_f64().expect("measured"),
+        );
+        assert!(
+            (a - b).abs() < 1e-3,
+            "{recovery}: extract {a} mm, export {b} mm"
+        );
+    }
+}
+
+#[test]
+fn a_damaged_per_channel_key_file_and_shared_key_outputs_are_refused() {
+    let path = fixtures_dir().join("opensim-core/walk_free_01.trc");
+    let path = path.to_str().expect("a UTF-8 path");
+    let keys = scratch("damaged.mkc");
+    let out = mokey(&[
+        "extract",
+        path,
+        "--per-channel",
+        "--rate",
+        "0.1",
+        "-o",
+        keys.to_str().expect("UTF-8"),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let mut bytes = std::fs::read(&keys).expect("the key file");
+    bytes.truncate(bytes.len() / 2);
+    std::fs::write(&keys, &bytes).expect("written");
+    let run = mokey(&[
+        "recover",
+        keys.to_str().expect("UTF-8"),
+        "-o",
+        scratch("x.trc").to_str().expect("UTF-8"),
+    ]);
+    assert_eq!(run.status.code(), Some(2));
+    let e = String::from_utf8_lossy(&run.stderr);
+    assert!(e.contains("damaged.mkc") && e.contains("byte"), "{e}");
+    let shared = mokey(&[
+        "extract",
+        path,
+        "--per-channel",
+        "--rate",
+        "0.1",
+        "--keyframes-trc",
+        scratch("k.trc").to_str().expect("UTF-8"),
+    ]);
+    assert_eq!(shared.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&shared.stderr).contains("--keyframes-trc"));
+}

@@ -1,17 +1,20 @@
-//! `mokey export --per-channel`: each marker its own key frames, one
-//! budget shared by all (`mokey_core::channels`), written as glTF with a
-//! sampler per marker (issue 29, part 1).
+//! `--per-channel`: each marker its own key frames, one budget shared by
+//! all (`mokey_core::channels`), written as glTF with a sampler per marker
+//! (`export`, issue 29, part 1) or as the per-channel key file (`extract`,
+//! part 2), which `recover` reads.
 
 use std::path::Path;
 
 use anyhow::{Context as _, Result};
-use mokey_core::channels::ChannelTables;
+use mokey_core::channels::{ChannelCurves, ChannelKeys, ChannelTables};
 use mokey_core::extract::default_bound;
+use mokey_core::keyfile::ChannelFile;
 use mokey_core::pipeline::Target;
-use serde_json::json;
+use serde_json::{Value, json};
 
 use crate::args::{GltfArgs, Knobs, ModeArgs, ReadArgs};
 use crate::commands::gltf::{Meshopt, format, gltf_json};
+use crate::commands::write_trc;
 use crate::input::{InputError, load, poses_of};
 use crate::warnings::warnings_json;
 
@@ -22,15 +25,29 @@ const TABLE_BYTES: u64 = 8;
 /// source has no sample inside it.
 const MAX_BOUND: usize = 128;
 
-pub(crate) fn export(
+/// A take's per-channel keys, as `export` and `extract` ask for them.
+pub(crate) struct Planned {
+    pub(crate) loaded: mokey_core::Loaded,
+    pub(crate) poses: mokey_core::pose::Poses,
+    pub(crate) used: mokey_core::Mode,
+    pub(crate) request: mokey_core::pipeline::Request,
+    /// Keys per marker asked for, and the segment bound.
+    pub(crate) count: usize,
+    pub(crate) bound: usize,
+    pub(crate) keys: ChannelKeys,
+    pub(crate) curves: ChannelCurves,
+    pub(crate) start: std::time::Instant,
+}
+
+/// Reads `path`, checks the request, and splits its budget across the
+/// markers (warnings go to stderr and into `loaded.warnings`).
+pub(crate) fn plan(
     path: &Path,
-    (out, storage): (&Path, &GltfArgs),
     knobs: &Knobs,
-    as_json: bool,
     mode: &ModeArgs,
     read: ReadArgs,
     limits: mokey_core::cost::Limits,
-) -> Result<()> {
+) -> Result<Planned> {
     let shown = path.display();
     if knobs.algorithm.is_some() {
         return Err(InputError(
@@ -39,7 +56,6 @@ pub(crate) fn export(
         .into());
     }
     let request = knobs.request()?;
-    let c = format(out, storage, &Meshopt)?;
     let mut loaded = load(path, read)?;
     let start = std::time::Instant::now();
     let (poses, used) = poses_of(path, &mut loaded, mode)?;
@@ -98,55 +114,145 @@ pub(crate) fn export(
             loaded.warnings[loaded.warnings.len() - 1]
         );
     }
+    let curves = ChannelCurves::fit(&loaded.motion, &keys, request.recovery);
+    Ok(Planned {
+        loaded,
+        poses,
+        used,
+        request,
+        count,
+        bound,
+        keys,
+        curves,
+        start,
+    })
+}
+
+/// `--json`'s fields every per-channel output has, with the error `m`.
+fn report(p: &Planned, m: &mokey_core::measure::Measures) -> serde_json::Map<String, Value> {
+    let names = &p.loaded.motion.marker_names;
+    let per: Vec<_> = p
+        .keys
+        .markers
+        .iter()
+        .zip(&p.keys.keys)
+        .map(|(&marker, k)| json!({"marker": names[marker], "keys": k.len()}))
+        .collect();
+    let value = json!({
+        "frames": p.poses.frame_count(),
+        "per_channel": true,
+        "channels": p.keys.markers.len(),
+        "keys_per_channel": p.count,
+        "keys": p.keys.total_keys(),
+        "mean_error_mm": m.mean_error(),
+        "max_error_mm": m.measured().then_some(m.max_error_mm),
+        "recovery": p.request.recovery.as_str(),
+        "mode": p.used.as_str(),
+        "segment_bound": p.bound,
+        "elapsed_ms": p.start.elapsed().as_secs_f64() * 1e3,
+        "channel_keys": per,
+    });
+    match value {
+        Value::Object(map) => map,
+        _ => serde_json::Map::new(),
+    }
+}
+
+/// The one line of text that says what was done.
+fn summary(p: &Planned, m: &mokey_core::measure::Measures, what: &str) -> String {
+    format!(
+        "{} markers, {} keys each on average ({} in all, split where they pay), {} recovery: mean error {}{what} in {:.0} ms",
+        p.keys.markers.len(),
+        p.count,
+        p.keys.total_keys(),
+        p.request.recovery.as_str(),
+        m.mean_error()
+            .map_or_else(|| "not measured".to_owned(), |e| format!("{e:.3} mm")),
+        p.start.elapsed().as_secs_f64() * 1e3
+    )
+}
+
+/// `export --per-channel`: the glTF asset.
+pub(crate) fn export(
+    path: &Path,
+    (out, storage): (&Path, &GltfArgs),
+    knobs: &Knobs,
+    as_json: bool,
+    mode: &ModeArgs,
+    read: ReadArgs,
+    limits: mokey_core::cost::Limits,
+) -> Result<()> {
+    let shown = path.display();
+    let c = format(out, storage, &Meshopt)?;
+    let mut p = plan(path, knobs, mode, read, limits)?;
     let stem = path
         .file_stem()
         .map_or_else(|| "take".to_owned(), |s| s.to_string_lossy().into_owned());
-    let e = mokey_core::export::gltf_channels(&poses, &keys, request.recovery, &stem, &c)
+    let e = mokey_core::export::gltf_channels(&p.poses, &p.curves, &stem, &c)
         .map_err(|e| InputError(format!("{shown}: {e}")))?;
     std::fs::write(out, &e.bytes).with_context(|| format!("{}: cannot write", out.display()))?;
-    let elapsed_ms = start.elapsed().as_secs_f64() * 1e3;
-    loaded.warnings.extend(e.warnings.iter().cloned());
+    p.loaded.warnings.extend(e.warnings.iter().cloned());
     for w in &e.warnings {
         eprintln!("mokey: warning: {shown}: {w}");
     }
-    let m = &e.measures;
     if as_json {
-        let per: Vec<_> = keys
-            .markers
-            .iter()
-            .zip(&keys.keys)
-            .map(|(&marker, k)| json!({"marker": loaded.motion.marker_names[marker], "keys": k.len()}))
-            .collect();
-        outln!(
-            "{}",
-            json!({
-                "frames": frames,
-                "per_channel": true,
-                "channels": keys.markers.len(),
-                "keys_per_channel": count,
-                "keys": keys.total_keys(),
-                "mean_error_mm": m.mean_error(),
-                "max_error_mm": m.measured().then_some(m.max_error_mm),
-                "recovery": request.recovery.as_str(),
-                "mode": used.as_str(),
-                "segment_bound": bound,
-                "elapsed_ms": elapsed_ms,
-                "channel_keys": per,
-                "gltf": gltf_json(out, path, &e),
-                "warnings": warnings_json(&loaded.warnings),
-            })
-        );
+        let mut map = report(&p, &e.measures);
+        map.insert("gltf".to_owned(), gltf_json(out, path, &e));
+        map.insert("warnings".to_owned(), warnings_json(&p.loaded.warnings));
+        outln!("{}", Value::Object(map));
     } else {
-        outln!(
-            "{shown}: {} markers, {count} keys each on average ({} in all, split where they pay), {} recovery: mean error {} as written; {} ({} bytes) in {elapsed_ms:.0} ms",
-            keys.markers.len(),
-            keys.total_keys(),
-            request.recovery.as_str(),
-            m.mean_error()
-                .map_or_else(|| "not measured".to_owned(), |e| format!("{e:.3} mm")),
-            out.display(),
-            e.bytes.len()
-        );
+        let what = format!(" as written; {} ({} bytes)", out.display(), e.bytes.len());
+        outln!("{shown}: {}", summary(&p, &e.measures, &what));
+    }
+    Ok(())
+}
+
+/// `extract --per-channel`: the per-channel key file (`-o`), the recovered
+/// take (`--recovered-trc`, a sample only where the source has one unless
+/// `--fill-gaps`), the measures.
+pub(crate) fn extract(
+    path: &Path,
+    knobs: &Knobs,
+    outputs: &crate::commands::extract::Outputs<'_>,
+    as_json: bool,
+    mode: &ModeArgs,
+    read: ReadArgs,
+    limits: mokey_core::cost::Limits,
+) -> Result<()> {
+    if outputs.keyframes_trc.is_some() {
+        return Err(InputError(
+            "--keyframes-trc writes shared key frames; per-channel keys have none (each marker its own)".to_owned(),
+        )
+        .into());
+    }
+    let p = plan(path, knobs, mode, read, limits)?;
+    let params = format!(
+        "per-channel;keys_per_channel={};segment_bound={}",
+        p.count, p.bound
+    );
+    let file = ChannelFile::new(&p.loaded.motion, p.curves.clone(), &params);
+    let bytes = file.to_bytes();
+    let recovered = p.curves.positions();
+    let m = mokey_core::measure::measure(&p.poses, &recovered, p.count, 0);
+    if let Some(out) = outputs.keys {
+        std::fs::write(out, &bytes).with_context(|| format!("{}: cannot write", out.display()))?;
+    }
+    if let Some(out) = outputs.recovered_trc {
+        let positions = if outputs.fill_gaps {
+            recovered
+        } else {
+            file.recover_as_source()
+        };
+        write_trc(out, &p.loaded.motion.with_positions(positions))?;
+    }
+    if as_json {
+        let mut map = report(&p, &m);
+        map.insert("payload_bytes".to_owned(), json!(bytes.len()));
+        map.insert("warnings".to_owned(), warnings_json(&p.loaded.warnings));
+        outln!("{}", Value::Object(map));
+    } else {
+        let what = format!("; the key file {} bytes", bytes.len());
+        outln!("{}: {}", path.display(), summary(&p, &m, &what));
     }
     Ok(())
 }

@@ -15,6 +15,9 @@ pub(crate) fn run(
 ) -> Result<()> {
     let bytes = std::fs::read(keys)
         .map_err(|e| InputError(format!("{}: cannot read: {e}", keys.display())))?;
+    if bytes.starts_with(mokey_core::keyfile::CHANNEL_MAGIC) {
+        return per_channel(keys, &bytes, output, fill_gaps, limits);
+    }
     let file = mokey_core::keyfile::KeyFile::from_bytes(&bytes)
         .map_err(|e| InputError(format!("{}: {e}", keys.display())))?;
     // The recovered positions, and the TRC text of them: refused before
@@ -72,6 +75,67 @@ pub(crate) fn run(
         "wrote {}: {frames} frames from {keys_n} key frames and {refs} reference frames ({})",
         output.display(),
         file.algorithm
+    );
+    Ok(())
+}
+
+/// A per-channel key file (`extract --per-channel -o`): each marker on its
+/// own keys.
+fn per_channel(
+    keys: &Path,
+    bytes: &[u8],
+    output: &Path,
+    fill_gaps: bool,
+    limits: mokey_core::cost::Limits,
+) -> Result<()> {
+    let file = mokey_core::keyfile::ChannelFile::from_bytes(bytes)
+        .map_err(|e| InputError(format!("{}: {e}", keys.display())))?;
+    let frames = file.frames();
+    let need = (frames as u64)
+        .saturating_mul(file.names.len() as u64)
+        .saturating_mul(24 * 4);
+    if need > limits.max_bytes {
+        return Err(InputError(format!(
+            "{}: {frames} frames × {} markers need about {} to recover, above the limit of {} (--max-memory)",
+            keys.display(),
+            file.names.len(),
+            mokey_core::cost::human_bytes(need),
+            mokey_core::cost::human_bytes(limits.max_bytes)
+        ))
+        .into());
+    }
+    let positions = if fill_gaps {
+        if !file.presence.is_full() {
+            eprintln!(
+                "mokey: warning: {}: --fill-gaps: {} holds {} samples the source does not have, filled by each marker's curve",
+                keys.display(),
+                output.display(),
+                file.presence.missing_count()
+            );
+        }
+        file.curves.positions()
+    } else {
+        file.recover_as_source()
+    };
+    let motion = mokey_core::Motion::new(
+        file.names.clone(),
+        file.rate_hz,
+        mokey_core::Units::new(file.units.clone()),
+        (0..frames as i64)
+            .map(|k| file.first_frame_number.saturating_add(k))
+            .collect(),
+        (0..frames)
+            .map(|k| file.first_time_secs + k as f64 / file.rate_hz)
+            .collect(),
+        positions,
+    );
+    write_trc(output, &motion)?;
+    outln!(
+        "wrote {}: {frames} frames from {} markers' own keys ({} in all, {} recovery)",
+        output.display(),
+        file.curves.curves.len(),
+        file.curves.total_keys(),
+        file.curves.recovery.as_str()
     );
     Ok(())
 }

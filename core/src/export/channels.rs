@@ -10,8 +10,7 @@ use glam::DVec3;
 
 use super::{Channel, ExportError, Exported, Format, Node, Path, assemble, play_back, to_gltf};
 use crate::axes::Up;
-use crate::channels::ChannelKeys;
-use crate::cubic::Normal;
+use crate::channels::ChannelCurves;
 use crate::diagnostics::{Warning, WarningCode};
 use crate::measure::measure;
 use crate::motion::is_present;
@@ -19,18 +18,19 @@ use crate::pose::Poses;
 use crate::recover::Recovery;
 
 /// The glTF asset of per-channel keys on a marker take (`poses` in the
-/// markers mode, one channel per marker of `keys`).
+/// markers mode, one channel per curve of `curves`, its keys and, for
+/// cubic recovery, its fitted tangents).
 ///
 /// # Errors
 /// A skeletal take or slerp (per-channel keys are markers' positions), an
 /// empty take, or a buffer too large.
 pub fn gltf_channels(
     poses: &Poses,
-    keys: &ChannelKeys,
-    recovery: Recovery,
+    curves: &ChannelCurves,
     name: &str,
     format: &Format<'_>,
 ) -> Result<Exported, ExportError> {
+    let recovery = curves.recovery;
     if poses.rig().local || recovery == Recovery::Slerp {
         return Err(ExportError::PerChannel);
     }
@@ -57,45 +57,26 @@ pub fn gltf_channels(
         })
         .collect();
     let mut channels = Vec::new();
-    for (c, &node) in keys.markers.iter().enumerate() {
-        let original = |f: usize| poses.original(f)[node];
-        let frames: Vec<usize> = keys.keys[c]
-            .iter()
-            .copied()
-            .filter(|&f| is_present(original(f)))
-            .collect();
-        if frames.is_empty() {
-            continue;
-        }
-        let cubic = recovery == Recovery::Cubic && frames.len() >= 2;
+    for c in &curves.curves {
+        let node = c.marker;
+        let frames = c.keys.clone();
+        let cubic = !c.tangents.is_empty();
         let values = if cubic {
             let mut out = vec![[0.0f32; 4]; 3 * frames.len()];
-            for (k, &f) in frames.iter().enumerate() {
-                out[3 * k + 1] = vector(original(f));
+            for (k, &x) in c.values.iter().enumerate() {
+                out[3 * k + 1] = vector(x);
             }
-            for (k, w) in frames.windows(2).enumerate() {
-                let (fa, fb) = (w[0], w[1]);
-                let (xa, xb) = (original(fa), original(fb));
-                let mut normal = Normal::<DVec3>::default();
-                let inv = 1.0 / (fb - fa) as f64;
-                for t in fa + 1..fb {
-                    let o = original(t);
-                    if is_present(o) {
-                        let u = (t - fa) as f64 * inv;
-                        normal.add(u, xa.lerp(xb, u), o);
-                    }
-                }
-                let d = normal.solve();
-                let chord = xb - xa;
-                let duration = seconds(fb) - seconds(fa);
+            for (k, d) in c.tangents.iter().enumerate() {
+                let chord = c.values[k + 1] - c.values[k];
+                let duration = seconds(frames[k + 1]) - seconds(frames[k]);
                 out[3 * k + 2] = vector((chord + d[0]) / duration);
                 out[3 * (k + 1)] = vector((chord + d[1]) / duration);
             }
             out
         } else {
-            frames.iter().map(|&f| vector(original(f))).collect()
+            c.values.iter().map(|&x| vector(x)).collect()
         };
-        let first = vector(original(frames[0]));
+        let first = vector(c.values[0]);
         nodes[node].translation = Some([first[0], first[1], first[2]]);
         nodes[node].mesh = true;
         channels.push(Channel {

@@ -289,7 +289,8 @@ pub fn gltf(
 /// asks: the values rounded to its grid first (in `channels` too, so that
 /// what is played back is what is written), the document, its codec, its
 /// container. `extras` records how it was stored. Also says whether any
-/// view was compressed (none is, where the codec saves nothing worth it).
+/// view was compressed (none is where the compressed file would not be
+/// the smaller).
 fn assemble(
     nodes: &[Node],
     channels: &mut [Channel],
@@ -309,16 +310,19 @@ fn assemble(
         );
     }
     let mut written = document::document(nodes, nodes.len() - 1, channels, name, time, &extras)?;
+    let plain = document::write(&written.root, written.bin.clone(), format.container)?;
     if let Some(codec) = format.codec {
         let views = &written.animation_views;
         if let Some(bin) = storage::compress(&mut written.root, &written.bin, views, codec)? {
-            return Ok((document::write(&written.root, bin, format.container)?, true));
+            // Kept only where the whole file is smaller: on a tiny take the
+            // extension's JSON can outweigh what the codec saves.
+            let packed = document::write(&written.root, bin, format.container)?;
+            if packed.len() < plain.len() {
+                return Ok((packed, true));
+            }
         }
     }
-    Ok((
-        document::write(&written.root, written.bin, format.container)?,
-        false,
-    ))
+    Ok((plain, false))
 }
 
 /// A point of the source in glTF's metres and axes.

@@ -68,8 +68,11 @@ use crate::presence::Presence;
 use crate::recover::{Anchor, AnchorRef, Recovery};
 use crate::skeleton::SkeletonSource;
 
+mod channels;
 mod read;
 mod write;
+
+pub use channels::{CHANNEL_MAGIC, ChannelFile};
 
 const MAGIC: &[u8; 8] = b"MOKEYKF5";
 

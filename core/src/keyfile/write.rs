@@ -123,7 +123,7 @@ impl KeyFile {
     }
 }
 
-pub(super) struct Writer(Vec<u8>);
+pub(super) struct Writer(pub(super) Vec<u8>);
 
 impl Writer {
     pub(super) fn u32(&mut self, v: usize) {

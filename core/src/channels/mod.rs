@@ -27,6 +27,10 @@
 
 use glam::DVec3;
 
+mod curves;
+
+pub use curves::{ChannelCurve, ChannelCurves};
+
 use crate::cubic::{Normal, at};
 use crate::motion::{Motion, is_present};
 use crate::recover::Recovery;
