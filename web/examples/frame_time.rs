@@ -56,7 +56,8 @@ fn main() {
         let frames = h.state().doc.as_ref().unwrap().poses.frame_count();
         println!(
             "{algorithm:9} load {load_ms:7.1} ms, recompute {:8.1} ms ({frames} frames, {} key frames)",
-            c.elapsed_ms, c.outcome.measures.keyframes
+            c.elapsed_ms,
+            c.measures().keyframes
         );
         if algorithm == "uniform" {
             h.state_mut().playing = true;

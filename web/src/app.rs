@@ -31,6 +31,8 @@ pub struct MokeyApp {
     pub(crate) link: Link,
     /// The last request sent to the engine.
     pub(crate) asked: Option<Asked>,
+    /// Per-channel keys: the marker whose keys the timeline marks.
+    pub(crate) channel_marker: usize,
     pub(crate) next_id: u64,
     /// What the engine says it is doing.
     pub(crate) progress: Vec<Bar>,
@@ -100,6 +102,7 @@ impl MokeyApp {
             computed: None,
             link: Link::local(),
             asked: None,
+            channel_marker: 0,
             next_id: 0,
             progress: Vec::new(),
             sweep_asked: None,
@@ -196,8 +199,8 @@ impl MokeyApp {
                 "Mokey - {}: {} frames, {} key frames, {}",
                 d.name,
                 d.poses.frame_count(),
-                c.outcome.measures.keyframes,
-                c.outcome.measures.mean_error().map_or_else(
+                c.measures().keyframes,
+                c.measures().mean_error().map_or_else(
                     || "no error measured".to_owned(),
                     |e| format!("mean error {e:.2} mm")
                 )

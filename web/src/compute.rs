@@ -7,7 +7,7 @@ use mokey_core::Mode;
 use mokey_core::pipeline::{self, Request};
 
 use crate::app::MokeyApp;
-use crate::doc::{Computed, Doc};
+use crate::doc::{ChannelOutcome, Computed, Doc, Keys};
 use crate::platform;
 use crate::wire::{FromEngine, ToEngine};
 
@@ -17,6 +17,8 @@ pub(crate) struct Asked {
     pub(crate) id: u64,
     pub(crate) request: Request,
     pub(crate) mode: Mode,
+    /// Per-channel keys asked (then the rate is the request).
+    pub(crate) per_channel: bool,
     pub(crate) started_ms: f64,
     pub(crate) answered: bool,
 }
@@ -47,16 +49,23 @@ impl MokeyApp {
             self.sweep.clear();
         }
         let Some(doc) = &self.doc else { return };
+        let per_channel = self.settings.per_channel_in(doc.mode);
         let request = self.settings.request();
-        let same = |r: &Request, m: Mode| *r == request && m == doc.mode;
+        let same = |r: &Request, m: Mode, p: bool| {
+            m == doc.mode
+                && p == per_channel
+                && (*r == request
+                    // Per-channel keys take only the rate and the recovery.
+                    || (p && r.recovery == request.recovery && r.target == request.target))
+        };
         if self
             .computed
             .as_ref()
-            .is_some_and(|c| same(&c.request, c.mode))
+            .is_some_and(|c| same(&c.request, c.mode, c.per_channel))
             || self
                 .asked
                 .as_ref()
-                .is_some_and(|a| same(&a.request, a.mode))
+                .is_some_and(|a| same(&a.request, a.mode, a.per_channel))
         {
             return;
         }
@@ -65,6 +74,7 @@ impl MokeyApp {
             id: self.next_id,
             request,
             mode: doc.mode,
+            per_channel,
             started_ms: platform::now_ms(),
             answered: false,
         });
@@ -95,6 +105,12 @@ impl MokeyApp {
                     refined,
                     elapsed_ms,
                 } => self.finish(id, selection.selection(), theta, refined, elapsed_ms),
+                FromEngine::Channels {
+                    id,
+                    markers,
+                    keys,
+                    elapsed_ms,
+                } => self.finish_channels(id, markers, keys, elapsed_ms),
                 FromEngine::Failed { id, message } => {
                     if let Some(asked) = self.asked.as_mut().filter(|a| a.id == id) {
                         asked.answered = true;
@@ -168,7 +184,69 @@ impl MokeyApp {
         self.computed = Some(Computed {
             request,
             mode: asked.mode,
-            outcome,
+            per_channel: false,
+            keys: Keys::Pose(Box::new(outcome)),
+            elapsed_ms: now - asked.started_ms,
+            red_mm,
+            skate,
+        });
+    }
+
+    /// Recovers and measures the per-channel keys the engine chose for
+    /// request `id` (if it is still the one asked), and shows them.
+    fn finish_channels(
+        &mut self,
+        id: u64,
+        markers: Vec<usize>,
+        keys: Vec<Vec<usize>>,
+        engine_ms: f64,
+    ) {
+        let (Some(doc), Some(asked)) = (&self.doc, self.asked.as_mut()) else {
+            return;
+        };
+        if asked.id != id {
+            return;
+        }
+        asked.answered = true;
+        let request = asked.request.clone();
+        let count = request.target.count(doc.poses.frame_count()).unwrap_or(2);
+        let keys = mokey_core::channels::ChannelKeys {
+            errors: vec![0.0; markers.len()],
+            markers,
+            keys,
+        };
+        let curves = mokey_core::channels::ChannelCurves::fit(&doc.motion, &keys, request.recovery);
+        let recovered = curves.positions();
+        let measures = mokey_core::measure::measure(&doc.poses, &recovered, count, 0);
+        let params = format!("per-channel;keys_per_channel={count}");
+        let file = mokey_core::keyfile::ChannelFile::new(&doc.motion, curves.clone(), &params);
+        let file_bytes = file.to_bytes();
+        let now = platform::now_ms();
+        platform::log(&format!(
+            "mokey timing: {} per-channel keys asked at {:.0} ms, answered in {:.0} ms (engine {engine_ms:.0} ms)",
+            doc.name,
+            asked.started_ms,
+            now - asked.started_ms
+        ));
+        let red_mm = measures.worst.map_or(1.0, |w| w.error_mm.max(1.0));
+        let source = doc.poses.originals();
+        let skate = doc
+            .ground
+            .skate(source, source)
+            .ratio()
+            .zip(doc.ground.skate(source, &recovered).ratio())
+            .filter(|_| doc.feet.iter().any(|f| !f.contacts.is_empty()));
+        self.computed = Some(Computed {
+            request,
+            mode: asked.mode,
+            per_channel: true,
+            keys: Keys::Channels(Box::new(ChannelOutcome {
+                curves,
+                recovered,
+                measures,
+                file,
+                file_bytes,
+            })),
             elapsed_ms: now - asked.started_ms,
             red_mm,
             skate,

@@ -121,18 +121,99 @@ impl Doc {
     }
 }
 
-/// A result of the pipeline, with what it was asked and what it cost.
+/// What the keys are: pose key frames (the pipeline's outcome), or each
+/// marker its own key frames.
+#[derive(Debug)]
+pub enum Keys {
+    Pose(Box<Outcome>),
+    Channels(Box<ChannelOutcome>),
+}
+
+/// Per-channel keys recovered and measured, and their key file.
+#[derive(Debug)]
+pub struct ChannelOutcome {
+    pub curves: mokey_core::channels::ChannelCurves,
+    /// Every marker at every frame (the source's gaps filled by each
+    /// marker's curve: what the app draws).
+    pub recovered: Vec<DVec3>,
+    pub measures: mokey_core::measure::Measures,
+    pub file: mokey_core::keyfile::ChannelFile,
+    pub file_bytes: Vec<u8>,
+}
+
+impl ChannelOutcome {
+    /// Marker `node`'s key frames (none when it has no channel).
+    #[must_use]
+    pub fn keys_of(&self, node: usize) -> &[usize] {
+        self.curves
+            .curves
+            .iter()
+            .find(|c| c.marker == node)
+            .map_or(&[], |c| c.keys.as_slice())
+    }
+}
+
+/// A result, with what it was asked and what it cost.
 #[derive(Debug)]
 pub struct Computed {
     pub request: Request,
     pub mode: Mode,
-    pub outcome: Outcome,
+    /// Each marker its own keys (the settings' `per_channel`).
+    pub per_channel: bool,
+    pub keys: Keys,
     pub elapsed_ms: f64,
     /// The largest single-marker error (mm): red on the tint scale.
     pub red_mm: f64,
     /// The feet's skating ratio in the source and in the recovery
     /// (`mokey_core::contact`), when the capture has feet on the ground.
     pub skate: Option<(f64, f64)>,
+}
+
+impl Computed {
+    /// The pose key frames' outcome, if that is what these keys are.
+    #[must_use]
+    pub fn outcome(&self) -> Option<&Outcome> {
+        match &self.keys {
+            Keys::Pose(o) => Some(o),
+            Keys::Channels(_) => None,
+        }
+    }
+
+    /// The per-channel keys, if that is what these keys are.
+    #[must_use]
+    pub fn channels(&self) -> Option<&ChannelOutcome> {
+        match &self.keys {
+            Keys::Pose(_) => None,
+            Keys::Channels(c) => Some(c),
+        }
+    }
+
+    /// Every node at every frame, recovered.
+    #[must_use]
+    pub fn recovered(&self) -> &[DVec3] {
+        match &self.keys {
+            Keys::Pose(o) => &o.recovered,
+            Keys::Channels(c) => &c.recovered,
+        }
+    }
+
+    /// The recovery measured against the source.
+    #[must_use]
+    pub fn measures(&self) -> &mokey_core::measure::Measures {
+        match &self.keys {
+            Keys::Pose(o) => &o.measures,
+            Keys::Channels(c) => &c.measures,
+        }
+    }
+
+    /// Bytes of the key file (either kind).
+    #[must_use]
+    pub fn payload_bytes(&self) -> usize {
+        match &self.keys {
+            Keys::Pose(o) => o.payload_bytes,
+            Keys::Channels(c) => c.file_bytes.len(),
+        }
+    }
 }
 
 /// One point of the rate-distortion plot.

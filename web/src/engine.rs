@@ -10,6 +10,7 @@ use mokey_core::pipeline::{self, Request, TableNeed, Target};
 use mokey_core::refine::Refiner;
 use mokey_core::search::CountSearch;
 
+use crate::channel_work::{Advance, ChannelAsk, ChannelWork};
 use crate::doc::{Doc, SweepPoint};
 use crate::platform;
 use crate::settings::Settings;
@@ -37,6 +38,8 @@ enum Stage {
 struct Ask {
     id: u64,
     request: Request,
+    /// Per-channel keys instead of pose key frames.
+    per_channel: Option<ChannelAsk>,
     stage: Stage,
     started_ms: f64,
 }
@@ -53,6 +56,8 @@ pub struct Engine {
     /// request needs the same table).
     building: Option<(TableNeed, extract::CostsBuilder)>,
     sweep: Option<(u64, SlicedSweep)>,
+    /// The per-marker tables (per-channel keys), kept for the document.
+    channels: ChannelWork,
     out: Vec<FromEngine>,
     /// The bars last reported, so that unchanged ones are not sent again.
     shown: Option<(Vec<Bar>, Option<f32>)>,
@@ -92,6 +97,7 @@ impl Engine {
                     Ok(doc) => {
                         self.doc = Some(doc);
                         self.building = None;
+                        self.channels = ChannelWork::default();
                         self.source = (name, bytes);
                     }
                     Err(e) => platform::log(&format!("mokey engine: {e}")),
@@ -99,9 +105,20 @@ impl Engine {
             }
             ToEngine::Ask { id, settings } => {
                 self.follow_mode(&settings);
+                let per_channel = self
+                    .doc
+                    .as_ref()
+                    .filter(|d| settings.per_channel_in(d.mode))
+                    .map(|d| ChannelAsk {
+                        recovery: settings.recovery(),
+                        count: Target::Rate(settings.rate)
+                            .count(d.poses.frame_count())
+                            .unwrap_or(2),
+                    });
                 self.ask = Some(Ask {
                     id,
                     request: settings.request(),
+                    per_channel,
                     stage: Stage::Start,
                     started_ms: platform::now_ms(),
                 });
@@ -130,6 +147,7 @@ impl Engine {
             self.doc = Doc::from_loaded(name, doc.loaded, settings).ok();
         }
         self.building = None;
+        self.channels = ChannelWork::default();
         self.sweep = None;
     }
 
@@ -214,6 +232,31 @@ impl Engine {
         };
         let poses = &doc.poses;
         let over = || platform::now_ms() - start > budget_ms;
+        if let Some(channel_ask) = ask.per_channel {
+            let id = ask.id;
+            if poses.skeleton().names() != doc.motion.marker_names.as_slice() {
+                self.fail(
+                    id,
+                    "per-channel keys: this take's nodes are not its markers".to_owned(),
+                );
+                return;
+            }
+            match self.channels.advance(&doc.motion, channel_ask, &over) {
+                Advance::Working => {}
+                Advance::Failed(message) => self.fail(id, message),
+                Advance::Done(keys) => {
+                    if let Some(ask) = self.ask.take() {
+                        self.out.push(FromEngine::Channels {
+                            id: ask.id,
+                            markers: keys.markers,
+                            keys: keys.keys,
+                            elapsed_ms: platform::now_ms() - ask.started_ms,
+                        });
+                    }
+                }
+            }
+            return;
+        }
         match &mut ask.stage {
             Stage::Start => {
                 if let Err(e) = ask.request.validate(poses.rate_hz()) {
@@ -295,6 +338,19 @@ impl Engine {
         let mut bars = Vec::new();
         let Some(ask) = &self.ask else { return bars };
         let frames = self.doc.as_ref().map_or(1, |d| d.poses.frame_count());
+        if let Some(done) = self
+            .doc
+            .as_ref()
+            .and_then(|d| self.channels.progress(&d.motion))
+        {
+            bars.push(Bar {
+                text: format!(
+                    "per-marker segment costs (once per file and recovery) {:.0} %",
+                    (done * 100.0).floor()
+                ),
+                fraction: done as f32,
+            });
+        }
         if let Some((need, builder)) = &self.building {
             let grid = if need.stride > 1 {
                 format!(", every {}th frame", need.stride)

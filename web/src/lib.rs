@@ -3,6 +3,7 @@
 //! knobs. Everything but the pixels is `mokey-core`.
 
 pub mod app;
+mod channel_work;
 mod compute;
 pub mod doc;
 pub mod engine;

@@ -44,6 +44,9 @@ pub struct Settings {
     pub guard_ends: bool,
     /// Rotation formats: the skeletal mode (else markers).
     pub skeletal: bool,
+    /// Each marker its own key frames, one budget shared (markers mode,
+    /// linear or cubic, at a rate): `mokey_core::channels`.
+    pub per_channel: bool,
     pub side_by_side: bool,
     /// `None`: detected from the motion.
     pub up: Option<UpAxis>,
@@ -78,6 +81,7 @@ impl Default for Settings {
             contact_keys: false,
             guard_ends: false,
             skeletal: true,
+            per_channel: false,
             side_by_side: false,
             up: None,
             speed: 1.0,
@@ -108,6 +112,14 @@ impl Settings {
         } else {
             Mode::Markers
         }
+    }
+
+    /// Whether these settings ask for per-channel keys on a document in
+    /// `mode`: asked, markers, not slerp (the algorithm and the target
+    /// other than the rate then do not apply).
+    #[must_use]
+    pub fn per_channel_in(&self, mode: Mode) -> bool {
+        self.per_channel && mode == Mode::Markers && self.recovery() != Recovery::Slerp
     }
 
     /// The request these settings make.

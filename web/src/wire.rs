@@ -49,6 +49,14 @@ pub enum FromEngine {
         refined: bool,
         elapsed_ms: f64,
     },
+    /// The per-channel keys asked for by `id`: per channel its marker and
+    /// its key frames.
+    Channels {
+        id: u64,
+        markers: Vec<usize>,
+        keys: Vec<Vec<usize>>,
+        elapsed_ms: f64,
+    },
     /// The request `id` cannot be run.
     Failed { id: u64, message: String },
     /// The sweep asked for by `id`.

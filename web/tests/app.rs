@@ -25,13 +25,7 @@ fn open(h: &mut Harness<'static, MokeyApp>, name: &str) {
 }
 
 fn keyframes(h: &Harness<'static, MokeyApp>) -> usize {
-    h.state()
-        .computed
-        .as_ref()
-        .unwrap()
-        .outcome
-        .measures
-        .keyframes
+    h.state().computed.as_ref().unwrap().measures().keyframes
 }
 
 /// Runs frames until `done`, failing past `limit`; returns how many ran
@@ -96,8 +90,7 @@ fn slerp_and_linear_give_different_errors() {
         .computed
         .as_ref()
         .unwrap()
-        .outcome
-        .measures
+        .measures()
         .mean_error_mm;
     h.get_by_label("slerp").click();
     h.run_steps(3);
@@ -107,8 +100,7 @@ fn slerp_and_linear_give_different_errors() {
         .computed
         .as_ref()
         .unwrap()
-        .outcome
-        .measures
+        .measures()
         .mean_error_mm;
     assert!(
         (slerp - linear).abs() > 1e-3,
@@ -131,7 +123,7 @@ fn cubic_recovery_answers_with_a_fraction_of_the_linear_error() {
         h.state()
             .computed
             .as_ref()
-            .map(|c| (c.request.recovery, c.outcome.measures.mean_error_mm))
+            .map(|c| (c.request.recovery, c.measures().mean_error_mm))
     };
     let (recovery, linear) = error(&h).unwrap();
     assert_eq!(recovery, Recovery::Linear);
@@ -151,8 +143,8 @@ fn cubic_recovery_answers_with_a_fraction_of_the_linear_error() {
     let (doc, c) = (app.doc.as_ref().unwrap(), app.computed.as_ref().unwrap());
     let e = mokey_core::export::gltf(
         &doc.poses,
-        &c.outcome.keyfile,
-        &c.outcome.recovered,
+        &c.outcome().unwrap().keyfile,
+        &c.outcome().unwrap().recovered,
         "take",
         &mokey_core::export::Format::plain(mokey_core::export::Container::Binary),
     )
@@ -233,7 +225,7 @@ fn the_default_precomputes_in_slices_with_a_progress_bar() {
         let request = h.state().settings.request();
         let doc = h.state().doc.as_ref().unwrap();
         let direct = mokey_core::pipeline::run(&doc.poses, &doc.motion, &request).unwrap();
-        let got = &h.state().computed.as_ref().unwrap().outcome;
+        let got = &h.state().computed.as_ref().unwrap().outcome().unwrap();
         assert_eq!(
             got.selection.keyframes(),
             direct.selection.keyframes(),
@@ -289,7 +281,7 @@ fn a_clustering_searches_its_threshold_across_frames() {
     assert!(saw_search, "no search line in {} frames", frames + 1);
     let doc = h.state().doc.as_ref().unwrap();
     let direct = mokey_core::pipeline::run(&doc.poses, &doc.motion, &request).unwrap();
-    let got = &h.state().computed.as_ref().unwrap().outcome;
+    let got = &h.state().computed.as_ref().unwrap().outcome().unwrap();
     assert_eq!(got.selection.keyframes(), direct.selection.keyframes());
     assert_eq!(got.threshold_deg, direct.threshold_deg);
     assert_eq!(got.measures.mean_error_mm, direct.measures.mean_error_mm);
@@ -343,7 +335,7 @@ fn refinement_runs_in_slices_and_matches_the_pipeline() {
     assert!(saw_bar, "no progress bar in {frames} frames");
     let doc = h.state().doc.as_ref().unwrap();
     let direct = mokey_core::pipeline::run(&doc.poses, &doc.motion, &request).unwrap();
-    let got = &h.state().computed.as_ref().unwrap().outcome;
+    let got = &h.state().computed.as_ref().unwrap().outcome().unwrap();
     assert_eq!(got.selection, direct.selection);
     assert_eq!(got.keyfile_bytes, direct.keyfile_bytes);
 }
@@ -437,7 +429,7 @@ fn a_tolerance_gives_the_fewest_key_frames_within_it() {
     );
     let worst = |h: &Harness<'static, MokeyApp>| {
         let c = h.state().computed.as_ref().unwrap();
-        c.outcome.measures.worst.unwrap().error_mm
+        c.measures().worst.unwrap().error_mm
     };
     assert!(worst(&h) <= 2.0, "{}", worst(&h));
     let tight = keyframes(&h);
@@ -445,7 +437,7 @@ fn a_tolerance_gives_the_fewest_key_frames_within_it() {
     run_until(&mut h, "θ search", 400, |a| {
         a.computed
             .as_ref()
-            .is_some_and(|c| c.outcome.measures.worst.unwrap().error_mm > 2.0)
+            .is_some_and(|c| c.measures().worst.unwrap().error_mm > 2.0)
     });
     assert!(worst(&h) <= 10.0);
     assert!(keyframes(&h) < tight, "{} against {tight}", keyframes(&h));
@@ -485,7 +477,8 @@ fn contact_keys_put_key_frames_where_the_feet_land_and_lift() {
             .computed
             .as_ref()
             .unwrap()
-            .outcome
+            .outcome()
+            .unwrap()
             .selection
             .keyframes()
     };

@@ -224,7 +224,7 @@ fn the_desktop_app_is_answered_from_the_engine_thread() {
     let request = Settings::default().request();
     let doc = h.state().doc.as_ref().unwrap();
     let direct = pipeline::run(&doc.poses, &doc.motion, &request).unwrap();
-    let got = &h.state().computed.as_ref().unwrap().outcome;
+    let got = &h.state().computed.as_ref().unwrap().outcome().unwrap();
     assert_eq!(got.keyfile_bytes, direct.keyfile_bytes);
     // A take for "Similar takes" when the thread is idle is answered too,
     // with the key poses the core finds.

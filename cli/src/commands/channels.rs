@@ -6,8 +6,7 @@
 use std::path::Path;
 
 use anyhow::{Context as _, Result};
-use mokey_core::channels::{ChannelCurves, ChannelKeys, ChannelTables};
-use mokey_core::extract::default_bound;
+use mokey_core::channels::{ChannelCurves, ChannelKeys, ChannelTables, segment_bound};
 use mokey_core::keyfile::ChannelFile;
 use mokey_core::pipeline::Target;
 use serde_json::{Value, json};
@@ -20,10 +19,6 @@ use crate::warnings::warnings_json;
 
 /// Bytes a channel's table costs per frame and segment length (f64).
 const TABLE_BYTES: u64 = 8;
-
-/// The longest segment between two keys of a marker (frames), unless the
-/// source has no sample inside it.
-const MAX_BOUND: usize = 128;
 
 /// A take's per-channel keys, as `export` and `extract` ask for them.
 pub(crate) struct Planned {
@@ -87,7 +82,7 @@ pub(crate) fn plan(
     // bound² / 2 per marker: the bound is the optimum's for the count, at
     // most MAX_BOUND frames (a marker then has at least frames / MAX_BOUND
     // keys, and a smaller budget is raised to that, with a warning).
-    let bound = default_bound(frames, count).min(MAX_BOUND);
+    let bound = segment_bound(frames, count);
     let bytes =
         TABLE_BYTES * (frames as u64) * (bound as u64) * (loaded.motion.marker_count() as u64);
     if bytes > limits.max_bytes {

@@ -68,6 +68,7 @@ impl ChannelKeys {
 #[derive(Debug)]
 pub struct ChannelTables {
     bound: usize,
+    cubic: bool,
     markers: Vec<usize>,
     /// Per channel, `costs[a · bound + (b − a − 1)]`: the error of the
     /// segment from frame a to frame b (a < b ≤ a + bound), +∞ where
@@ -80,37 +81,100 @@ pub struct ChannelTables {
 /// One channel's answer: its keys and its error.
 type Answer = (Vec<usize>, f64);
 
+/// The longest segment between two keys of a channel (frames) unless the
+/// source has no sample inside it: a channel's table costs frames × bound
+/// per marker, so the bound is capped, and a marker then keeps a key at
+/// least this often.
+pub const MAX_BOUND: usize = 128;
+
+/// The segment bound for `count` keys per channel over `frames`: the
+/// optimum's ([`crate::extract::default_bound`]), at most [`MAX_BOUND`].
+#[must_use]
+pub fn segment_bound(frames: usize, count: usize) -> usize {
+    crate::extract::default_bound(frames, count).min(MAX_BOUND)
+}
+
+/// [`ChannelTables`] built a marker at a time, so that a caller that must
+/// answer between steps (the app's engine) can.
+#[derive(Debug)]
+pub struct TablesBuilder {
+    tables: ChannelTables,
+    mm: f64,
+    next: usize,
+}
+
+impl TablesBuilder {
+    /// Adds the next marker's table; whether every marker is in.
+    pub fn step(&mut self, motion: &Motion) -> bool {
+        let frames = motion.frame_count();
+        if let Some(m) = (self.next < motion.marker_count()).then_some(self.next) {
+            self.next += 1;
+            let positions: Vec<DVec3> = (0..frames).map(|f| motion.frame(f)[m]).collect();
+            let present: Vec<usize> = (0..frames).filter(|&f| is_present(positions[f])).collect();
+            if !present.is_empty() {
+                let t = &mut self.tables;
+                t.markers.push(m);
+                t.tables
+                    .push(segment_costs(&positions, t.cubic, t.bound, self.mm));
+                t.present.push(present);
+            }
+        }
+        self.next >= motion.marker_count()
+    }
+
+    /// The segment bound (frames) and recovery (cubic or not) it builds
+    /// for.
+    #[must_use]
+    pub fn built_for(&self) -> (usize, bool) {
+        self.tables.built_for()
+    }
+
+    /// The share of markers done.
+    #[must_use]
+    pub fn progress(&self, motion: &Motion) -> f64 {
+        self.next as f64 / motion.marker_count().max(1) as f64
+    }
+
+    /// The tables.
+    #[must_use]
+    pub fn finish(self) -> ChannelTables {
+        self.tables
+    }
+}
+
 impl ChannelTables {
     /// One table per marker the take has, segments up to `bound` frames.
     #[must_use]
     pub fn new(motion: &Motion, mode: Recovery, bound: usize) -> Self {
+        let mut builder = Self::builder(motion, mode, bound);
+        while !builder.step(motion) {}
+        builder.finish()
+    }
+
+    /// [`Self::new`] a marker at a time.
+    #[must_use]
+    pub fn builder(motion: &Motion, mode: Recovery, bound: usize) -> TablesBuilder {
         let frames = motion.frame_count();
-        let n = motion.marker_count();
         let bound = bound.clamp(1, frames.saturating_sub(1).max(1));
-        // Errors in mm, as every measure.
-        let mm = motion.units.metres_per_unit().unwrap_or(1e-3) * 1e3;
-        let mut out = Self {
-            bound,
-            markers: Vec::new(),
-            tables: Vec::new(),
-            present: Vec::new(),
-        };
-        for m in 0..n {
-            let positions: Vec<DVec3> = (0..frames).map(|f| motion.frame(f)[m]).collect();
-            let present: Vec<usize> = (0..frames).filter(|&f| is_present(positions[f])).collect();
-            if present.is_empty() {
-                continue;
-            }
-            out.markers.push(m);
-            out.tables.push(segment_costs(
-                &positions,
-                mode == Recovery::Cubic,
+        TablesBuilder {
+            tables: Self {
                 bound,
-                mm,
-            ));
-            out.present.push(present);
+                cubic: mode == Recovery::Cubic,
+                markers: Vec::new(),
+                tables: Vec::new(),
+                present: Vec::new(),
+            },
+            // Errors in mm, as every measure.
+            mm: motion.units.metres_per_unit().unwrap_or(1e-3) * 1e3,
+            next: 0,
         }
-        out
+    }
+
+    /// The segment bound the tables were built for (frames), and whether
+    /// for cubic recovery.
+    #[must_use]
+    pub fn built_for(&self) -> (usize, bool) {
+        (self.bound, self.cubic)
     }
 
     /// The channels (markers the take has).

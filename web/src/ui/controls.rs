@@ -11,6 +11,81 @@ impl MokeyApp {
     pub(crate) fn controls_ui(&mut self, ui: &mut egui::Ui) {
         let s = &mut self.settings;
         ui.heading("Key frames");
+        let markers = self
+            .doc
+            .as_ref()
+            .is_some_and(|d| d.mode == mokey_core::Mode::Markers);
+        if markers {
+            ui.checkbox(&mut s.per_channel, "each marker its own keys")
+                .on_hover_text("Per-channel keys: every marker gets its own key frames, one budget (the rate, per marker on average) split across the markers where the keys save the most error. Linear or cubic recovery; the timeline marks the chosen marker's keys.");
+        }
+        let per_channel = markers && s.per_channel;
+        if per_channel {
+            let mut percent = s.rate * 100.0;
+            ui.add(
+                egui::Slider::new(&mut percent, 0.5..=50.0)
+                    .logarithmic(true)
+                    .text("keys per marker (%)"),
+            );
+            s.rate = percent / 100.0;
+        } else {
+            self.algorithm_ui(ui);
+        }
+        let s = &mut self.settings;
+        ui.separator();
+        ui.heading("Recovery");
+        ui.horizontal(|ui| {
+            for (recovery, hint) in [
+                (Recovery::Linear, "Every marker on a straight line between key frames."),
+                (
+                    Recovery::Cubic,
+                    "Every marker on a cubic curve between key frames, its tangents fitted to the frames between (stored in the key-frame file; glTF's CUBICSPLINE).",
+                ),
+                (Recovery::Slerp, "The tree's rotations by slerp, the root and the lengths linear."),
+            ] {
+                let name = recovery.as_str();
+                // Per-channel keys move markers on their own: no tree to slerp.
+                if per_channel && recovery == Recovery::Slerp {
+                    continue;
+                }
+                if ui
+                    .radio(s.recovery == name, name)
+                    .on_hover_text(hint)
+                    .clicked()
+                {
+                    s.recovery = name.to_owned();
+                }
+            }
+        });
+        if !per_channel && s.algorithm() != Algorithm::Optimal {
+            ui.checkbox(&mut s.refine, "refine key frames")
+                .on_hover_text("Move each key frame between its neighbours while the error falls (same count).");
+        }
+        if !per_channel
+            && self
+                .doc
+                .as_ref()
+                .is_some_and(|d| d.feet.iter().any(|f| !f.contacts.is_empty()))
+        {
+            ui.checkbox(&mut s.contact_keys, "contact keys")
+                .on_hover_text("A key frame where each foot contact begins and ends (the green and teal strips on the timeline), so a planted foot stays planted; they take the places of the nearest key frames.");
+        }
+        if self.doc.as_ref().is_some_and(|d| d.loaded.figure.is_some()) {
+            ui.horizontal(|ui| {
+                ui.label("Frame:");
+                ui.radio_value(&mut s.skeletal, true, "skeletal");
+                ui.radio_value(&mut s.skeletal, false, "markers");
+            });
+        }
+        ui.separator();
+        self.numbers_ui(ui);
+        ui.separator();
+        self.similar_ui(ui);
+    }
+
+    /// The algorithm, its target and its knobs (pose key frames).
+    fn algorithm_ui(&mut self, ui: &mut egui::Ui) {
+        let s = &mut self.settings;
         let mut algorithm = s.algorithm();
         // The label above the box, which takes the panel's width: beside a
         // long name it was squeezed to a column of single letters.
@@ -122,49 +197,5 @@ impl MokeyApp {
                 }
             });
         }
-        ui.separator();
-        ui.heading("Recovery");
-        ui.horizontal(|ui| {
-            for (recovery, hint) in [
-                (Recovery::Linear, "Every marker on a straight line between key frames."),
-                (
-                    Recovery::Cubic,
-                    "Every marker on a cubic curve between key frames, its tangents fitted to the frames between (stored in the key-frame file; glTF's CUBICSPLINE).",
-                ),
-                (Recovery::Slerp, "The tree's rotations by slerp, the root and the lengths linear."),
-            ] {
-                let name = recovery.as_str();
-                if ui
-                    .radio(s.recovery == name, name)
-                    .on_hover_text(hint)
-                    .clicked()
-                {
-                    s.recovery = name.to_owned();
-                }
-            }
-        });
-        if s.algorithm() != Algorithm::Optimal {
-            ui.checkbox(&mut s.refine, "refine key frames")
-                .on_hover_text("Move each key frame between its neighbours while the error falls (same count).");
-        }
-        if self
-            .doc
-            .as_ref()
-            .is_some_and(|d| d.feet.iter().any(|f| !f.contacts.is_empty()))
-        {
-            ui.checkbox(&mut s.contact_keys, "contact keys")
-                .on_hover_text("A key frame where each foot contact begins and ends (the green and teal strips on the timeline), so a planted foot stays planted; they take the places of the nearest key frames.");
-        }
-        if self.doc.as_ref().is_some_and(|d| d.loaded.figure.is_some()) {
-            ui.horizontal(|ui| {
-                ui.label("Frame:");
-                ui.radio_value(&mut s.skeletal, true, "skeletal");
-                ui.radio_value(&mut s.skeletal, false, "markers");
-            });
-        }
-        ui.separator();
-        self.numbers_ui(ui);
-        ui.separator();
-        self.similar_ui(ui);
     }
 }

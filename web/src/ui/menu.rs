@@ -4,7 +4,10 @@ use std::sync::Arc;
 
 use eframe::egui::{self, RichText};
 
+use mokey_core::export::{Container, ExportError, Format};
+
 use crate::app::MokeyApp;
+use crate::doc::Keys;
 use crate::examples::EXAMPLES;
 use crate::platform;
 use crate::view::UpAxis;
@@ -58,50 +61,75 @@ impl MokeyApp {
             .map_or(doc.name.as_str(), |(s, _)| s)
             .to_owned();
         if let Some(c) = &self.computed {
-            if ui.button("Key-frame file (.keys)").clicked() {
-                platform::save(&format!("{stem}.keys"), c.outcome.keyfile_bytes.clone());
-                ui.close();
-            }
-            let missing = c
-                .outcome
-                .keyfile
-                .presence
-                .as_ref()
-                .map_or(0, mokey_core::presence::Presence::missing_count);
+            let missing = doc.motion.missing_count();
             if missing > 0 {
                 ui.checkbox(&mut self.settings.export_fill_gaps, "fill gaps")
                     .on_hover_text(format!(
-                        "Write the {missing} samples the source does not have, filled by the representation (else they stay blank, as in the source)."
+                        "Write the {missing} samples the source does not have, filled by the recovery (else they stay blank, as in the source)."
                     ));
             }
+            let fill = self.settings.export_fill_gaps;
+            let (file, label, bytes, recovered, exportable, hint) = match &c.keys {
+                Keys::Pose(o) => (
+                    format!("{stem}.keys"),
+                    "Key-frame file (.keys)",
+                    &o.keyfile_bytes,
+                    if fill {
+                        o.recovered.clone()
+                    } else {
+                        o.recovered_as_source()
+                    },
+                    ExportError::check(o.keyfile.recovery, o.keyfile.rig.local),
+                    "One node per marker (or the joint tree, for slerp on a skeleton) and an animation holding only the key frames, for Blender, three.js and game engines (metres, +Y up).",
+                ),
+                Keys::Channels(p) => (
+                    format!("{stem}.mkc"),
+                    "Per-channel key file (.mkc)",
+                    &p.file_bytes,
+                    if fill {
+                        p.recovered.clone()
+                    } else {
+                        p.file.recover_as_source()
+                    },
+                    Ok(()),
+                    "One node per marker, each with its own key frames, for Blender, three.js and game engines (metres, +Y up).",
+                ),
+            };
+            if ui.button(label).clicked() {
+                platform::save(&file, bytes.clone());
+                ui.close();
+            }
             if ui.button("Recovered motion (.trc)").clicked() {
-                let positions = if self.settings.export_fill_gaps {
-                    c.outcome.recovered.clone()
-                } else {
-                    c.outcome.recovered_as_source()
-                };
-                let recovered = doc.motion.with_positions(positions);
+                let recovered = doc.motion.with_positions(recovered);
                 let text =
                     mokey_core::trc::write(&recovered, &mokey_core::trc::WriteOptions::default());
                 platform::save(&format!("{stem}_recovered.trc"), text.into_bytes());
                 ui.close();
             }
-            let exportable = mokey_core::export::ExportError::check(
-                c.outcome.keyfile.recovery,
-                c.outcome.keyfile.rig.local,
-            );
             let button = ui
-                .add_enabled(exportable.is_ok(), egui::Button::new("Key frames as glTF (.glb)"))
-                .on_hover_text("One node per marker (or the joint tree, for slerp on a skeleton) and an animation holding only the key frames, for Blender, three.js and game engines (metres, +Y up).")
-                .on_disabled_hover_text(exportable.err().map_or_else(String::new, |e| e.to_string()));
+                .add_enabled(
+                    exportable.is_ok(),
+                    egui::Button::new("Key frames as glTF (.glb)"),
+                )
+                .on_hover_text(hint)
+                .on_disabled_hover_text(
+                    exportable.err().map_or_else(String::new, |e| e.to_string()),
+                );
             if button.clicked() {
-                match mokey_core::export::gltf(
-                    &doc.poses,
-                    &c.outcome.keyfile,
-                    &c.outcome.recovered,
-                    &stem,
-                    &mokey_core::export::Format::plain(mokey_core::export::Container::Binary),
-                ) {
+                let format = Format::plain(Container::Binary);
+                let written = match &c.keys {
+                    Keys::Pose(o) => mokey_core::export::gltf(
+                        &doc.poses,
+                        &o.keyfile,
+                        &o.recovered,
+                        &stem,
+                        &format,
+                    ),
+                    Keys::Channels(p) => {
+                        mokey_core::export::gltf_channels(&doc.poses, &p.curves, &stem, &format)
+                    }
+                };
+                match written {
                     Ok(e) => platform::save(&format!("{stem}.glb"), e.bytes),
                     Err(e) => self.error = Some(format!("{}: {e}", doc.name)),
                 }

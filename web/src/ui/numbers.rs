@@ -36,18 +36,33 @@ impl MokeyApp {
             });
         }
         if let Some(c) = &self.computed {
-            let m = &c.outcome.measures;
+            let m = c.measures();
+            let channels = c.channels();
+            // The raw positions as f32: frames × markers × 12 bytes.
+            let raw_bytes = doc.motion.frame_count() * doc.motion.marker_count() * 12;
             egui::Grid::new("numbers").num_columns(2).show(ui, |ui| {
-                ui.label("Key frames");
-                ui.label(format!("{}", m.keyframes));
-                ui.end_row();
-                ui.label("Reference frames");
-                ui.label(format!("{}", m.reference_frames));
-                ui.end_row();
+                if let Some(p) = channels {
+                    ui.label("Keys per marker")
+                        .on_hover_text("Each marker its own key frames: the mean over the markers, the budget split where the keys save the most error.");
+                    ui.label(format!(
+                        "{} on average ({} in all, {} markers)",
+                        m.keyframes,
+                        p.curves.total_keys(),
+                        p.curves.curves.len()
+                    ));
+                    ui.end_row();
+                } else {
+                    ui.label("Key frames");
+                    ui.label(format!("{}", m.keyframes));
+                    ui.end_row();
+                    ui.label("Reference frames");
+                    ui.label(format!("{}", m.reference_frames));
+                    ui.end_row();
+                }
                 ui.label("Key-frame rate");
                 ui.label(format!("{:.2} %", 100.0 * m.keyframe_rate));
                 ui.end_row();
-                if let Some(t) = c.outcome.threshold_deg {
+                if let Some(t) = c.outcome().and_then(|o| o.threshold_deg) {
                     ui.label("θ");
                     ui.label(format!("{t:.3}°"));
                     ui.end_row();
@@ -89,9 +104,9 @@ impl MokeyApp {
                 ui.label("Payload");
                 ui.label(format!(
                     "{} B of {} B raw ({:.1}x)",
-                    c.outcome.payload_bytes,
-                    c.outcome.raw_bytes,
-                    c.outcome.raw_bytes as f64 / c.outcome.payload_bytes.max(1) as f64
+                    c.payload_bytes(),
+                    raw_bytes,
+                    raw_bytes as f64 / c.payload_bytes().max(1) as f64
                 ));
                 ui.end_row();
                 ui.label("Compute");

@@ -102,21 +102,22 @@ impl MokeyApp {
             || (Vec::new(), Vec::new()),
             |c| {
                 let e = c
-                    .outcome
-                    .measures
+                    .measures()
                     .per_frame_mm
                     .iter()
                     .enumerate()
                     .filter(|(_, e)| e.is_finite())
                     .map(|(f, e)| [f as f64, *e])
                     .collect();
-                let k = c
-                    .outcome
-                    .selection
-                    .keyframes()
-                    .iter()
-                    .map(|&f| [f as f64, 0.0])
-                    .collect();
+                // Per-channel keys: the chosen marker's.
+                let frames = match c.channels() {
+                    Some(p) => p.keys_of(self.channel_marker).to_vec(),
+                    None => c
+                        .outcome()
+                        .map(|o| o.selection.keyframes())
+                        .unwrap_or_default(),
+                };
+                let k = frames.iter().map(|&f| [f as f64, 0.0]).collect();
                 (e, k)
             },
         );
@@ -153,8 +154,8 @@ impl MokeyApp {
             .collect();
         let now = self.computed.as_ref().map(|c| {
             [
-                100.0 * c.outcome.measures.keyframe_rate,
-                c.outcome.measures.mean_error_mm,
+                100.0 * c.measures().keyframe_rate,
+                c.measures().mean_error_mm,
             ]
         });
         let sweeping = self.sweep_asked.is_some();

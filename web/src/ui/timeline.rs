@@ -42,6 +42,22 @@ impl MokeyApp {
                     .text("speed"),
             );
             ui.checkbox(&mut self.settings.looping, "loop");
+            if let Some(doc) = &self.doc
+                && self.computed.as_ref().is_some_and(|c| c.channels().is_some())
+            {
+                let names = &doc.motion.marker_names;
+                let shown = names.get(self.channel_marker).map_or("-", String::as_str);
+                ui.label("keys of");
+                egui::ComboBox::from_id_salt("channel marker")
+                    .selected_text(shown)
+                    .show_ui(ui, |ui| {
+                        for (m, name) in names.iter().enumerate() {
+                            ui.selectable_value(&mut self.channel_marker, m, name);
+                        }
+                    })
+                    .response
+                    .on_hover_text("Per-channel keys: the marker whose key frames the timeline and the error plot mark.");
+            }
             if let Some(doc) = &self.doc {
                 let f = self.current_frame();
                 let number = doc.motion.frame_numbers.get(f).copied().unwrap_or(0);
@@ -58,8 +74,23 @@ impl MokeyApp {
         painter.rect_filled(rect, 3.0, ui.visuals().extreme_bg_color);
         if n > 1 {
             let x = |f: usize| rect.left() + rect.width() * f as f32 / (n - 1) as f32;
-            if let Some(c) = &self.computed {
-                for (f, kind) in c.outcome.selection.kinds.iter().enumerate() {
+            // Per-channel keys: the chosen marker's, as key frames.
+            let channel_keys = self
+                .computed
+                .as_ref()
+                .and_then(|c| c.channels())
+                .map(|p| p.keys_of(self.channel_marker));
+            for &f in channel_keys.unwrap_or_default() {
+                painter.line_segment(
+                    [
+                        egui::pos2(x(f), rect.top()),
+                        egui::pos2(x(f), rect.bottom()),
+                    ],
+                    egui::Stroke::new(2.0, Color32::from_rgb(240, 170, 60)),
+                );
+            }
+            if let Some(o) = self.computed.as_ref().and_then(|c| c.outcome()) {
+                for (f, kind) in o.selection.kinds.iter().enumerate() {
                     match kind {
                         FrameKind::Key { .. } => {
                             painter.line_segment(

@@ -69,7 +69,7 @@ impl MokeyApp {
         let recovered = self
             .computed
             .as_ref()
-            .map(|c| &c.outcome.recovered[f * n..(f + 1) * n]);
+            .map(|c| &c.recovered()[f * n..(f + 1) * n]);
         if self.settings.follow_root {
             let root = doc.poses.root_path()[f].as_vec3();
             if root.is_finite() {

@@ -1,0 +1,109 @@
+//! Per-channel keys in the app (issue 29, part 2): asked with "each marker
+//! its own keys", the engine builds each marker's table in slices (with
+//! its progress bar) and splits the budget; the app recovers and measures
+//! them to what the core gives in one call, marks the chosen marker's keys
+//! on the timeline, and its key file and glTF hold them.
+
+use egui_kittest::Harness;
+use egui_kittest::kittest::Queryable as _;
+use mokey_app::{MokeyApp, Settings};
+use mokey_core::channels::{ChannelCurves, ChannelTables, segment_bound};
+use mokey_core::keyfile::ChannelFile;
+use mokey_core::recover::Recovery;
+use mokey_tests::fixture;
+
+#[test]
+fn per_channel_keys_answer_in_slices_and_match_the_core() {
+    let settings = Settings {
+        per_channel: true,
+        rate: 0.05,
+        recovery: "cubic".to_owned(),
+        ..Settings::default()
+    };
+    let mut h = Harness::builder()
+        .with_size(eframe::egui::vec2(1280.0, 800.0))
+        .build_eframe(move |_cc| MokeyApp::with_settings(settings, false));
+    h.run_steps(2);
+    h.state_mut().sliced = true;
+    let name = "opensim-core/test_walking.c3d";
+    h.state_mut().open_bytes("test_walking.c3d", &fixture(name));
+    let (mut frames, mut saw_bar) = (0, false);
+    while !h.state().computed.as_ref().is_some_and(|c| c.per_channel) {
+        h.run_steps(1);
+        frames += 1;
+        saw_bar |= h
+            .query_by_label_contains("per-marker segment costs")
+            .is_some();
+        assert!(frames < 5_000, "no per-channel keys in {frames} frames");
+        assert!(h.state().error.is_none(), "{:?}", h.state().error);
+    }
+    assert!(saw_bar, "no progress bar in {frames} frames");
+    // What the core gives in one call.
+    let app = h.state();
+    let (doc, c) = (app.doc.as_ref().unwrap(), app.computed.as_ref().unwrap());
+    let frames = doc.motion.frame_count();
+    let count = (0.05 * frames as f64).round() as usize;
+    let tables = ChannelTables::new(&doc.motion, Recovery::Cubic, segment_bound(frames, count));
+    let keys = tables.split(count * tables.channel_count());
+    let curves = ChannelCurves::fit(&doc.motion, &keys, Recovery::Cubic);
+    let direct = mokey_core::measure::measure(&doc.poses, &curves.positions(), count, 0);
+    let p = c.channels().unwrap();
+    assert_eq!(p.curves, curves);
+    assert_eq!(c.measures().mean_error_mm, direct.mean_error_mm);
+    assert!(c.outcome().is_none());
+    // The key file the menu saves holds the same curves.
+    let read = ChannelFile::from_bytes(&p.file_bytes).unwrap();
+    assert_eq!(read.curves, curves);
+    // The glTF the menu writes plays back within f32 of what is shown.
+    let e = mokey_core::export::gltf_channels(
+        &doc.poses,
+        &p.curves,
+        "take",
+        &mokey_core::export::Format::plain(mokey_core::export::Container::Binary),
+    )
+    .unwrap();
+    let shown = c.measures().mean_error_mm;
+    assert!((e.measures.mean_error_mm - shown).abs() < 1e-3, "{shown}");
+    // The chosen marker's keys are what the timeline and plot mark.
+    let first = &curves.curves[0];
+    assert_eq!(p.keys_of(first.marker), first.keys.as_slice());
+    // The numbers say what the keys are; the timeline offers the markers.
+    h.run_steps(2);
+    h.get_by_label_contains("on average");
+    h.get_by_label_contains("keys of");
+}
+
+#[test]
+fn a_new_rate_splits_the_tables_already_built() {
+    let settings = Settings {
+        per_channel: true,
+        rate: 0.05,
+        recovery: "linear".to_owned(),
+        ..Settings::default()
+    };
+    let mut h = Harness::builder()
+        .with_size(eframe::egui::vec2(1280.0, 800.0))
+        .build_eframe(move |_cc| MokeyApp::with_settings(settings, false));
+    h.run_steps(2);
+    h.state_mut().open_bytes(
+        "walk_free_01.trc",
+        &fixture("opensim-core/walk_free_01.trc"),
+    );
+    h.run_steps(3);
+    let total = |h: &Harness<'_, MokeyApp>| {
+        h.state()
+            .computed
+            .as_ref()
+            .and_then(|c| c.channels())
+            .map(|p| p.curves.total_keys())
+    };
+    let before = total(&h).unwrap();
+    h.state_mut().settings.rate = 0.2;
+    h.run_steps(3);
+    let after = total(&h).unwrap();
+    assert!(after > before, "{before} keys at 5 %, {after} at 20 %");
+    // Back to pose key frames: the pipeline's outcome again.
+    h.state_mut().settings.per_channel = false;
+    h.run_steps(3);
+    assert!(h.state().computed.as_ref().unwrap().outcome().is_some());
+}
