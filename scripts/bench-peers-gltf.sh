@@ -13,7 +13,8 @@
 #     keys, linear and cubic) and, at the same file bytes, the least error of
 #     any file Mokey wrote for the motion (a ladder of counts: 2, 3, 4 keys
 #     and 0.5 to 75 % of the frames, pose and per-channel, linear and cubic,
-#     each also with --compress, and the files at the peers' keys) no
+#     each also with --compress (per-channel also lossless, --grid-mm 0),
+#     and the files at the peers' keys) no
 #     larger than the peer's.
 # Mokey's errors are its `export --json` (the file as written; three.js plays
 # Mokey's files to the same error within 0.01 mm, scripts/gltf-check.sh).
@@ -115,6 +116,10 @@ for name, path, read in MOTIONS:
             ("pose, cubic, compressed", ["--recovery", "cubic", "--compress"]),
             ("per-channel, linear, compressed", ["--per-channel", "--recovery", "linear", "--compress"]),
             ("per-channel, cubic, compressed", ["--per-channel", "--recovery", "cubic", "--compress"]),
+            ("per-channel, linear, compressed lossless",
+             ["--per-channel", "--recovery", "linear", "--compress", "--grid-mm", "0"]),
+            ("per-channel, cubic, compressed lossless",
+             ["--per-channel", "--recovery", "cubic", "--compress", "--grid-mm", "0"]),
         ]:
             out = f"{OUT}/{name}.mokey-{count}-{label.replace(', ', '-')}.glb"
             m = mokey_export(path, read, out, ["--count", str(count), *extra])
