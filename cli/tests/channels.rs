@@ -99,7 +99,7 @@ fn what_per_channel_keys_cannot_do_is_refused_with_why() {
                 "--per-channel",
                 "--mode",
                 "markers",
-                "--max-error",
+                "--threshold",
                 "5",
             ],
             "--rate or --count",
@@ -264,4 +264,42 @@ fn a_damaged_per_channel_key_file_and_shared_key_outputs_are_refused() {
     ]);
     assert_eq!(shared.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&shared.stderr).contains("--keyframes-trc"));
+}
+
+#[test]
+fn to_a_tolerance_every_sample_of_every_marker_is_within_it() {
+    let path = fixtures_dir().join("opensim-core/test_walking.c3d");
+    let path = path.to_str().expect("a UTF-8 path");
+    let mut totals = Vec::new();
+    for mm in ["0.5", "2"] {
+        let report = json_of(&mokey(&[
+            "extract",
+            path,
+            "--per-channel",
+            "--max-error",
+            mm,
+            "--json",
+        ]));
+        let tolerance: f64 = mm.parse().expect("a number");
+        assert_eq!(report["tolerance_mm"].as_f64(), Some(tolerance));
+        let max = report["max_error_mm"].as_f64().expect("measured");
+        assert!(
+            max <= tolerance * (1.0 + 1e-9),
+            "{mm} mm: worst sample {max} mm"
+        );
+        totals.push(report["keys"].as_u64().expect("keys"));
+    }
+    assert!(totals[1] < totals[0], "{totals:?}");
+    // A frame's mean couples the markers: refused, with why.
+    let mean = mokey(&[
+        "extract",
+        path,
+        "--per-channel",
+        "--max-error",
+        "1",
+        "--norm",
+        "mean",
+    ]);
+    assert_eq!(mean.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&mean.stderr).contains("--norm worst"));
 }

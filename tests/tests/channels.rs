@@ -151,3 +151,99 @@ fn keys_are_only_where_the_source_has_the_sample() {
     }
     assert!(across_gaps > 0, "no fixture has a gap inside a marker");
 }
+
+/// Whether keys `keys` (sorted, with the first and last sample) hold every
+/// sample of `marker` within `tolerance_mm` under `recovery`.
+fn holds(
+    motion: &Motion,
+    marker: usize,
+    keys: &[usize],
+    recovery: Recovery,
+    tolerance_mm: f64,
+) -> bool {
+    let one = mokey_core::channels::ChannelKeys {
+        markers: vec![marker],
+        keys: vec![keys.to_vec()],
+        errors: vec![0.0],
+    };
+    let curves = mokey_core::channels::ChannelCurves::fit(motion, &one, recovery);
+    let positions = curves.positions();
+    let n = motion.marker_count();
+    let mm = motion.units.metres_per_unit().unwrap_or(1e-3) * 1e3;
+    (0..motion.frame_count()).all(|f| {
+        let o = motion.frame(f)[marker];
+        !mokey_core::motion::is_present(o)
+            || (positions[f * n + marker] - o).length() * mm <= tolerance_mm * (1.0 + 1e-12)
+    })
+}
+
+#[test]
+fn to_a_tolerance_each_marker_has_its_fewest_keys_and_every_sample_within() {
+    // 14 frames: every subset of the 12 inner frames can be tried.
+    for (name, from) in [
+        ("opensim-core/test_walking.trc", 300),
+        ("kineticstoolkit/kinematics_tennis_serve.c3d", 600),
+    ] {
+        let motion = excerpt(name, from, 14);
+        for recovery in [Recovery::Linear, Recovery::Cubic] {
+            for tolerance in [0.5, 2.0, 10.0] {
+                let keys = mokey_core::channels::within(&motion, recovery, tolerance, 64);
+                if tolerance == 0.5 {
+                    // The search below has something to beat.
+                    assert!(keys.keys.iter().any(|k| k.len() > 3), "{name} {recovery:?}");
+                }
+                for (c, &marker) in keys.markers.iter().enumerate() {
+                    let own = &keys.keys[c];
+                    assert!(
+                        holds(&motion, marker, own, recovery, tolerance),
+                        "{name} {recovery:?} {tolerance}"
+                    );
+                    // No set of fewer keys holds: try them all.
+                    let present: Vec<usize> = (0..14)
+                        .filter(|&f| mokey_core::motion::is_present(motion.frame(f)[marker]))
+                        .collect();
+                    let inner = &present[1..present.len() - 1];
+                    for mask in 0u32..(1 << inner.len()) {
+                        if (mask.count_ones() as usize) + 2 >= own.len() {
+                            continue;
+                        }
+                        let mut fewer = vec![present[0]];
+                        fewer.extend(
+                            inner
+                                .iter()
+                                .enumerate()
+                                .filter(|(i, _)| mask >> i & 1 == 1)
+                                .map(|(_, &f)| f),
+                        );
+                        fewer.push(present[present.len() - 1]);
+                        assert!(
+                            !holds(&motion, marker, &fewer, recovery, tolerance),
+                            "{name} {recovery:?} {tolerance} mm: marker {marker} holds with {} keys, not {}",
+                            fewer.len(),
+                            own.len()
+                        );
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn a_looser_tolerance_never_takes_a_marker_more_keys() {
+    let motion = excerpt("opensim-core/test_walking.c3d", 100, 400);
+    for recovery in [Recovery::Linear, Recovery::Cubic] {
+        let tight = mokey_core::channels::within(&motion, recovery, 1.0, 128);
+        let loose = mokey_core::channels::within(&motion, recovery, 4.0, 128);
+        assert_eq!(tight.markers, loose.markers);
+        for (t, l) in tight.keys.iter().zip(&loose.keys) {
+            assert!(
+                l.len() <= t.len(),
+                "{recovery:?}: {} keys at 4 mm, {} at 1 mm",
+                l.len(),
+                t.len()
+            );
+        }
+        assert!(loose.total_keys() < tight.total_keys());
+    }
+}

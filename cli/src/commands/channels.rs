@@ -6,7 +6,9 @@
 use std::path::Path;
 
 use anyhow::{Context as _, Result};
-use mokey_core::channels::{ChannelCurves, ChannelKeys, ChannelTables, segment_bound};
+use mokey_core::channels::{
+    ChannelCurves, ChannelKeys, ChannelTables, MAX_BOUND, segment_bound, within,
+};
 use mokey_core::keyfile::ChannelFile;
 use mokey_core::pipeline::Target;
 use serde_json::{Value, json};
@@ -26,9 +28,12 @@ pub(crate) struct Planned {
     pub(crate) poses: mokey_core::pose::Poses,
     pub(crate) used: mokey_core::Mode,
     pub(crate) request: mokey_core::pipeline::Request,
-    /// Keys per marker asked for, and the segment bound.
+    /// Keys per marker asked for (or, to a tolerance, found on average),
+    /// and the segment bound.
     pub(crate) count: usize,
     pub(crate) bound: usize,
+    /// `--max-error`: each marker's fewest keys within it (mm).
+    pub(crate) tolerance_mm: Option<f64>,
     pub(crate) keys: ChannelKeys,
     pub(crate) curves: ChannelCurves,
     pub(crate) start: std::time::Instant,
@@ -64,20 +69,73 @@ pub(crate) fn plan(
         .validate(poses.rate_hz())
         .map_err(|e| InputError(format!("{shown}: {e}")))?;
     let frames = poses.frame_count();
-    let Some(count) = (match request.target {
-        Target::Rate(_) | Target::Count(_) => request.target.count(frames),
-        _ => None,
-    }) else {
-        return Err(InputError(
-            "--per-channel takes --rate or --count (the keys per marker)".to_owned(),
-        )
-        .into());
-    };
     if poses.skeleton().names() != loaded.motion.marker_names.as_slice() {
         return Err(
             InputError(format!("{shown}: the skeleton's nodes are not the markers")).into(),
         );
     }
+    let (keys, count, bound, tolerance_mm) = match request.target {
+        Target::MaxError { .. } if !request.weights.items.is_empty() => {
+            return Err(InputError(
+                "--per-channel --max-error holds every marker to the same tolerance: --weights does not apply".to_owned(),
+            )
+            .into());
+        }
+        Target::MaxError { mm, norm } => {
+            if norm != mokey_core::measure::Norm::Worst {
+                return Err(InputError(
+                    "--per-channel --max-error holds every sample of every marker within it (--norm worst); a frame's mean couples the markers".to_owned(),
+                )
+                .into());
+            }
+            // Each marker's fewest keys within the tolerance: no table,
+            // segments up to MAX_BOUND frames.
+            let bound = MAX_BOUND.min(frames.saturating_sub(1)).max(1);
+            let keys = within(&loaded.motion, request.recovery, mm, bound);
+            let count = keys.total_keys().div_ceil(keys.markers.len().max(1));
+            (keys, count, bound, Some(mm))
+        }
+        Target::Rate(_) | Target::Count(_) => {
+            let Some(count) = request.target.count(frames) else {
+                return Err(InputError(format!("{shown}: no frames")).into());
+            };
+            let (keys, bound) = split(&mut loaded, request.recovery, count, limits, path)?;
+            (keys, count, bound, None)
+        }
+        Target::Threshold(_) => {
+            return Err(InputError(
+                "--per-channel takes --rate or --count (the keys per marker), or --max-error"
+                    .to_owned(),
+            )
+            .into());
+        }
+    };
+    let curves = ChannelCurves::fit(&loaded.motion, &keys, request.recovery);
+    Ok(Planned {
+        loaded,
+        poses,
+        used,
+        request,
+        count,
+        bound,
+        tolerance_mm,
+        keys,
+        curves,
+        start,
+    })
+}
+
+/// The budget of `count` keys per marker split across the markers: the
+/// keys and the segment bound.
+fn split(
+    loaded: &mut mokey_core::Loaded,
+    recovery: mokey_core::recover::Recovery,
+    count: usize,
+    limits: mokey_core::cost::Limits,
+    path: &Path,
+) -> Result<(ChannelKeys, usize)> {
+    let shown = path.display();
+    let frames = loaded.motion.frame_count();
     // A segment costs its length to measure, so a table costs frames ×
     // bound² / 2 per marker: the bound is the optimum's for the count, at
     // most MAX_BOUND frames (a marker then has at least frames / MAX_BOUND
@@ -93,7 +151,7 @@ pub(crate) fn plan(
         ))
         .into());
     }
-    let tables = ChannelTables::new(&loaded.motion, request.recovery, bound);
+    let tables = ChannelTables::new(&loaded.motion, recovery, bound);
     let asked = count * tables.channel_count();
     let keys = tables.split(asked);
     if keys.total_keys() != asked {
@@ -109,18 +167,7 @@ pub(crate) fn plan(
             loaded.warnings[loaded.warnings.len() - 1]
         );
     }
-    let curves = ChannelCurves::fit(&loaded.motion, &keys, request.recovery);
-    Ok(Planned {
-        loaded,
-        poses,
-        used,
-        request,
-        count,
-        bound,
-        keys,
-        curves,
-        start,
-    })
+    Ok((keys, bound))
 }
 
 /// `--json`'s fields every per-channel output has, with the error `m`.
@@ -144,6 +191,7 @@ fn report(p: &Planned, m: &mokey_core::measure::Measures) -> serde_json::Map<Str
         "recovery": p.request.recovery.as_str(),
         "mode": p.used.as_str(),
         "segment_bound": p.bound,
+        "tolerance_mm": p.tolerance_mm,
         "elapsed_ms": p.start.elapsed().as_secs_f64() * 1e3,
         "channel_keys": per,
     });

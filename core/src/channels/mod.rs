@@ -28,8 +28,10 @@
 use glam::DVec3;
 
 mod curves;
+mod tolerance;
 
 pub use curves::{ChannelCurve, ChannelCurves};
+pub use tolerance::within;
 
 use crate::cubic::{Normal, at};
 use crate::motion::{Motion, is_present};
