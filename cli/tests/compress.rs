@@ -193,7 +193,7 @@ fn per_channel_keys_compress_too() {
 }
 
 #[test]
-fn where_the_codec_saves_nothing_the_asset_stays_plain_and_says_so() {
+fn where_compressing_saves_nothing_the_asset_is_the_plain_one_and_says_so() {
     // 5 frames of 2 markers: the views are a few dozen bytes each.
     let packed = export(
         "opensim-core/exampleFormat.trc",
@@ -203,8 +203,15 @@ fn where_the_codec_saves_nothing_the_asset_stays_plain_and_says_so() {
     assert!(packed.report["gltf"]["compression"].is_null());
     assert!(packed.json["extensionsUsed"].is_null());
     assert_eq!(packed.json["buffers"].as_array().unwrap().len(), 1);
-    // The grid still applies, and is said.
-    assert!(packed.report["gltf"]["grid_mm"].as_f64().is_some());
+    // Nor is the grid applied: the file is the plain export, byte for byte.
+    assert!(packed.report["gltf"]["grid_mm"].is_null());
+    let plain = export("opensim-core/exampleFormat.trc", "tiny-plain.glb", &[]);
+    assert_eq!(packed.json, plain.json);
+    assert_eq!(packed.bin, plain.bin);
+    assert_eq!(
+        packed.report["mean_error_mm"],
+        plain.report["mean_error_mm"]
+    );
 }
 
 #[test]

@@ -8,7 +8,9 @@
 
 use glam::DVec3;
 
-use super::{Channel, ExportError, Exported, Format, Node, Path, assemble, play_back, to_gltf};
+use super::{
+    Assembled, Channel, ExportError, Exported, Format, Node, Path, assemble, play_back, to_gltf,
+};
 use crate::axes::Up;
 use crate::channels::ChannelCurves;
 use crate::diagnostics::{Warning, WarningCode};
@@ -106,7 +108,11 @@ pub fn gltf_channels(
             "gaps": "a channel has keys only at its key frames where the source has the sample",
         }
     });
-    let (bytes, compressed) = assemble(&nodes, &mut channels, name, &time, &extras, format)?;
+    let Assembled {
+        bytes,
+        compressed,
+        grid_m,
+    } = assemble(&nodes, &mut channels, name, &time, &extras, format)?;
     let written = play_back(poses, &nodes, &channels, &time, up);
     let total: usize = channels.iter().map(|c| c.frames.len()).sum();
     // The key-frame count the measures carry: the mean per channel.
@@ -143,7 +149,7 @@ pub fn gltf_channels(
         channels: channels.len(),
         turned_from_z_up: up == Up::Z,
         hierarchy: false,
-        grid_m: format.grid_m,
+        grid_m,
         compressed,
         measures,
         warnings,

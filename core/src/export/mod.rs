@@ -153,6 +153,7 @@ struct Node {
 }
 
 /// One animation channel's keys (translations use the first three values).
+#[derive(Clone)]
 struct Channel {
     node: usize,
     path: Path,
@@ -247,7 +248,11 @@ pub fn gltf(
             },
         }
     });
-    let (bytes, compressed) = assemble(&nodes, &mut channels, name, &time, &extras, format)?;
+    let Assembled {
+        bytes,
+        compressed,
+        grid_m,
+    } = assemble(&nodes, &mut channels, name, &time, &extras, format)?;
     let written = play_back(poses, &nodes, &channels, &time, up);
     let (keys, references) = keyfile.counts();
     let measures = if keyless_nodes.is_empty() {
@@ -278,19 +283,32 @@ pub fn gltf(
         channels: channels.len(),
         turned_from_z_up: up == Up::Z,
         hierarchy,
-        grid_m: format.grid_m,
+        grid_m,
         compressed,
         measures,
         warnings,
     })
 }
 
+/// What [`assemble`] wrote.
+struct Assembled {
+    bytes: Vec<u8>,
+    /// Whether the animation's views are compressed.
+    compressed: bool,
+    /// The grid the values were rounded to.
+    grid_m: Option<f64>,
+}
+
 /// The file of `nodes` (the take's root last) and `channels` as `format`
-/// asks: the values rounded to its grid first (in `channels` too, so that
-/// what is played back is what is written), the document, its codec, its
-/// container. `extras` records how it was stored. Also says whether any
-/// view was compressed (none is where the compressed file would not be
-/// the smaller).
+/// asks, `extras` recording how it was stored; `channels` are left as
+/// written (rounded to the grid where it was applied), so that what is
+/// played back is what is in the file.
+///
+/// With a codec, the compressed file (values on the grid, views through
+/// the codec) is kept only where it is smaller than the plain one (the
+/// values as computed, nothing compressed): on a tiny take the
+/// extension's JSON can outweigh what the codec saves, and the grid then
+/// buys nothing.
 fn assemble(
     nodes: &[Node],
     channels: &mut [Channel],
@@ -298,31 +316,52 @@ fn assemble(
     time: &impl Fn(usize) -> f32,
     extras: &serde_json::Value,
     format: &Format<'_>,
-) -> Result<(Vec<u8>, bool), ExportError> {
+) -> Result<Assembled, ExportError> {
+    let noting = |grid: Option<f64>| {
+        let mut extras = extras.clone();
+        if let Some(mokey) = extras.get_mut("mokey").and_then(|m| m.as_object_mut()) {
+            mokey.insert("translation_grid_m".to_owned(), serde_json::json!(grid));
+        }
+        extras
+    };
+    let root = nodes.len() - 1;
+    let Some(codec) = format.codec else {
+        if let Some(grid) = format.grid_m {
+            storage::round_to_grid(channels, grid);
+        }
+        let written =
+            document::document(nodes, root, channels, name, time, &noting(format.grid_m))?;
+        return Ok(Assembled {
+            bytes: document::write(&written.root, written.bin, format.container)?,
+            compressed: false,
+            grid_m: format.grid_m,
+        });
+    };
+    let plain = document::document(nodes, root, channels, name, time, &noting(None))?;
+    let plain = document::write(&plain.root, plain.bin, format.container)?;
+    let mut rounded = channels.to_vec();
     if let Some(grid) = format.grid_m {
-        storage::round_to_grid(channels, grid);
+        storage::round_to_grid(&mut rounded, grid);
     }
-    let mut extras = extras.clone();
-    if let Some(mokey) = extras.get_mut("mokey").and_then(|m| m.as_object_mut()) {
-        mokey.insert(
-            "translation_grid_m".to_owned(),
-            serde_json::json!(format.grid_m),
-        );
-    }
-    let mut written = document::document(nodes, nodes.len() - 1, channels, name, time, &extras)?;
-    let plain = document::write(&written.root, written.bin.clone(), format.container)?;
-    if let Some(codec) = format.codec {
-        let views = &written.animation_views;
-        if let Some(bin) = storage::compress(&mut written.root, &written.bin, views, codec)? {
-            // Kept only where the whole file is smaller: on a tiny take the
-            // extension's JSON can outweigh what the codec saves.
-            let packed = document::write(&written.root, bin, format.container)?;
-            if packed.len() < plain.len() {
-                return Ok((packed, true));
-            }
+    let mut written =
+        document::document(nodes, root, &rounded, name, time, &noting(format.grid_m))?;
+    let views = &written.animation_views;
+    if let Some(bin) = storage::compress(&mut written.root, &written.bin, views, codec)? {
+        let packed = document::write(&written.root, bin, format.container)?;
+        if packed.len() < plain.len() {
+            channels.clone_from_slice(&rounded);
+            return Ok(Assembled {
+                bytes: packed,
+                compressed: true,
+                grid_m: format.grid_m,
+            });
         }
     }
-    Ok((plain, false))
+    Ok(Assembled {
+        bytes: plain,
+        compressed: false,
+        grid_m: None,
+    })
 }
 
 /// A point of the source in glTF's metres and axes.
