@@ -303,3 +303,52 @@ fn to_a_tolerance_every_sample_of_every_marker_is_within_it() {
     assert_eq!(mean.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&mean.stderr).contains("--norm worst"));
 }
+
+#[test]
+fn a_skeletons_joints_take_their_own_keys_below_the_pose_key_frames_error() {
+    for name in ["pybvh/cmu_12_01_walk.bvh", "mass-snu/backflip.bvh"] {
+        let path = fixtures_dir().join(name);
+        let path = path.to_str().expect("a UTF-8 path");
+        let run = |flags: &[&str], out: &str| {
+            let out = scratch(out);
+            let mut args = vec!["export", path, out.to_str().expect("UTF-8"), "--json"];
+            args.extend_from_slice(flags);
+            json_of(&mokey(&args))
+        };
+        let stem = name.replace('/', "_");
+        let own = run(
+            &["--per-channel", "--recovery", "slerp", "--rate", "0.05"],
+            &format!("{stem}-joints.glb"),
+        );
+        let pose = run(
+            &["--recovery", "slerp", "--rate", "0.05"],
+            &format!("{stem}-pose.glb"),
+        );
+        assert_eq!(own["gltf"]["hierarchy"], true);
+        let per = own["channel_keys"].as_array().expect("channels");
+        assert!(per.iter().any(|c| c["path"] == "translation"));
+        assert!(per.iter().all(|c| c["joint"].is_string()));
+        let (a, b) = (
+            own["mean_error_mm"].as_f64().expect("measured"),
+            pose["mean_error_mm"].as_f64().expect("measured"),
+        );
+        assert!(
+            a < 0.5 * b,
+            "{name}: per-channel {a} mm, pose key frames {b} mm"
+        );
+    }
+    let path = fixtures_dir().join("pybvh/cmu_12_01_walk.bvh");
+    let path = path.to_str().expect("a UTF-8 path");
+    let out = scratch("refused-joints.glb");
+    let cubic = mokey(&[
+        "export",
+        path,
+        out.to_str().expect("UTF-8"),
+        "--per-channel",
+    ]);
+    assert_eq!(cubic.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&cubic.stderr).contains("--recovery slerp"));
+    let file = mokey(&["extract", path, "--per-channel", "--recovery", "slerp"]);
+    assert_eq!(file.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&file.stderr).contains("glTF"));
+}

@@ -35,7 +35,9 @@ pub(crate) struct Planned {
     /// `--max-error`: each marker's fewest keys within it (mm).
     pub(crate) tolerance_mm: Option<f64>,
     pub(crate) keys: ChannelKeys,
-    pub(crate) curves: ChannelCurves,
+    /// The markers' curves; `None` on a skeleton (its channels are the
+    /// joints' rotations and the root's path, `channels::joint_tables`).
+    pub(crate) curves: Option<ChannelCurves>,
     pub(crate) start: std::time::Instant,
 }
 
@@ -59,16 +61,13 @@ pub(crate) fn plan(
     let mut loaded = load(path, read)?;
     let start = std::time::Instant::now();
     let (poses, used) = poses_of(path, &mut loaded, mode)?;
-    if used == mokey_core::Mode::Skeletal {
-        return Err(InputError(format!(
-            "{shown}: --per-channel keys markers' positions; this take is read in the skeletal mode: add --mode markers"
-        ))
-        .into());
-    }
     request
         .validate(poses.rate_hz())
         .map_err(|e| InputError(format!("{shown}: {e}")))?;
     let frames = poses.frame_count();
+    if used == mokey_core::Mode::Skeletal {
+        return joints(path, loaded, poses, request, limits, start);
+    }
     if poses.skeleton().names() != loaded.motion.marker_names.as_slice() {
         return Err(
             InputError(format!("{shown}: the skeleton's nodes are not the markers")).into(),
@@ -120,7 +119,62 @@ pub(crate) fn plan(
         bound,
         tolerance_mm,
         keys,
-        curves,
+        curves: Some(curves),
+        start,
+    })
+}
+
+/// A skeleton's per-channel keys: each joint's rotation and the root's
+/// path their own key frames, slerp, the budget split across them.
+fn joints(
+    path: &Path,
+    loaded: mokey_core::Loaded,
+    poses: mokey_core::pose::Poses,
+    request: mokey_core::pipeline::Request,
+    limits: mokey_core::cost::Limits,
+    start: std::time::Instant,
+) -> Result<Planned> {
+    let shown = path.display();
+    if request.recovery != mokey_core::recover::Recovery::Slerp {
+        return Err(InputError(format!(
+            "{shown}: --per-channel on a skeleton keys its joints' rotations by slerp: add --recovery slerp, or --mode markers for its joints' positions"
+        ))
+        .into());
+    }
+    let frames = poses.frame_count();
+    let count = match request.target {
+        Target::Rate(_) | Target::Count(_) => request.target.count(frames),
+        _ => None,
+    }
+    .ok_or_else(|| {
+        InputError(
+            "--per-channel on a skeleton takes --rate or --count (the keys per channel)".to_owned(),
+        )
+    })?;
+    let channels = poses.node_count() + 1;
+    let bound = segment_bound(frames, count);
+    let bytes = TABLE_BYTES * (frames as u64) * (bound as u64) * (channels as u64);
+    if bytes > limits.max_bytes {
+        return Err(InputError(format!(
+            "{shown}: the per-joint tables would take {:.1} GB, past --max-memory {:.1} GB: ask for fewer keys per channel",
+            bytes as f64 / 1e9,
+            limits.max_bytes as f64 / 1e9
+        ))
+        .into());
+    }
+    let tables = mokey_core::channels::joint_tables(&poses, bound)
+        .map_err(|e| InputError(format!("{shown}: {e}")))?;
+    let keys = tables.split(count * tables.channel_count());
+    Ok(Planned {
+        loaded,
+        poses,
+        used: mokey_core::Mode::Skeletal,
+        request,
+        count,
+        bound,
+        tolerance_mm: None,
+        keys,
+        curves: None,
         start,
     })
 }
@@ -172,14 +226,33 @@ fn split(
 
 /// `--json`'s fields every per-channel output has, with the error `m`.
 fn report(p: &Planned, m: &mokey_core::measure::Measures) -> serde_json::Map<String, Value> {
-    let names = &p.loaded.motion.marker_names;
-    let per: Vec<_> = p
-        .keys
-        .markers
-        .iter()
-        .zip(&p.keys.keys)
-        .map(|(&marker, k)| json!({"marker": names[marker], "keys": k.len()}))
-        .collect();
+    let per: Vec<_> = if p.curves.is_some() {
+        let names = &p.loaded.motion.marker_names;
+        p.keys
+            .markers
+            .iter()
+            .zip(&p.keys.keys)
+            .map(|(&marker, k)| json!({"marker": names[marker], "keys": k.len()}))
+            .collect()
+    } else {
+        // A skeleton: channel j < n is joint j's rotation, n the root's path.
+        let skeleton = p.poses.skeleton();
+        let names = skeleton.names();
+        let n = names.len();
+        p.keys
+            .markers
+            .iter()
+            .zip(&p.keys.keys)
+            .map(|(&c, k)| {
+                let (joint, path) = if c < n {
+                    (&names[c], "rotation")
+                } else {
+                    (&names[skeleton.root()], "translation")
+                };
+                json!({"joint": joint, "path": path, "keys": k.len()})
+            })
+            .collect()
+    };
     let value = json!({
         "frames": p.poses.frame_count(),
         "per_channel": true,
@@ -231,8 +304,11 @@ pub(crate) fn export(
     let stem = path
         .file_stem()
         .map_or_else(|| "take".to_owned(), |s| s.to_string_lossy().into_owned());
-    let e = mokey_core::export::gltf_channels(&p.poses, &p.curves, &stem, &c)
-        .map_err(|e| InputError(format!("{shown}: {e}")))?;
+    let e = match &p.curves {
+        Some(curves) => mokey_core::export::gltf_channels(&p.poses, curves, &stem, &c),
+        None => mokey_core::export::gltf_joint_channels(&p.poses, &p.keys, &stem, &c),
+    }
+    .map_err(|e| InputError(format!("{shown}: {e}")))?;
     std::fs::write(out, &e.bytes).with_context(|| format!("{}: cannot write", out.display()))?;
     p.loaded.warnings.extend(e.warnings.iter().cloned());
     for w in &e.warnings {
@@ -269,13 +345,20 @@ pub(crate) fn extract(
         .into());
     }
     let p = plan(path, knobs, mode, read, limits)?;
+    let Some(curves) = &p.curves else {
+        return Err(InputError(format!(
+            "{}: the per-channel key file holds markers; a skeleton's per-channel keys go out as glTF (`mokey export --per-channel --recovery slerp`)",
+            path.display()
+        ))
+        .into());
+    };
     let params = format!(
         "per-channel;keys_per_channel={};segment_bound={}",
         p.count, p.bound
     );
-    let file = ChannelFile::new(&p.loaded.motion, p.curves.clone(), &params);
+    let file = ChannelFile::new(&p.loaded.motion, curves.clone(), &params);
     let bytes = file.to_bytes();
-    let recovered = p.curves.positions();
+    let recovered = curves.positions();
     let m = mokey_core::measure::measure(&p.poses, &recovered, p.count, 0);
     if let Some(out) = outputs.keys {
         std::fs::write(out, &bytes).with_context(|| format!("{}: cannot write", out.display()))?;

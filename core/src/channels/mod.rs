@@ -28,9 +28,11 @@
 use glam::DVec3;
 
 mod curves;
+mod joints;
 mod tolerance;
 
 pub use curves::{ChannelCurve, ChannelCurves};
+pub use joints::{JointChannelsError, joint_tables};
 pub use tolerance::within;
 
 use crate::cubic::{Normal, at};
@@ -169,6 +171,24 @@ impl ChannelTables {
             // Errors in mm, as every measure.
             mm: motion.units.metres_per_unit().unwrap_or(1e-3) * 1e3,
             next: 0,
+        }
+    }
+
+    /// Tables computed elsewhere (a skeleton's channels): per channel its
+    /// id, its segment costs (`costs[a · bound + (b − a − 1)]`) and its
+    /// present frames.
+    pub(crate) fn from_tables(
+        bound: usize,
+        markers: Vec<usize>,
+        tables: Vec<Vec<f64>>,
+        present: Vec<Vec<usize>>,
+    ) -> Self {
+        Self {
+            bound,
+            cubic: false,
+            markers,
+            tables,
+            present,
         }
     }
 

@@ -47,13 +47,17 @@ use crate::recover::{Anchor, Recovery};
 mod channels;
 mod curves;
 mod document;
+mod joints;
+mod playback;
 mod sphere;
 mod storage;
 
 pub use channels::gltf_channels;
+pub use joints::gltf_joint_channels;
 pub use storage::{Codec, Format, grid_for};
 
 use curves::{cubic_keys, curve_keys};
+use playback::play_back;
 
 /// How the asset is written.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -99,7 +103,7 @@ pub enum ExportError {
     #[error("the take has no frames")]
     Empty,
     #[error(
-        "per-channel keys are markers' positions under linear or cubic recovery: a skeletal take or slerp has none"
+        "per-channel keys are markers' positions under linear or cubic recovery, or a skeleton's joint rotations under slerp"
     )]
     PerChannel,
     #[error("the glTF buffer would be {0} bytes, past the 4 GiB a .glb can hold")]
@@ -595,131 +599,4 @@ fn joint_tree(
         ..Node::default()
     });
     (nodes, channels)
-}
-
-/// The animation as a glTF player plays it (LINEAR: lerp, or slerp on a
-/// rotation, between the two keys around the time; CUBICSPLINE: Hermite, the first key's value
-/// before it and the last's after), composed down the node tree from the
-/// take's root (node `nodes.len() − 1`), at every source frame, back in
-/// the source's units and axes; nodes the source has at no key frame are
-/// NaN (not measured).
-fn play_back(
-    poses: &Poses,
-    nodes: &[Node],
-    channels: &[Channel],
-    time: &impl Fn(usize) -> f32,
-    up: Up,
-) -> Vec<DVec3> {
-    let frames = poses.frame_count();
-    let n = poses.node_count();
-    let units = 1.0 / poses.metres_per_unit();
-    let from_gltf = |p: DVec3| -> DVec3 {
-        let p = match up {
-            Up::Y => p,
-            Up::Z => DVec3::new(p.x, -p.z, p.y),
-        };
-        p * units
-    };
-    let f64s = |v: [f32; 4]| v.map(f64::from);
-    let sample = |c: &Channel, t: f64| -> [f64; 4] {
-        let times = &c.frames;
-        let at = |k: usize| f64::from(time(times[k]));
-        let k = times.partition_point(|&f| f64::from(time(f)) <= t);
-        if k == 0 {
-            return f64s(c.value(0));
-        }
-        if k == times.len() {
-            return f64s(c.value(k - 1));
-        }
-        let duration = at(k) - at(k - 1);
-        let s = (t - at(k - 1)) / duration;
-        let (a, b) = (f64s(c.value(k - 1)), f64s(c.value(k)));
-        if c.cubic {
-            // glTF's CUBICSPLINE: Hermite with the tangents times t_d.
-            let (out, inn) = (f64s(c.values[3 * (k - 1) + 2]), f64s(c.values[3 * k]));
-            let (s2, s3) = (s * s, s * s * s);
-            let (h00, h10) = (2.0 * s3 - 3.0 * s2 + 1.0, s3 - 2.0 * s2 + s);
-            let (h01, h11) = (-2.0 * s3 + 3.0 * s2, s3 - s2);
-            let v = [0, 1, 2, 3].map(|i| {
-                h00 * a[i] + h10 * duration * out[i] + h01 * b[i] + h11 * duration * inn[i]
-            });
-            // A rotation is normalised after (glTF's rule).
-            return match c.path {
-                Path::Translation => v,
-                Path::Rotation => {
-                    let q = quat::normalize_or(
-                        DQuat::from_xyzw(v[0], v[1], v[2], v[3]),
-                        DQuat::IDENTITY,
-                    );
-                    [q.x, q.y, q.z, q.w]
-                }
-            };
-        }
-        match c.path {
-            Path::Translation => [0, 1, 2, 3].map(|i| a[i] + s * (b[i] - a[i])),
-            Path::Rotation => {
-                let q = quat::slerp(
-                    DQuat::from_xyzw(a[0], a[1], a[2], a[3]),
-                    DQuat::from_xyzw(b[0], b[1], b[2], b[3]),
-                    s,
-                );
-                [q.x, q.y, q.z, q.w]
-            }
-        }
-    };
-    let root = nodes.len() - 1;
-    // Parents before children, from the take's root.
-    let mut order = vec![root];
-    let mut i = 0;
-    while i < order.len() {
-        order.extend(nodes[order[i]].children.iter().copied());
-        i += 1;
-    }
-    let animated: Vec<bool> = (0..n)
-        .map(|node| channels.iter().any(|c| c.node == node) || nodes[node].mesh)
-        .collect();
-    let mut out = vec![DVec3::NAN; frames * n];
-    let mut translation = vec![DVec3::ZERO; nodes.len()];
-    let mut rotation = vec![DQuat::IDENTITY; nodes.len()];
-    let mut world = vec![(DVec3::ZERO, DQuat::IDENTITY); nodes.len()];
-    let mut parent = vec![None; nodes.len()];
-    for (p, node) in nodes.iter().enumerate() {
-        for &c in &node.children {
-            parent[c] = Some(p);
-        }
-    }
-    for f in 0..frames {
-        let t = f64::from(time(f));
-        for (k, node) in nodes.iter().enumerate() {
-            translation[k] = node
-                .translation
-                .map_or(DVec3::ZERO, |v| DVec3::from(v.map(f64::from)));
-            rotation[k] = node.rotation.map_or(DQuat::IDENTITY, |v| {
-                let v = v.map(f64::from);
-                DQuat::from_xyzw(v[0], v[1], v[2], v[3])
-            });
-        }
-        for c in channels {
-            let v = sample(c, t);
-            match c.path {
-                Path::Translation => translation[c.node] = DVec3::new(v[0], v[1], v[2]),
-                Path::Rotation => rotation[c.node] = DQuat::from_xyzw(v[0], v[1], v[2], v[3]),
-            }
-        }
-        for &k in &order {
-            world[k] = match parent[k] {
-                None => (translation[k], rotation[k]),
-                Some(p) => {
-                    let (pp, pr) = world[p];
-                    (pp + pr * translation[k], pr * rotation[k])
-                }
-            };
-        }
-        for node in 0..n {
-            if animated[node] {
-                out[f * n + node] = from_gltf(world[node].0);
-            }
-        }
-    }
-    out
 }

@@ -1,0 +1,158 @@
+//! Per-channel keys on a skeleton out as glTF (issue 29, part 1): the
+//! joint tree as the slerp export writes it (each joint's rest offset as
+//! its translation), each joint's `rotation` channel with its own key
+//! frames and the root's `translation` channel with its own
+//! ([`crate::channels::joint_tables`]'s channels: joint `j`'s rotation is
+//! channel `j`, the root's path channel `n`). LINEAR: slerp between a
+//! joint's keys, lerp between the root's, the source's values at the keys.
+
+use glam::DQuat;
+
+use super::{Assembled, Channel, ExportError, Exported, Format, Node, Path, assemble, play_back};
+use crate::axes::Up;
+use crate::channels::ChannelKeys;
+use crate::measure::measure;
+use crate::pose::Poses;
+use crate::quat;
+
+/// The glTF asset of a skeleton's per-channel keys (`poses` in the
+/// skeletal mode).
+///
+/// # Errors
+/// Not a skeletal take, keys for other channels than its joints and root,
+/// an empty take, or a buffer too large.
+pub fn gltf_joint_channels(
+    poses: &Poses,
+    keys: &ChannelKeys,
+    name: &str,
+    format: &Format<'_>,
+) -> Result<Exported, ExportError> {
+    let rig = poses.rig();
+    let frames = poses.frame_count();
+    let n = poses.node_count();
+    if !rig.local || keys.markers != (0..=n).collect::<Vec<_>>() {
+        return Err(ExportError::PerChannel);
+    }
+    if frames == 0 {
+        return Err(ExportError::Empty);
+    }
+    let skeleton = &rig.skeleton;
+    let up = Up::detect(poses.originals(), n, frames);
+    let metres = poses.metres_per_unit();
+    let rate = poses.rate_hz();
+    let time = |f: usize| (f as f64 / rate) as f32;
+    let rotation = |q: DQuat| -> [f32; 4] {
+        let q = quat::normalize_or(q, DQuat::IDENTITY);
+        [q.x as f32, q.y as f32, q.z as f32, q.w as f32]
+    };
+    let root = skeleton.root();
+    let mut nodes: Vec<Node> = skeleton
+        .names()
+        .iter()
+        .enumerate()
+        .map(|(j, joint)| {
+            let t = if j == root {
+                poses.root_path()[0] * metres
+            } else {
+                rig.reference[j] * (poses.lengths(0)[j] * metres)
+            };
+            Node {
+                name: joint.clone(),
+                mesh: true,
+                translation: Some([t.x as f32, t.y as f32, t.z as f32]),
+                rotation: Some(rotation(poses.rotations(0)[j])),
+                ..Node::default()
+            }
+        })
+        .collect();
+    for j in 0..n {
+        if let Some(p) = skeleton.parent(j) {
+            nodes[p].children.push(j);
+        }
+    }
+    let mut channels = Vec::with_capacity(n + 1);
+    for (j, own) in keys.keys.iter().enumerate().take(n) {
+        // Each key on the same side as the one before: glTF's slerp then
+        // takes the short arc, as Mokey's does.
+        let mut previous: Option<DQuat> = None;
+        let values: Vec<[f32; 4]> = own
+            .iter()
+            .map(|&f| {
+                let mut q = poses.rotations(f)[j];
+                if previous.is_some_and(|r| r.dot(q) < 0.0) {
+                    q = -q;
+                }
+                previous = Some(q);
+                rotation(q)
+            })
+            .collect();
+        if values.iter().any(|v| *v != values[0]) {
+            channels.push(Channel {
+                node: j,
+                path: Path::Rotation,
+                frames: own.clone(),
+                values,
+                cubic: false,
+            });
+        }
+    }
+    let path = &keys.keys[n];
+    let values: Vec<[f32; 4]> = path
+        .iter()
+        .map(|&f| {
+            let t = poses.root_path()[f] * metres;
+            [t.x as f32, t.y as f32, t.z as f32, 0.0]
+        })
+        .collect();
+    if values.iter().any(|v| *v != values[0]) {
+        channels.push(Channel {
+            node: root,
+            path: Path::Translation,
+            frames: path.clone(),
+            values,
+            cubic: false,
+        });
+    }
+    let turn = DQuat::from_rotation_x(-std::f64::consts::FRAC_PI_2);
+    nodes.push(Node {
+        name: name.to_owned(),
+        children: vec![root],
+        rotation: (up == Up::Z).then(|| rotation(turn)),
+        ..Node::default()
+    });
+    let extras = serde_json::json!({
+        "mokey": {
+            "units": "metres",
+            "up": "+Y",
+            "metres_per_source_unit": metres,
+            "turned_from_z_up": up == Up::Z,
+            "axes": if up == Up::Z { "the take's root node turns +Z up to +Y" } else { "source axes kept" },
+            "recovery": "slerp",
+            "keys": "per channel: each joint's rotation and the root's path their own key frames, one budget shared (Lagrange split on each channel's bound of the node error it adds)",
+            "frames": frames,
+            "rate_hz": rate,
+            "hierarchy": true,
+        }
+    });
+    let Assembled {
+        bytes,
+        compressed,
+        grid_m,
+    } = assemble(&nodes, &mut channels, name, &time, &extras, format)?;
+    let written = play_back(poses, &nodes, &channels, &time, up);
+    let total: usize = keys.keys.iter().map(Vec::len).sum();
+    let per_channel = total.div_ceil(keys.keys.len().max(1));
+    let measures = measure(poses, &written, per_channel, 0);
+    Ok(Exported {
+        bytes,
+        nodes: nodes.len(),
+        keys: channels.iter().map(|c| c.frames.len()).sum(),
+        channels: channels.len(),
+        turned_from_z_up: up == Up::Z,
+        hierarchy: true,
+        grid_m,
+        compressed,
+        measures,
+        warnings: Vec::new(),
+    })
+}
