@@ -50,7 +50,12 @@ impl MokeyApp {
         }
         let Some(doc) = &self.doc else { return };
         let per_channel = self.settings.per_channel_in(doc.mode);
-        let request = self.settings.request();
+        let mut request = self.settings.request();
+        if per_channel {
+            // Per-channel keys take the rate, whatever the algorithm's
+            // target is set to (the engine does the same).
+            request.target = pipeline::Target::Rate(self.settings.rate);
+        }
         let same = |r: &Request, m: Mode, p: bool| {
             m == doc.mode
                 && p == per_channel

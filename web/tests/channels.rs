@@ -97,6 +97,10 @@ fn a_new_rate_splits_the_tables_already_built() {
             .and_then(|c| c.channels())
             .map(|p| p.curves.total_keys())
     };
+    // The rate counts even where the algorithm was set to aim at θ.
+    h.state_mut().settings.by_threshold = true;
+    h.state_mut().settings.algorithm = "cluster1".to_owned();
+    h.run_steps(3);
     let before = total(&h).unwrap();
     h.state_mut().settings.rate = 0.2;
     h.run_steps(3);
