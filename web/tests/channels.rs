@@ -106,6 +106,15 @@ fn a_new_rate_splits_the_tables_already_built() {
     h.run_steps(3);
     let after = total(&h).unwrap();
     assert!(after > before, "{before} keys at 5 %, {after} at 20 %");
+    // Slerp moves no marker alone: asked for per-channel keys, the
+    // controls turn it to cubic, and per-channel keys come.
+    h.state_mut().settings.per_channel = false;
+    h.state_mut().settings.recovery = "slerp".to_owned();
+    h.run_steps(3);
+    h.state_mut().settings.per_channel = true;
+    h.run_steps(3);
+    assert_eq!(h.state().settings.recovery, "cubic");
+    assert!(h.state().computed.as_ref().unwrap().channels().is_some());
     // Back to pose key frames: the pipeline's outcome again.
     h.state_mut().settings.per_channel = false;
     h.run_steps(3);

@@ -20,6 +20,10 @@ impl MokeyApp {
                 .on_hover_text("Per-channel keys: every marker gets its own key frames, one budget (the rate, per marker on average) split across the markers where the keys save the most error. Linear or cubic recovery; the timeline marks the chosen marker's keys.");
         }
         let per_channel = markers && s.per_channel;
+        if per_channel && s.recovery() == Recovery::Slerp {
+            // A marker alone has no tree to slerp: cubic, shown selected.
+            s.recovery = Recovery::Cubic.as_str().to_owned();
+        }
         if per_channel {
             let mut percent = s.rate * 100.0;
             ui.add(
