@@ -27,7 +27,7 @@
 
 use glam::DVec3;
 
-use super::read::{Reader, err, presence};
+use super::read::{Reader, err, inflate, presence};
 use super::write::Writer;
 use crate::channels::{ChannelCurve, ChannelCurves};
 use crate::diagnostics::ParseError;
@@ -136,30 +136,12 @@ impl ChannelFile {
                 "not a Mokey per-channel key file (expected `MOKEYKC1`)".to_owned(),
             ));
         }
-        let body = miniz_oxide::inflate::decompress_to_vec_with_limit(&bytes[8..], 1 << 30)
-            .map_err(|e| err(8, format!("the compressed body does not inflate: {e:?}")))?;
+        let body = inflate(bytes)?;
         let mut r = Reader {
             bytes: &body,
             pos: 0,
         };
-        let frames = r.u32()?;
-        let rate_at = r.pos;
-        let rate_hz = r.f64()?;
-        if !(rate_hz.is_finite() && rate_hz > 0.0) {
-            return Err(err(
-                rate_at,
-                format!("the frame rate {rate_hz} Hz is not a positive number"),
-            ));
-        }
-        let number_at = r.pos;
-        let first_frame_number = i64::from_le_bytes(r.take(8)?.try_into().map_err(|_| r.cut())?);
-        if first_frame_number.checked_add(frames as i64).is_none() {
-            return Err(err(
-                number_at,
-                format!("frame numbers from {first_frame_number} over {frames} frames overflow"),
-            ));
-        }
-        let first_time_secs = r.f64()?;
+        let (frames, rate_hz, first_frame_number, first_time_secs) = r.timing()?;
         let units = r.str()?;
         let recovery_at = r.pos;
         let recovery = match r.str()?.as_str() {

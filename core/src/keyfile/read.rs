@@ -37,37 +37,12 @@ impl KeyFile {
                 ),
             ));
         }
-        let body = miniz_oxide::inflate::decompress_to_vec_with_limit(&bytes[8..], 1 << 30)
-            .map_err(|e| err(8, format!("the compressed body does not inflate: {e:?}")))?;
+        let body = inflate(bytes)?;
         let mut r = Reader {
             bytes: &body,
             pos: 0,
         };
-        let frames = r.u32()?;
-        let rate_at = r.pos;
-        let rate_hz = r.f64()?;
-        if !(rate_hz.is_finite() && rate_hz > 0.0) {
-            return Err(err(
-                rate_at,
-                format!("the frame rate {rate_hz} Hz is not a positive number"),
-            ));
-        }
-        let number_at = r.pos;
-        let first_frame_number = i64::from_le_bytes(r.take(8)?.try_into().map_err(|_| r.cut())?);
-        if first_frame_number.checked_add(frames as i64).is_none() {
-            return Err(err(
-                number_at,
-                format!("frame numbers from {first_frame_number} over {frames} frames overflow"),
-            ));
-        }
-        let time_at = r.pos;
-        let first_time_secs = r.f64()?;
-        if !first_time_secs.is_finite() {
-            return Err(err(
-                time_at,
-                format!("the first frame's time {first_time_secs} s is not a number"),
-            ));
-        }
+        let (frames, rate_hz, first_frame_number, first_time_secs) = r.timing()?;
         let units = r.str()?;
         let algorithm = r.str()?;
         let recovery_at = r.pos;
@@ -417,6 +392,12 @@ pub(super) fn columns_v3(
     Ok((centres, anchors))
 }
 
+/// The body after a file's 8-byte magic, inflated.
+pub(super) fn inflate(bytes: &[u8]) -> Result<Vec<u8>, ParseError> {
+    miniz_oxide::inflate::decompress_to_vec_with_limit(&bytes[8..], 1 << 30)
+        .map_err(|e| err(8, format!("the compressed body does not inflate: {e:?}")))
+}
+
 /// An error at a byte of the decompressed body.
 pub(super) fn err(offset: usize, message: String) -> ParseError {
     ParseError {
@@ -431,6 +412,39 @@ pub(super) struct Reader<'a> {
 }
 
 impl<'a> Reader<'a> {
+    /// Both files' first fields: the frame count, the rate (a positive
+    /// number), the first frame number (frame numbers that do not
+    /// overflow) and the first frame's time (a number).
+    pub(super) fn timing(&mut self) -> Result<(usize, f64, i64, f64), ParseError> {
+        let frames = self.u32()?;
+        let rate_at = self.pos;
+        let rate_hz = self.f64()?;
+        if !(rate_hz.is_finite() && rate_hz > 0.0) {
+            return Err(err(
+                rate_at,
+                format!("the frame rate {rate_hz} Hz is not a positive number"),
+            ));
+        }
+        let number_at = self.pos;
+        let first_frame_number =
+            i64::from_le_bytes(self.take(8)?.try_into().map_err(|_| self.cut())?);
+        if first_frame_number.checked_add(frames as i64).is_none() {
+            return Err(err(
+                number_at,
+                format!("frame numbers from {first_frame_number} over {frames} frames overflow"),
+            ));
+        }
+        let time_at = self.pos;
+        let first_time_secs = self.f64()?;
+        if !first_time_secs.is_finite() {
+            return Err(err(
+                time_at,
+                format!("the first frame's time {first_time_secs} s is not a number"),
+            ));
+        }
+        Ok((frames, rate_hz, first_frame_number, first_time_secs))
+    }
+
     pub(super) fn left(&self) -> usize {
         self.bytes.len() - self.pos
     }
