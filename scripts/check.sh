@@ -44,8 +44,11 @@ bash scripts/experiments.sh --quick
 step "glTF exports: the Khronos validator and three.js's playback (npm, pinned)"
 bash scripts/gltf-check.sh
 
+# In the test profile, beside the tests' own build: this shows the benches
+# link without a second, release build of every dependency (which once ran a
+# fresh CI machine out of disk). scripts/bench*.sh run them optimised.
 step "benchmarks compile"
-cargo bench --workspace --no-run --locked --quiet
+cargo build --workspace --benches --locked --quiet
 
 # The real browser test: the served release build of the web app in
 # Debian's chromium (installed if missing). MOKEY_SKIP_BROWSER=1 skips it on
