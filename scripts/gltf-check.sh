@@ -6,7 +6,7 @@
 # BVH also with slerp, as the joint tree with rotation channels; each TRC
 # and C3D also with per-channel keys, cubic and linear; and compact, with
 # --compress: the default request, per-channel linear keys, a BVH's slerp;
-# and a BVH's joints each with their own keys, slerp),
+# and a BVH's joints each with their own keys, slerp and cubic),
 # then
 #   - the Khronos glTF-Validator (npm gltf-validator, pinned) must report
 #     no error;
@@ -94,11 +94,13 @@ while read -r f; do
       "$mokey" export --json --recovery slerp "$f" "$out/$s.slerp.glb" >"$out/$s.slerp.json" 2>/dev/null
       printf ',{"glb": "%s", "report": "%s", "source": "%s"}\n' "$out/$s.slerp.glb" \
         "$out/$s.slerp.json" "$out/$s.source.trc" >>"$manifest"
-      # Each joint its own keys (per-channel, slerp).
-      "$mokey" export --json --per-channel --recovery slerp "$f" "$out/$s.joints.glb" \
-        >"$out/$s.joints.json" 2>/dev/null
-      printf ',{"glb": "%s", "report": "%s", "source": "%s"}\n' "$out/$s.joints.glb" \
-        "$out/$s.joints.json" "$out/$s.source.trc" >>"$manifest"
+      # Each joint its own keys (per-channel), slerp and cubic.
+      for r in slerp cubic; do
+        "$mokey" export --json --per-channel --recovery "$r" "$f" "$out/$s.joints-$r.glb" \
+          >"$out/$s.joints-$r.json" 2>/dev/null
+        printf ',{"glb": "%s", "report": "%s", "source": "%s"}\n' "$out/$s.joints-$r.glb" \
+          "$out/$s.joints-$r.json" "$out/$s.source.trc" >>"$manifest"
+      done
       "$mokey" export --json --recovery slerp --compress "$f" "$out/$s.slerp-compressed.glb" \
         >"$out/$s.slerp-compressed.json" 2>/dev/null
       printf ',{"glb": "%s", "report": "%s", "source": "%s"}\n' "$out/$s.slerp-compressed.glb" \

@@ -79,7 +79,12 @@ fn what_per_channel_keys_cannot_do_is_refused_with_why() {
     let out = scratch("refused.glb");
     for (args, expect) in [
         (
-            vec![walk.to_str().expect("path"), "--per-channel"],
+            vec![
+                walk.to_str().expect("path"),
+                "--per-channel",
+                "--recovery",
+                "linear",
+            ],
             "--mode markers",
         ),
         (
@@ -340,15 +345,88 @@ fn a_skeletons_joints_take_their_own_keys_below_the_pose_key_frames_error() {
     let path = fixtures_dir().join("pybvh/cmu_12_01_walk.bvh");
     let path = path.to_str().expect("a UTF-8 path");
     let out = scratch("refused-joints.glb");
-    let cubic = mokey(&[
+    let linear = mokey(&[
         "export",
         path,
         out.to_str().expect("UTF-8"),
         "--per-channel",
+        "--recovery",
+        "linear",
     ]);
-    assert_eq!(cubic.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&cubic.stderr).contains("--recovery slerp"));
-    let file = mokey(&["extract", path, "--per-channel", "--recovery", "slerp"]);
+    assert_eq!(linear.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&linear.stderr).contains("--recovery slerp or cubic"));
+    let keys = scratch("refused-joints.mkc");
+    let file = mokey(&[
+        "extract",
+        path,
+        "--per-channel",
+        "-o",
+        keys.to_str().expect("UTF-8"),
+    ]);
     assert_eq!(file.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&file.stderr).contains("glTF"));
+}
+
+#[test]
+fn a_skeletons_joints_on_cubic_curves_beat_their_slerp_and_the_pose_key_frames() {
+    for name in ["mass-snu/walk.bvh", "mass-snu/backflip.bvh"] {
+        let path = fixtures_dir().join(name);
+        let path = path.to_str().expect("a UTF-8 path");
+        let stem = name.replace('/', "_");
+        let export = |flags: &[&str], out: &str| {
+            let out = scratch(&format!("{stem}-{out}"));
+            let mut args = vec!["export", path, out.to_str().expect("UTF-8"), "--json"];
+            args.extend_from_slice(flags);
+            json_of(&mokey(&args))
+        };
+        let error = |v: &Value| v["mean_error_mm"].as_f64().expect("measured");
+        let cubic = export(
+            &["--per-channel", "--recovery", "cubic", "--rate", "0.05"],
+            "joints-cubic.glb",
+        );
+        let slerp = export(
+            &["--per-channel", "--recovery", "slerp", "--rate", "0.05"],
+            "joints-slerp.glb",
+        );
+        let pose = export(&["--recovery", "cubic", "--rate", "0.05"], "pose-cubic.glb");
+        assert_eq!(cubic["recovery"], "cubic");
+        assert_eq!(cubic["keys"], slerp["keys"]);
+        assert!(
+            error(&cubic) < 0.5 * error(&slerp),
+            "{name}: cubic {} mm, slerp {} mm",
+            error(&cubic),
+            error(&slerp)
+        );
+        assert!(
+            error(&cubic) < error(&pose),
+            "{name}: per-channel cubic {} mm, pose key frames cubic {} mm",
+            error(&cubic),
+            error(&pose)
+        );
+        // extract measures the same curves in f64: the file's error (f32
+        // values) differs by rounding only.
+        let trc = scratch(&format!("{stem}-joints-cubic.trc"));
+        let measured = json_of(&mokey(&[
+            "extract",
+            path,
+            "--per-channel",
+            "--recovery",
+            "cubic",
+            "--rate",
+            "0.05",
+            "--recovered-trc",
+            trc.to_str().expect("UTF-8"),
+            "--json",
+        ]));
+        assert_eq!(measured["keys"], cubic["keys"]);
+        let gap = (error(&measured) - error(&cubic)).abs();
+        assert!(
+            gap < 0.01 + 0.01 * error(&cubic),
+            "{name}: extract {} mm, the file {} mm",
+            error(&measured),
+            error(&cubic)
+        );
+        let written = std::fs::read_to_string(&trc).expect("the recovered TRC");
+        assert!(written.lines().count() > 100, "{name}: a short TRC");
+    }
 }

@@ -7,7 +7,7 @@ use std::path::Path;
 
 use anyhow::{Context as _, Result};
 use mokey_core::channels::{
-    ChannelCurves, ChannelKeys, ChannelTables, MAX_BOUND, segment_bound, within,
+    ChannelCurves, ChannelKeys, ChannelTables, JointCurves, MAX_BOUND, segment_bound, within,
 };
 use mokey_core::keyfile::ChannelFile;
 use mokey_core::pipeline::Target;
@@ -35,10 +35,17 @@ pub(crate) struct Planned {
     /// `--max-error`: each marker's fewest keys within it (mm).
     pub(crate) tolerance_mm: Option<f64>,
     pub(crate) keys: ChannelKeys,
-    /// The markers' curves; `None` on a skeleton (its channels are the
-    /// joints' rotations and the root's path, `channels::joint_tables`).
-    pub(crate) curves: Option<ChannelCurves>,
+    /// The markers' curves, or on a skeleton its joints' (its channels
+    /// are the joints' rotations and the root's path,
+    /// `channels::joint_tables`).
+    pub(crate) curves: Curves,
     pub(crate) start: std::time::Instant,
+}
+
+/// What the per-channel keys are recovered with.
+pub(crate) enum Curves {
+    Markers(ChannelCurves),
+    Joints(JointCurves),
 }
 
 /// Reads `path`, checks the request, and splits its budget across the
@@ -119,13 +126,13 @@ pub(crate) fn plan(
         bound,
         tolerance_mm,
         keys,
-        curves: Some(curves),
+        curves: Curves::Markers(curves),
         start,
     })
 }
 
 /// A skeleton's per-channel keys: each joint's rotation and the root's
-/// path their own key frames, slerp, the budget split across them.
+/// path their own key frames, slerp or cubic, the budget split across them.
 fn joints(
     path: &Path,
     loaded: mokey_core::Loaded,
@@ -135,9 +142,9 @@ fn joints(
     start: std::time::Instant,
 ) -> Result<Planned> {
     let shown = path.display();
-    if request.recovery != mokey_core::recover::Recovery::Slerp {
+    if request.recovery == mokey_core::recover::Recovery::Linear {
         return Err(InputError(format!(
-            "{shown}: --per-channel on a skeleton keys its joints' rotations by slerp: add --recovery slerp, or --mode markers for its joints' positions"
+            "{shown}: --per-channel on a skeleton keys its joints' rotations, by slerp or cubic: add --recovery slerp or cubic, or --mode markers for its joints' positions"
         ))
         .into());
     }
@@ -162,9 +169,10 @@ fn joints(
         ))
         .into());
     }
-    let tables = mokey_core::channels::joint_tables(&poses, bound)
+    let tables = mokey_core::channels::joint_tables(&poses, bound, request.recovery)
         .map_err(|e| InputError(format!("{shown}: {e}")))?;
     let keys = tables.split(count * tables.channel_count());
+    let curves = JointCurves::fit(&poses, keys.clone(), request.recovery);
     Ok(Planned {
         loaded,
         poses,
@@ -174,7 +182,7 @@ fn joints(
         bound,
         tolerance_mm: None,
         keys,
-        curves: None,
+        curves: Curves::Joints(curves),
         start,
     })
 }
@@ -226,7 +234,7 @@ fn split(
 
 /// `--json`'s fields every per-channel output has, with the error `m`.
 fn report(p: &Planned, m: &mokey_core::measure::Measures) -> serde_json::Map<String, Value> {
-    let per: Vec<_> = if p.curves.is_some() {
+    let per: Vec<_> = if let Curves::Markers(_) = p.curves {
         let names = &p.loaded.motion.marker_names;
         p.keys
             .markers
@@ -305,8 +313,10 @@ pub(crate) fn export(
         .file_stem()
         .map_or_else(|| "take".to_owned(), |s| s.to_string_lossy().into_owned());
     let e = match &p.curves {
-        Some(curves) => mokey_core::export::gltf_channels(&p.poses, curves, &stem, &c),
-        None => mokey_core::export::gltf_joint_channels(&p.poses, &p.keys, &stem, &c),
+        Curves::Markers(curves) => mokey_core::export::gltf_channels(&p.poses, curves, &stem, &c),
+        Curves::Joints(curves) => {
+            mokey_core::export::gltf_joint_channels(&p.poses, curves, &stem, &c)
+        }
     }
     .map_err(|e| InputError(format!("{shown}: {e}")))?;
     std::fs::write(out, &e.bytes).with_context(|| format!("{}: cannot write", out.display()))?;
@@ -345,12 +355,9 @@ pub(crate) fn extract(
         .into());
     }
     let p = plan(path, knobs, mode, read, limits)?;
-    let Some(curves) = &p.curves else {
-        return Err(InputError(format!(
-            "{}: the per-channel key file holds markers; a skeleton's per-channel keys go out as glTF (`mokey export --per-channel --recovery slerp`)",
-            path.display()
-        ))
-        .into());
+    let curves = match &p.curves {
+        Curves::Markers(curves) => curves,
+        Curves::Joints(curves) => return joints_extract(path, &p, curves, outputs, as_json),
     };
     let params = format!(
         "per-channel;keys_per_channel={};segment_bound={}",
@@ -379,6 +386,38 @@ pub(crate) fn extract(
     } else {
         let what = format!("; the key file {} bytes", bytes.len());
         outln!("{}: {}", path.display(), summary(&p, &m, &what));
+    }
+    Ok(())
+}
+
+/// `extract --per-channel` on a skeleton: the recovered take and the
+/// measures (the per-channel key file holds markers: a skeleton's keys go
+/// out as glTF, `export --per-channel`).
+fn joints_extract(
+    path: &Path,
+    p: &Planned,
+    curves: &JointCurves,
+    outputs: &crate::commands::extract::Outputs<'_>,
+    as_json: bool,
+) -> Result<()> {
+    if outputs.keys.is_some() {
+        return Err(InputError(format!(
+            "{}: the per-channel key file holds markers; a skeleton's per-channel keys go out as glTF (`mokey export --per-channel`)",
+            path.display()
+        ))
+        .into());
+    }
+    let recovered = curves.positions(&p.poses);
+    let m = mokey_core::measure::measure(&p.poses, &recovered, p.count, 0);
+    if let Some(out) = outputs.recovered_trc {
+        write_trc(out, &p.loaded.motion.with_positions(recovered))?;
+    }
+    if as_json {
+        let mut map = report(p, &m);
+        map.insert("warnings".to_owned(), warnings_json(&p.loaded.warnings));
+        outln!("{}", Value::Object(map));
+    } else {
+        outln!("{}: {}", path.display(), summary(p, &m, ""));
     }
     Ok(())
 }

@@ -32,7 +32,7 @@ mod joints;
 mod tolerance;
 
 pub use curves::{ChannelCurve, ChannelCurves};
-pub use joints::{JointChannelsError, joint_tables};
+pub use joints::{JointChannelsError, JointCurves, joint_tables};
 pub use tolerance::within;
 
 use crate::cubic::{Normal, at};
@@ -178,14 +178,14 @@ impl ChannelTables {
     /// id, its segment costs (`costs[a · bound + (b − a − 1)]`) and its
     /// present frames.
     pub(crate) fn from_tables(
-        bound: usize,
+        (bound, cubic): (usize, bool),
         markers: Vec<usize>,
         tables: Vec<Vec<f64>>,
         present: Vec<Vec<usize>>,
     ) -> Self {
         Self {
             bound,
-            cubic: false,
+            cubic,
             markers,
             tables,
             present,

@@ -37,6 +37,7 @@ use crate::pose::{Poses, reconstruct};
 
 mod tree;
 pub use tree::TreeCurve;
+pub(crate) use tree::{fit_turn, rotation_at, rotation_ends};
 
 /// A node's tangent offsets on one segment: `[d_out at a, d_in at b]`.
 pub type Tangents = [DVec3; 2];

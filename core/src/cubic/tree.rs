@@ -58,29 +58,58 @@ impl TreeCurve {
     pub fn pose_at(&self, u: f64, rotations: &mut [DQuat], lengths: &mut [f64]) -> DVec3 {
         let (w0, w1) = weights(u);
         for (i, (q, l)) in rotations.iter_mut().zip(lengths.iter_mut()).enumerate() {
-            let (qa, qb, d) = (self.qa[i], self.qb[i], &self.turns[i]);
-            let v = qa.lerp(qb, u) + d[0] * w0 + d[1] * w1;
-            *q = quat::normalize_or(DQuat::from_vec4(v), DQuat::from_vec4(qa));
+            *q = rotation_at(self.qa[i], self.qb[i], &self.turns[i], u);
             *l = self.la[i] + u * (self.lb[i] - self.la[i]);
         }
         self.ra.lerp(self.rb, u) + self.root[0] * w0 + self.root[1] * w1
     }
 }
 
+/// A joint's rotation at `u` on a segment from `qa` to `qb` (4-vectors,
+/// `qb` on `qa`'s side) with the turn `d`: Hermite on the components, then
+/// normalised, glTF's rule.
+#[inline]
+#[must_use]
+pub(crate) fn rotation_at(qa: DVec4, qb: DVec4, d: &Turn, u: f64) -> DQuat {
+    let (w0, w1) = weights(u);
+    let v = qa.lerp(qb, u) + d[0] * w0 + d[1] * w1;
+    quat::normalize_or(DQuat::from_vec4(v), DQuat::from_vec4(qa))
+}
+
+/// A segment's two rotations as 4-vectors, the end on the start's side.
+#[inline]
+#[must_use]
+pub(crate) fn rotation_ends(qa: DQuat, qb: DQuat) -> (DVec4, DVec4) {
+    let (qa, qb) = (vec4(qa), vec4(qb));
+    (qa, if qa.dot(qb) < 0.0 { -qb } else { qb })
+}
+
+/// One joint's turn on the segment from frame `a` to frame `b`, fitted to
+/// its rotations `q` strictly between (each on the side of the chord's
+/// point at its u), as [`fit_into`] fits every joint's.
+#[must_use]
+pub(crate) fn fit_turn(q: &[DQuat], a: usize, b: usize) -> Turn {
+    let (qa, qb) = rotation_ends(q[a], q[b]);
+    let mut normal = Normal::<DVec4>::default();
+    let inv = 1.0 / (b - a) as f64;
+    for (t, q) in q.iter().enumerate().take(b).skip(a + 1) {
+        let u = (t - a) as f64 * inv;
+        let (w0, w1) = weights(u);
+        let chord = qa.lerp(qb, u);
+        let q = vec4(*q);
+        normal.add_weighted(w0, w1, if q.dot(chord) < 0.0 { -q } else { q } - chord);
+    }
+    normal.solve()
+}
+
 /// Per node, the two ends' rotations as 4-vectors, the end on the start's
 /// side.
 fn ends(a: AnchorRef<'_>, b: AnchorRef<'_>) -> (Vec<DVec4>, Vec<DVec4>) {
-    let qa: Vec<DVec4> = a.rotations.iter().map(|q| vec4(*q)).collect();
-    let qb = b
-        .rotations
+    a.rotations
         .iter()
-        .zip(&qa)
-        .map(|(q, qa)| {
-            let q = vec4(*q);
-            if qa.dot(q) < 0.0 { -q } else { q }
-        })
-        .collect();
-    (qa, qb)
+        .zip(b.rotations)
+        .map(|(&qa, &qb)| rotation_ends(qa, qb))
+        .unzip()
 }
 
 /// Fits the root's tangents and every joint's turn on the segment from

@@ -3,17 +3,20 @@
 //! its translation), each joint's `rotation` channel with its own key
 //! frames and the root's `translation` channel with its own
 //! ([`crate::channels::joint_tables`]'s channels: joint `j`'s rotation is
-//! channel `j`, the root's path channel `n`). LINEAR: slerp between a
-//! joint's keys, lerp between the root's, the source's values at the keys.
+//! channel `j`, the root's path channel `n`), the source's values at the
+//! keys. LINEAR for slerp (lerp on the path); CUBICSPLINE for cubic, with
+//! the offsets [`JointCurves`] fitted.
 
-use glam::DQuat;
+use glam::{DQuat, DVec3, DVec4};
 
+use super::curves::curve_keys;
 use super::{Assembled, Channel, ExportError, Exported, Format, Node, Path, assemble, play_back};
 use crate::axes::Up;
-use crate::channels::ChannelKeys;
+use crate::channels::JointCurves;
 use crate::measure::measure;
 use crate::pose::Poses;
 use crate::quat;
+use crate::recover::Recovery;
 
 /// The glTF asset of a skeleton's per-channel keys (`poses` in the
 /// skeletal mode).
@@ -23,10 +26,12 @@ use crate::quat;
 /// an empty take, or a buffer too large.
 pub fn gltf_joint_channels(
     poses: &Poses,
-    keys: &ChannelKeys,
+    curves: &JointCurves,
     name: &str,
     format: &Format<'_>,
 ) -> Result<Exported, ExportError> {
+    let keys = &curves.keys;
+    let cubic = curves.recovery == Recovery::Cubic;
     let rig = poses.rig();
     let frames = poses.frame_count();
     let n = poses.node_count();
@@ -41,6 +46,7 @@ pub fn gltf_joint_channels(
     let metres = poses.metres_per_unit();
     let rate = poses.rate_hz();
     let time = |f: usize| (f as f64 / rate) as f32;
+    let seconds = |f: usize| f64::from(time(f));
     let rotation = |q: DQuat| -> [f32; 4] {
         let q = quat::normalize_or(q, DQuat::IDENTITY);
         [q.x as f32, q.y as f32, q.z as f32, q.w as f32]
@@ -71,46 +77,76 @@ pub fn gltf_joint_channels(
         }
     }
     let mut channels = Vec::with_capacity(n + 1);
+    // Segment k of a channel starts at its key k.
+    let segment_of = |frames: &[usize], fa: usize| frames.binary_search(&fa).ok();
     for (j, own) in keys.keys.iter().enumerate().take(n) {
         // Each key on the same side as the one before: glTF's slerp then
-        // takes the short arc, as Mokey's does.
+        // takes the short arc, as Mokey's does. A turn was fitted on the
+        // source's signs (each segment's end on its start's side), so a
+        // segment whose start was given the other sign takes it negated.
         let mut previous: Option<DQuat> = None;
-        let values: Vec<[f32; 4]> = own
+        let aligned: Vec<(DQuat, f64)> = own
             .iter()
             .map(|&f| {
                 let mut q = poses.rotations(f)[j];
+                let mut sign = 1.0;
                 if previous.is_some_and(|r| r.dot(q) < 0.0) {
                     q = -q;
+                    sign = -1.0;
                 }
                 previous = Some(q);
-                rotation(q)
+                (q, sign)
             })
             .collect();
-        if values.iter().any(|v| *v != values[0]) {
+        let curve = cubic && own.len() >= 2;
+        let values: Vec<[f32; 4]> = if curve {
+            let vec4 = |q: DQuat| DVec4::new(q.x, q.y, q.z, q.w);
+            curve_keys(
+                own,
+                &|k| vec4(aligned[k].0),
+                &|k| curves.turns[j][k].map(|d| d * aligned[k].1),
+                &|fa, _| segment_of(own, fa),
+                &seconds,
+            )
+        } else {
+            aligned.iter().map(|(q, _)| rotation(*q)).collect()
+        };
+        if values.iter().any(|v| *v != values[usize::from(curve)]) {
             channels.push(Channel {
                 node: j,
                 path: Path::Rotation,
                 frames: own.clone(),
                 values,
-                cubic: false,
+                cubic: curve,
             });
         }
     }
     let path = &keys.keys[n];
-    let values: Vec<[f32; 4]> = path
-        .iter()
-        .map(|&f| {
-            let t = poses.root_path()[f] * metres;
-            [t.x as f32, t.y as f32, t.z as f32, 0.0]
-        })
-        .collect();
-    if values.iter().any(|v| *v != values[0]) {
+    let at = |f: usize| poses.root_path()[f] * metres;
+    let curve = cubic && path.len() >= 2;
+    let values: Vec<[f32; 4]> = if curve {
+        curve_keys(
+            path,
+            &|k| at(path[k]).extend(0.0),
+            &|k| curves.path[k].map(|d: DVec3| (d * metres).extend(0.0)),
+            &|fa, _| segment_of(path, fa),
+            &seconds,
+        )
+    } else {
+        path.iter()
+            .map(|&f| {
+                let t = at(f);
+                [t.x as f32, t.y as f32, t.z as f32, 0.0]
+            })
+            .collect()
+    };
+    if values.iter().any(|v| *v != values[usize::from(curve)]) {
         channels.push(Channel {
             node: root,
             path: Path::Translation,
             frames: path.clone(),
             values,
-            cubic: false,
+            cubic: curve,
         });
     }
     let turn = DQuat::from_rotation_x(-std::f64::consts::FRAC_PI_2);
@@ -127,7 +163,7 @@ pub fn gltf_joint_channels(
             "metres_per_source_unit": metres,
             "turned_from_z_up": up == Up::Z,
             "axes": if up == Up::Z { "the take's root node turns +Z up to +Y" } else { "source axes kept" },
-            "recovery": "slerp",
+            "recovery": curves.recovery.as_str(),
             "keys": "per channel: each joint's rotation and the root's path their own key frames, one budget shared (Lagrange split on each channel's bound of the node error it adds)",
             "frames": frames,
             "rate_hz": rate,
