@@ -37,25 +37,21 @@ function take(data) {
   }
   kick();
 }
-// The page's first example, fetched here while the app starts: the worker
-// begins on it with the default settings (the app's first request, unless
-// the user's saved settings differ, which then supersede it).
-async function warm(url) {
-  try {
-    const bytes = new Uint8Array(await (await fetch(url)).arrayBuffer());
-    note(`began on ${url}`);
-    worker_warm(url.split("/").pop(), bytes);
-    kick();
-  } catch (e) {
-    console.warn("mokey worker: no head start on the example:", e);
-  }
+// The page's first example (its bytes come with the module): the worker
+// begins on it with the default settings while the app starts (the app's
+// first request, unless the user's saved settings differ, which then
+// supersede it).
+function warm(example) {
+  note(`began on ${example.name}`);
+  worker_warm(example.name, example.bytes);
+  kick();
 }
 self.onmessage = async (event) => {
   if (event.data && event.data.module instanceof WebAssembly.Module) {
     origin = event.data.origin ?? origin;
     await init({ module_or_path: event.data.module });
     note("instantiated");
-    if (event.data.example) await warm(event.data.example);
+    if (event.data.example) warm(event.data.example);
     ready = true;
     for (const data of waiting.splice(0)) take(data);
   } else if (ready) {

@@ -75,6 +75,18 @@ impl MokeyApp {
     /// there is a wgpu render state, and the first example loaded.
     #[must_use]
     pub fn new(cc: &eframe::CreationContext<'_>) -> Self {
+        Self::starting(cc, None)
+    }
+
+    /// [`Self::new`], with the first example's bytes if the page has them
+    /// already (the browser's `index.html` fetches them while the wasm
+    /// compiles): it is read now, and the first frame asks for its keys.
+    #[must_use]
+    pub fn starting(cc: &eframe::CreationContext<'_>, example: Option<Vec<u8>>) -> Self {
+        platform::log(&format!(
+            "mokey timing: app created at {:.0} ms",
+            platform::now_ms()
+        ));
         let settings: Settings = cc
             .storage
             .and_then(|s| eframe::get_value(s, eframe::APP_KEY))
@@ -88,7 +100,10 @@ impl MokeyApp {
         };
         let mut app = Self::with_settings(settings, has_gpu).off_thread(&cc.egui_ctx);
         app.sliced = true;
-        app.open_example(0, &cc.egui_ctx);
+        match (example, EXAMPLES.first()) {
+            (Some(bytes), Some(first)) => app.open_bytes(first.file_name, &bytes),
+            _ => app.open_example(0, &cc.egui_ctx),
+        }
         app.playing = true;
         app
     }

@@ -25,10 +25,12 @@ pub use settings::Settings;
 
 /// The browser entry point: starts the app on the page's canvas
 /// `#mokey_canvas` (`index.html` calls it; the worker instantiates the same
-/// wasm and does not).
+/// wasm and does not). `example` is the first bundled example's bytes if the
+/// page has fetched them already, so the app opens it before its first
+/// frame; without them the app fetches it itself.
 #[cfg(target_arch = "wasm32")]
 #[wasm_bindgen::prelude::wasm_bindgen]
-pub fn start() {
+pub fn start(example: Option<Vec<u8>>) {
     use wasm_bindgen::JsCast as _;
     eframe::WebLogger::init(log::LevelFilter::Info).ok();
     let options = eframe::WebOptions {
@@ -48,7 +50,7 @@ pub fn start() {
             .start(
                 canvas,
                 options,
-                Box::new(|cc| Ok(Box::new(MokeyApp::new(cc)))),
+                Box::new(|cc| Ok(Box::new(MokeyApp::starting(cc, example)))),
             )
             .await;
         if let Err(e) = result {
