@@ -50,9 +50,10 @@ pub(crate) enum Command {
         keyframes_trc: Option<PathBuf>,
         /// Each marker its own key frames: the keys per marker that --rate
         /// or --count ask for, on average, split across the markers where
-        /// they save the most error (markers mode, linear or cubic); -o
-        /// then writes the per-channel key file (`MOKEYKC1`), which
-        /// `recover` reads.
+        /// they save the most error (markers mode, linear or cubic; or, on
+        /// a skeleton, each joint's rotation and the root's path, slerp or
+        /// cubic); -o then writes the per-channel key file (`MOKEYKC1`,
+        /// or `MOKEYKJ1` for a skeleton), which `recover` reads.
         #[arg(long)]
         per_channel: bool,
         /// Write every sample in the TRC outputs, the source's gaps filled
@@ -74,7 +75,7 @@ pub(crate) enum Command {
     /// and game engines: one node per marker (or joint), one animation that
     /// holds only the key frames. Takes extract's flags: linear recovery as
     /// LINEAR channels, cubic as CUBICSPLINE, slerp on a skeleton as the
-    /// joint tree's rotations.
+    /// joint tree's rotations (LINEAR).
     Export {
         file: PathBuf,
         /// The asset: `.glb` (binary) or `.gltf` (JSON with the buffer inside).
@@ -83,7 +84,9 @@ pub(crate) enum Command {
         knobs: Knobs,
         /// Each marker its own key frames: the keys per marker that
         /// --rate or --count ask for, on average, split across the markers
-        /// where they save the most error (markers mode, linear or cubic).
+        /// where they save the most error (markers mode, linear or cubic;
+        /// on a skeleton each joint's rotation and the root's path, slerp
+        /// or cubic).
         #[arg(long)]
         per_channel: bool,
         #[command(flatten)]

@@ -355,16 +355,6 @@ fn a_skeletons_joints_take_their_own_keys_below_the_pose_key_frames_error() {
     ]);
     assert_eq!(linear.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&linear.stderr).contains("--recovery slerp or cubic"));
-    let keys = scratch("refused-joints.mkc");
-    let file = mokey(&[
-        "extract",
-        path,
-        "--per-channel",
-        "-o",
-        keys.to_str().expect("UTF-8"),
-    ]);
-    assert_eq!(file.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&file.stderr).contains("glTF"));
 }
 
 #[test]
@@ -426,7 +416,39 @@ fn a_skeletons_joints_on_cubic_curves_beat_their_slerp_and_the_pose_key_frames()
             error(&measured),
             error(&cubic)
         );
-        let written = std::fs::read_to_string(&trc).expect("the recovered TRC");
-        assert!(written.lines().count() > 100, "{name}: a short TRC");
+        assert!(measured["payload_bytes"].as_u64().expect("bytes") > 0);
+        // The per-joint key file: recover writes what extract measured,
+        // sample for sample.
+        let keys = scratch(&format!("{stem}-joints-cubic.mkc"));
+        let again = scratch(&format!("{stem}-joints-cubic-again.trc"));
+        let wrote = json_of(&mokey(&[
+            "extract",
+            path,
+            "--per-channel",
+            "--recovery",
+            "cubic",
+            "--rate",
+            "0.05",
+            "-o",
+            keys.to_str().expect("UTF-8"),
+            "--json",
+        ]));
+        let bytes = std::fs::read(&keys).expect("the key file");
+        assert_eq!(&bytes[..8], b"MOKEYKJ1");
+        assert_eq!(wrote["payload_bytes"].as_u64(), Some(bytes.len() as u64));
+        let back = mokey(&[
+            "recover",
+            keys.to_str().expect("UTF-8"),
+            "-o",
+            again.to_str().expect("UTF-8"),
+        ]);
+        assert!(
+            back.status.success(),
+            "{}",
+            String::from_utf8_lossy(&back.stderr)
+        );
+        let (first, second) = (marker_rows(&trc), marker_rows(&again));
+        assert!(first.len() > 100, "{name}: a short TRC");
+        assert_eq!(first, second, "{name}: recover differs from extract");
     }
 }

@@ -7,7 +7,7 @@ use mokey_core::Mode;
 use mokey_core::pipeline::{self, Request};
 
 use crate::app::MokeyApp;
-use crate::doc::{ChannelOutcome, Computed, Doc, Keys};
+use crate::doc::{ChannelFit, ChannelOutcome, Computed, Doc, Keys};
 use crate::platform;
 use crate::wire::{FromEngine, ToEngine};
 
@@ -220,12 +220,33 @@ impl MokeyApp {
             markers,
             keys,
         };
-        let curves = mokey_core::channels::ChannelCurves::fit(&doc.motion, &keys, request.recovery);
-        let recovered = curves.positions();
-        let measures = mokey_core::measure::measure(&doc.poses, &recovered, count, 0);
         let params = format!("per-channel;keys_per_channel={count}");
-        let file = mokey_core::keyfile::ChannelFile::new(&doc.motion, curves.clone(), &params);
-        let file_bytes = file.to_bytes();
+        let (fit, recovered, as_source, file_bytes) = if doc.poses.rig().local {
+            let curves = mokey_core::channels::JointCurves::fit(&doc.poses, keys, request.recovery);
+            let recovered = curves.positions();
+            let file = mokey_core::keyfile::JointFile::new(&doc.motion, curves.clone(), &params);
+            // A skeleton has every sample.
+            let as_source = recovered.clone();
+            (
+                ChannelFit::Joints(Box::new(curves)),
+                recovered,
+                as_source,
+                file.to_bytes(),
+            )
+        } else {
+            let curves =
+                mokey_core::channels::ChannelCurves::fit(&doc.motion, &keys, request.recovery);
+            let recovered = curves.positions();
+            let file = mokey_core::keyfile::ChannelFile::new(&doc.motion, curves.clone(), &params);
+            let as_source = file.recover_as_source();
+            (
+                ChannelFit::Markers(curves),
+                recovered,
+                as_source,
+                file.to_bytes(),
+            )
+        };
+        let measures = mokey_core::measure::measure(&doc.poses, &recovered, count, 0);
         let now = platform::now_ms();
         platform::log(&format!(
             "mokey timing: {} per-channel keys asked at {:.0} ms, answered in {:.0} ms (engine {engine_ms:.0} ms)",
@@ -246,10 +267,10 @@ impl MokeyApp {
             mode: asked.mode,
             per_channel: true,
             keys: Keys::Channels(Box::new(ChannelOutcome {
-                curves,
+                fit,
                 recovered,
+                as_source,
                 measures,
-                file,
                 file_bytes,
             })),
             elapsed_ms: now - asked.started_ms,

@@ -129,27 +129,68 @@ pub enum Keys {
     Channels(Box<ChannelOutcome>),
 }
 
+/// What per-channel keys are recovered with: each marker's curve, or a
+/// skeleton's joints' and root path's.
+#[derive(Debug)]
+pub enum ChannelFit {
+    Markers(mokey_core::channels::ChannelCurves),
+    Joints(Box<mokey_core::channels::JointCurves>),
+}
+
 /// Per-channel keys recovered and measured, and their key file.
 #[derive(Debug)]
 pub struct ChannelOutcome {
-    pub curves: mokey_core::channels::ChannelCurves,
-    /// Every marker at every frame (the source's gaps filled by each
+    pub fit: ChannelFit,
+    /// Every node at every frame (the source's gaps filled by each
     /// marker's curve: what the app draws).
     pub recovered: Vec<DVec3>,
+    /// The same with a sample only where the source has one (the TRC
+    /// export's default).
+    pub as_source: Vec<DVec3>,
     pub measures: mokey_core::measure::Measures,
-    pub file: mokey_core::keyfile::ChannelFile,
+    /// The key file (`MOKEYKC1` for markers, `MOKEYKJ1` for a skeleton).
     pub file_bytes: Vec<u8>,
 }
 
 impl ChannelOutcome {
-    /// Marker `node`'s key frames (none when it has no channel).
+    /// Channel `c`'s key frames as the timeline's chooser numbers the
+    /// channels ([`Self::channel_names`]); none for a marker with no
+    /// channel.
     #[must_use]
-    pub fn keys_of(&self, node: usize) -> &[usize] {
-        self.curves
-            .curves
-            .iter()
-            .find(|c| c.marker == node)
-            .map_or(&[], |c| c.keys.as_slice())
+    pub fn keys_of(&self, c: usize) -> &[usize] {
+        match &self.fit {
+            ChannelFit::Markers(curves) => curves
+                .curves
+                .iter()
+                .find(|k| k.marker == c)
+                .map_or(&[], |k| k.keys.as_slice()),
+            ChannelFit::Joints(curves) => curves.keys.keys.get(c).map_or(&[], Vec::as_slice),
+        }
+    }
+
+    /// The channels the timeline's chooser offers, in its order: every
+    /// marker (`names`, the take's), or each joint and the root's path.
+    #[must_use]
+    pub fn channel_names(&self, names: &[String]) -> Vec<String> {
+        match &self.fit {
+            ChannelFit::Markers(_) => names.to_vec(),
+            ChannelFit::Joints(curves) => {
+                let joints = curves.rig.skeleton.names();
+                let mut out = joints.to_vec();
+                let root = &joints[curves.rig.skeleton.root()];
+                out.push(format!("{root} (path)"));
+                out
+            }
+        }
+    }
+
+    /// Keys over every channel, and the channels.
+    #[must_use]
+    pub fn counts(&self) -> (usize, usize) {
+        match &self.fit {
+            ChannelFit::Markers(c) => (c.total_keys(), c.curves.len()),
+            ChannelFit::Joints(c) => (c.total_keys(), c.keys.keys.len()),
+        }
     }
 }
 

@@ -234,14 +234,18 @@ impl Engine {
         let over = || platform::now_ms() - start > budget_ms;
         if let Some(channel_ask) = ask.per_channel {
             let id = ask.id;
-            if poses.skeleton().names() != doc.motion.marker_names.as_slice() {
+            if !poses.rig().local && poses.skeleton().names() != doc.motion.marker_names.as_slice()
+            {
                 self.fail(
                     id,
                     "per-channel keys: this take's nodes are not its markers".to_owned(),
                 );
                 return;
             }
-            match self.channels.advance(&doc.motion, channel_ask, &over) {
+            match self
+                .channels
+                .advance((&doc.motion, poses), channel_ask, &over)
+            {
                 Advance::Working => {}
                 Advance::Failed(message) => self.fail(id, message),
                 Advance::Done(keys) => {
@@ -338,14 +342,19 @@ impl Engine {
         let mut bars = Vec::new();
         let Some(ask) = &self.ask else { return bars };
         let frames = self.doc.as_ref().map_or(1, |d| d.poses.frame_count());
-        if let Some(done) = self
+        if let Some((done, d)) = self
             .doc
             .as_ref()
-            .and_then(|d| self.channels.progress(&d.motion))
+            .and_then(|d| Some((self.channels.progress(&d.motion)?, d)))
         {
+            let what = if d.poses.rig().local {
+                "per-joint"
+            } else {
+                "per-marker"
+            };
             bars.push(Bar {
                 text: format!(
-                    "per-marker segment costs (once per file and recovery) {:.0} %",
+                    "{what} segment costs (once per file and recovery) {:.0} %",
                     (done * 100.0).floor()
                 ),
                 fraction: done as f32,

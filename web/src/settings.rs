@@ -115,11 +115,24 @@ impl Settings {
     }
 
     /// Whether these settings ask for per-channel keys on a document in
-    /// `mode`: asked, markers, not slerp (the algorithm and the target
-    /// other than the rate then do not apply).
+    /// `mode`: asked, and a recovery that moves a channel on its own (a
+    /// marker's position: linear or cubic; a skeleton's rotations: slerp
+    /// or cubic). The algorithm and the target other than the rate then
+    /// do not apply.
     #[must_use]
     pub fn per_channel_in(&self, mode: Mode) -> bool {
-        self.per_channel && mode == Mode::Markers && self.recovery() != Recovery::Slerp
+        self.per_channel && self.recovery() != Self::per_channel_excludes(mode)
+    }
+
+    /// The recovery per-channel keys in `mode` cannot use: slerp on
+    /// markers (a marker alone has no tree), linear on a skeleton (its
+    /// channels are rotations).
+    #[must_use]
+    pub fn per_channel_excludes(mode: Mode) -> Recovery {
+        match mode {
+            Mode::Markers => Recovery::Slerp,
+            Mode::Skeletal => Recovery::Linear,
+        }
     }
 
     /// The request these settings make.

@@ -1,14 +1,18 @@
 //! Per-channel keys in the app (issue 29, part 2): asked with "each marker
-//! its own keys", the engine builds each marker's table in slices (with
-//! its progress bar) and splits the budget; the app recovers and measures
-//! them to what the core gives in one call, marks the chosen marker's keys
-//! on the timeline, and its key file and glTF hold them.
+//! its own keys" (or on a skeleton "each joint its own keys"), the engine
+//! builds each channel's table in slices (with its progress bar) and
+//! splits the budget; the app recovers and measures them to what the core
+//! gives in one call, marks the chosen channel's keys on the timeline, and
+//! its key file and glTF hold them.
 
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable as _;
+use mokey_app::doc::ChannelFit;
 use mokey_app::{MokeyApp, Settings};
-use mokey_core::channels::{ChannelCurves, ChannelTables, segment_bound};
-use mokey_core::keyfile::ChannelFile;
+use mokey_core::channels::{
+    ChannelCurves, ChannelTables, JointCurves, joint_tables, segment_bound,
+};
+use mokey_core::keyfile::{ChannelFile, JointFile};
 use mokey_core::recover::Recovery;
 use mokey_tests::fixture;
 
@@ -48,7 +52,10 @@ fn per_channel_keys_answer_in_slices_and_match_the_core() {
     let curves = ChannelCurves::fit(&doc.motion, &keys, Recovery::Cubic);
     let direct = mokey_core::measure::measure(&doc.poses, &curves.positions(), count, 0);
     let p = c.channels().unwrap();
-    assert_eq!(p.curves, curves);
+    let ChannelFit::Markers(fitted) = &p.fit else {
+        panic!("a marker take's channels are its markers")
+    };
+    assert_eq!(*fitted, curves);
     assert_eq!(c.measures().mean_error_mm, direct.mean_error_mm);
     assert!(c.outcome().is_none());
     // The key file the menu saves holds the same curves.
@@ -57,7 +64,7 @@ fn per_channel_keys_answer_in_slices_and_match_the_core() {
     // The glTF the menu writes plays back within f32 of what is shown.
     let e = mokey_core::export::gltf_channels(
         &doc.poses,
-        &p.curves,
+        fitted,
         "take",
         &mokey_core::export::Format::plain(mokey_core::export::Container::Binary),
     )
@@ -95,7 +102,7 @@ fn a_new_rate_splits_the_tables_already_built() {
             .computed
             .as_ref()
             .and_then(|c| c.channels())
-            .map(|p| p.curves.total_keys())
+            .map(|p| p.counts().0)
     };
     // The rate counts even where the algorithm was set to aim at θ.
     h.state_mut().settings.by_threshold = true;
@@ -119,4 +126,75 @@ fn a_new_rate_splits_the_tables_already_built() {
     h.state_mut().settings.per_channel = false;
     h.run_steps(3);
     assert!(h.state().computed.as_ref().unwrap().outcome().is_some());
+}
+
+#[test]
+fn a_skeletons_joints_take_their_own_keys_in_the_app_as_in_the_core() {
+    // Linear is no recovery for a joint's rotation: the controls turn it
+    // to cubic.
+    let settings = Settings {
+        per_channel: true,
+        rate: 0.05,
+        recovery: "linear".to_owned(),
+        ..Settings::default()
+    };
+    let mut h = Harness::builder()
+        .with_size(eframe::egui::vec2(1280.0, 800.0))
+        .build_eframe(move |_cc| MokeyApp::with_settings(settings, false));
+    h.run_steps(2);
+    h.state_mut().sliced = true;
+    h.state_mut()
+        .open_bytes("backflip.bvh", &fixture("mass-snu/backflip.bvh"));
+    let (mut frames, mut saw_bar) = (0, false);
+    while !h.state().computed.as_ref().is_some_and(|c| c.per_channel) {
+        h.run_steps(1);
+        frames += 1;
+        saw_bar |= h
+            .query_by_label_contains("per-joint segment costs")
+            .is_some();
+        assert!(frames < 5_000, "no per-channel keys in {frames} frames");
+        assert!(h.state().error.is_none(), "{:?}", h.state().error);
+    }
+    assert!(saw_bar, "no progress bar in {frames} frames");
+    assert_eq!(h.state().settings.recovery, "cubic");
+    let app = h.state();
+    let (doc, c) = (app.doc.as_ref().unwrap(), app.computed.as_ref().unwrap());
+    assert_eq!(doc.mode, mokey_core::Mode::Skeletal);
+    let frames = doc.poses.frame_count();
+    let count = (0.05 * frames as f64).round() as usize;
+    let tables = joint_tables(&doc.poses, segment_bound(frames, count), Recovery::Cubic).unwrap();
+    let keys = tables.split(count * tables.channel_count());
+    let curves = JointCurves::fit(&doc.poses, keys, Recovery::Cubic);
+    let direct = mokey_core::measure::measure(&doc.poses, &curves.positions(), count, 0);
+    let p = c.channels().unwrap();
+    let ChannelFit::Joints(fitted) = &p.fit else {
+        panic!("a skeleton's channels are its joints")
+    };
+    assert_eq!(fitted.keys.keys, curves.keys.keys);
+    assert_eq!(fitted.positions(), curves.positions());
+    assert_eq!(c.measures().mean_error_mm, direct.mean_error_mm);
+    // The key file the menu saves, and the glTF it writes.
+    let read = JointFile::from_bytes(&p.file_bytes).unwrap();
+    assert_eq!(read.curves.positions(), curves.positions());
+    let e = mokey_core::export::gltf_joint_channels(
+        &doc.poses,
+        fitted,
+        "take",
+        &mokey_core::export::Format::plain(mokey_core::export::Container::Binary),
+    )
+    .unwrap();
+    let shown = c.measures().mean_error_mm;
+    assert!(
+        (e.measures.mean_error_mm - shown).abs() < 1e-2 + 1e-3 * shown,
+        "{shown}"
+    );
+    // The chooser offers each joint and the root's path.
+    let names = p.channel_names(&doc.motion.marker_names);
+    assert_eq!(names.len(), doc.poses.node_count() + 1);
+    assert!(names[names.len() - 1].ends_with("(path)"));
+    let n = doc.poses.node_count();
+    assert_eq!(p.keys_of(n), curves.keys.keys[n].as_slice());
+    h.run_steps(2);
+    h.get_by_label_contains("keys of");
+    h.get_by_label_contains("channels)");
 }

@@ -9,7 +9,7 @@ use anyhow::{Context as _, Result};
 use mokey_core::channels::{
     ChannelCurves, ChannelKeys, ChannelTables, JointCurves, MAX_BOUND, segment_bound, within,
 };
-use mokey_core::keyfile::ChannelFile;
+use mokey_core::keyfile::{ChannelFile, JointFile};
 use mokey_core::pipeline::Target;
 use serde_json::{Value, json};
 
@@ -284,8 +284,12 @@ fn report(p: &Planned, m: &mokey_core::measure::Measures) -> serde_json::Map<Str
 
 /// The one line of text that says what was done.
 fn summary(p: &Planned, m: &mokey_core::measure::Measures, what: &str) -> String {
+    let channels = match p.curves {
+        Curves::Markers(_) => "markers",
+        Curves::Joints(_) => "channels (each joint's rotation, the root's path)",
+    };
     format!(
-        "{} markers, {} keys each on average ({} in all, split where they pay), {} recovery: mean error {}{what} in {:.0} ms",
+        "{} {channels}, {} keys each on average ({} in all, split where they pay), {} recovery: mean error {}{what} in {:.0} ms",
         p.keys.markers.len(),
         p.count,
         p.keys.total_keys(),
@@ -390,9 +394,8 @@ pub(crate) fn extract(
     Ok(())
 }
 
-/// `extract --per-channel` on a skeleton: the recovered take and the
-/// measures (the per-channel key file holds markers: a skeleton's keys go
-/// out as glTF, `export --per-channel`).
+/// `extract --per-channel` on a skeleton: the per-joint key file (`-o`),
+/// the recovered take, the measures.
 fn joints_extract(
     path: &Path,
     p: &Planned,
@@ -400,24 +403,27 @@ fn joints_extract(
     outputs: &crate::commands::extract::Outputs<'_>,
     as_json: bool,
 ) -> Result<()> {
-    if outputs.keys.is_some() {
-        return Err(InputError(format!(
-            "{}: the per-channel key file holds markers; a skeleton's per-channel keys go out as glTF (`mokey export --per-channel`)",
-            path.display()
-        ))
-        .into());
+    let params = format!(
+        "per-channel;keys_per_channel={};segment_bound={}",
+        p.count, p.bound
+    );
+    let bytes = JointFile::new(&p.loaded.motion, curves.clone(), &params).to_bytes();
+    if let Some(out) = outputs.keys {
+        std::fs::write(out, &bytes).with_context(|| format!("{}: cannot write", out.display()))?;
     }
-    let recovered = curves.positions(&p.poses);
+    let recovered = curves.positions();
     let m = mokey_core::measure::measure(&p.poses, &recovered, p.count, 0);
     if let Some(out) = outputs.recovered_trc {
         write_trc(out, &p.loaded.motion.with_positions(recovered))?;
     }
     if as_json {
         let mut map = report(p, &m);
+        map.insert("payload_bytes".to_owned(), json!(bytes.len()));
         map.insert("warnings".to_owned(), warnings_json(&p.loaded.warnings));
         outln!("{}", Value::Object(map));
     } else {
-        outln!("{}: {}", path.display(), summary(p, &m, ""));
+        let what = format!("; the key file {} bytes", bytes.len());
+        outln!("{}: {}", path.display(), summary(p, &m, &what));
     }
     Ok(())
 }

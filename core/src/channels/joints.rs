@@ -24,7 +24,7 @@ use glam::{DQuat, DVec3, DVec4};
 
 use super::{ChannelKeys, ChannelTables, segment_costs};
 use crate::cubic::{Normal, Tangents, Turn, at, fit_turn, rotation_at, rotation_ends};
-use crate::pose::{Poses, reconstruct};
+use crate::pose::{Poses, Rig, reconstruct};
 use crate::quat;
 use crate::recover::Recovery;
 
@@ -60,86 +60,152 @@ pub fn joint_tables(
     bound: usize,
     recovery: Recovery,
 ) -> Result<ChannelTables, JointChannelsError> {
-    let rig = poses.rig();
-    if !rig.local {
-        return Err(JointChannelsError::NotSkeletal);
-    }
-    if recovery == Recovery::Linear {
-        return Err(JointChannelsError::Recovery);
-    }
-    let cubic = recovery == Recovery::Cubic;
-    let frames = poses.frame_count();
-    let n = poses.node_count();
-    let skeleton = &rig.skeleton;
-    let first = poses.lengths(0);
-    for f in 1..frames {
-        for (k, (&l, &l0)) in poses.lengths(f).iter().zip(first).enumerate() {
-            if (l - l0).abs() > LENGTH_TOLERANCE * l0.abs().max(1.0) {
-                return Err(JointChannelsError::Lengths(skeleton.names()[k].clone()));
+    let mut builder = JointTablesBuilder::new(poses, bound, recovery)?;
+    while !builder.step(poses) {}
+    Ok(builder.finish(poses))
+}
+
+/// [`joint_tables`] a channel at a time, so that a caller that must answer
+/// between steps (the app's engine) can.
+#[derive(Debug)]
+pub struct JointTablesBuilder {
+    bound: usize,
+    cubic: bool,
+    mm: f64,
+    /// Per joint, the nodes below it.
+    below: Vec<Vec<usize>>,
+    tables: Vec<Vec<f64>>,
+}
+
+impl JointTablesBuilder {
+    /// The builder for `poses` (nothing computed yet).
+    ///
+    /// # Errors
+    /// Not a skeletal take, linear recovery, or a bone whose length changes.
+    pub fn new(
+        poses: &Poses,
+        bound: usize,
+        recovery: Recovery,
+    ) -> Result<Self, JointChannelsError> {
+        let rig = poses.rig();
+        if !rig.local {
+            return Err(JointChannelsError::NotSkeletal);
+        }
+        if recovery == Recovery::Linear {
+            return Err(JointChannelsError::Recovery);
+        }
+        let frames = poses.frame_count();
+        let n = poses.node_count();
+        let skeleton = &rig.skeleton;
+        let first = poses.lengths(0);
+        for f in 1..frames {
+            for (k, (&l, &l0)) in poses.lengths(f).iter().zip(first).enumerate() {
+                if (l - l0).abs() > LENGTH_TOLERANCE * l0.abs().max(1.0) {
+                    return Err(JointChannelsError::Lengths(skeleton.names()[k].clone()));
+                }
             }
         }
-    }
-    let bound = bound.clamp(1, frames.saturating_sub(1).max(1));
-    let mm = poses.mm_per_unit();
-    // Each joint's lever at each frame: its descendants' summed distance.
-    let mut below: Vec<Vec<usize>> = vec![Vec::new(); n];
-    for node in 0..n {
-        let mut p = skeleton.parent(node);
-        while let Some(a) = p {
-            below[a].push(node);
-            p = skeleton.parent(a);
+        // Each joint's lever at each frame: its descendants' summed distance.
+        let mut below: Vec<Vec<usize>> = vec![Vec::new(); n];
+        for node in 0..n {
+            let mut p = skeleton.parent(node);
+            while let Some(a) = p {
+                below[a].push(node);
+                p = skeleton.parent(a);
+            }
         }
+        Ok(Self {
+            bound: bound.clamp(1, frames.saturating_sub(1).max(1)),
+            cubic: recovery == Recovery::Cubic,
+            mm: poses.mm_per_unit(),
+            below,
+            tables: Vec::with_capacity(n + 1),
+        })
     }
-    let mut tables = Vec::with_capacity(n + 1);
-    for j in 0..n {
-        let lever: Vec<f64> = (0..frames)
-            .map(|f| {
-                let x = poses.original(f);
-                below[j]
-                    .iter()
-                    .map(|&d| (x[d] - x[j]).length())
-                    .sum::<f64>()
-            })
-            .collect();
-        tables.push(rotation_costs(
-            &rotations(poses, j),
-            &lever,
-            bound,
-            mm,
-            cubic,
-        ));
+
+    /// Adds the next channel's table; whether every channel is in.
+    pub fn step(&mut self, poses: &Poses) -> bool {
+        let n = self.below.len();
+        let (bound, mm, cubic) = (self.bound, self.mm, self.cubic);
+        let j = self.tables.len();
+        if j < n {
+            let lever: Vec<f64> = (0..poses.frame_count())
+                .map(|f| {
+                    let x = poses.original(f);
+                    self.below[j]
+                        .iter()
+                        .map(|&d| (x[d] - x[j]).length())
+                        .sum::<f64>()
+                })
+                .collect();
+            let q = joint_rotations(poses, j);
+            self.tables
+                .push(rotation_costs(&q, &lever, bound, mm, cubic));
+        } else if j == n {
+            // The path's distance from the source's, times the node count
+            // (every node moves with it).
+            let mut path = segment_costs(poses.root_path(), cubic, bound, mm);
+            for c in &mut path {
+                *c *= n as f64;
+            }
+            self.tables.push(path);
+        }
+        self.tables.len() > n
     }
-    // The path's distance from the source's, times the node count (every
-    // node moves with it).
-    let mut path = segment_costs(poses.root_path(), cubic, bound, mm);
-    for c in &mut path {
-        *c *= n as f64;
+
+    /// The segment bound (frames) and recovery (cubic or not) it builds
+    /// for.
+    #[must_use]
+    pub fn built_for(&self) -> (usize, bool) {
+        (self.bound, self.cubic)
     }
-    tables.push(path);
-    let all: Vec<usize> = (0..frames).collect();
-    Ok(ChannelTables::from_tables(
-        (bound, cubic),
-        (0..=n).collect(),
-        tables,
-        vec![all; n + 1],
-    ))
+
+    /// The share of channels done.
+    #[must_use]
+    pub fn progress(&self) -> f64 {
+        self.tables.len() as f64 / (self.below.len() + 1) as f64
+    }
+
+    /// The tables (every channel stepped in first).
+    #[must_use]
+    pub fn finish(mut self, poses: &Poses) -> ChannelTables {
+        while !self.step(poses) {}
+        let channels = self.tables.len();
+        let all: Vec<usize> = (0..poses.frame_count()).collect();
+        ChannelTables::from_tables(
+            (self.bound, self.cubic),
+            (0..channels).collect(),
+            self.tables,
+            vec![all; channels],
+        )
+    }
 }
 
 /// Joint `j`'s local rotation at every frame.
-fn rotations(poses: &Poses, j: usize) -> Vec<DQuat> {
+fn joint_rotations(poses: &Poses, j: usize) -> Vec<DQuat> {
     (0..poses.frame_count())
         .map(|f| poses.rotations(f)[j])
         .collect()
 }
 
-/// A skeleton's per-channel keys with what its recovery needs between
-/// them: for cubic, each segment's fitted offsets (on the source's signs,
-/// each segment's end on its start's side).
-#[derive(Clone, Debug)]
+/// A skeleton's per-channel keys with everything its recovery needs: the
+/// rig, the bones' lengths, each channel's values at its keys and, for
+/// cubic, each segment's fitted offsets (on the stored values' signs, each
+/// segment's end taken on its start's side). The per-joint key file holds
+/// exactly this, so recovery from it equals recovery in memory.
+#[derive(Clone, Debug, PartialEq)]
 pub struct JointCurves {
     pub recovery: Recovery,
+    pub frames: usize,
+    pub rig: Rig,
+    /// Each bone's length (fixed over the take).
+    pub lengths: Vec<f64>,
     /// Channel `j < n` joint `j`'s rotation, channel `n` the root's path.
     pub keys: ChannelKeys,
+    /// Per joint, its local rotation at each of its keys.
+    pub rotations: Vec<Vec<DQuat>>,
+    /// The root's position at each of its keys.
+    pub roots: Vec<DVec3>,
     /// Cubic: per joint, its segments' turns; empty for slerp.
     pub turns: Vec<Vec<Turn>>,
     /// Cubic: the root path's segments' tangents; empty for slerp.
@@ -148,23 +214,33 @@ pub struct JointCurves {
 
 impl JointCurves {
     /// The curves through `keys` (channels as [`joint_tables`] numbers
-    /// them) under `recovery`: for cubic, every segment's offsets fitted
-    /// to the source's frames inside.
+    /// them) on `poses` under `recovery`: the source's values at the keys
+    /// and, for cubic, every segment's offsets fitted to the source's
+    /// frames inside.
     #[must_use]
     pub fn fit(poses: &Poses, keys: ChannelKeys, recovery: Recovery) -> Self {
         let n = poses.node_count();
+        let x = poses.root_path();
+        let rotations: Vec<Vec<DQuat>> = (0..n)
+            .map(|j| {
+                keys.keys[j]
+                    .iter()
+                    .map(|&f| poses.rotations(f)[j])
+                    .collect()
+            })
+            .collect();
+        let roots = keys.keys[n].iter().map(|&f| x[f]).collect();
         let (mut turns, mut path) = (Vec::new(), Vec::new());
         if recovery == Recovery::Cubic {
             turns = (0..n)
                 .map(|j| {
-                    let q = rotations(poses, j);
+                    let q = joint_rotations(poses, j);
                     keys.keys[j]
                         .windows(2)
                         .map(|w| fit_turn(&q, w[0], w[1]))
                         .collect()
                 })
                 .collect();
-            let x = poses.root_path();
             path = keys.keys[n]
                 .windows(2)
                 .map(|w| {
@@ -181,7 +257,12 @@ impl JointCurves {
         }
         Self {
             recovery,
+            frames: poses.frame_count(),
+            rig: poses.rig().clone(),
+            lengths: poses.lengths(0).to_vec(),
             keys,
+            rotations,
+            roots,
             turns,
             path,
         }
@@ -194,51 +275,59 @@ impl JointCurves {
     }
 
     /// The recovered take: every node's position at every frame (frame
-    /// after frame), the bones at the first frame's lengths.
+    /// after frame).
     #[must_use]
-    pub fn positions(&self, poses: &Poses) -> Vec<DVec3> {
-        let frames = poses.frame_count();
-        let n = poses.node_count();
+    pub fn positions(&self) -> Vec<DVec3> {
+        let frames = self.frames;
+        let n = self.rig.node_count();
         let cubic = self.recovery == Recovery::Cubic;
         // Per joint, its rotation at every frame, segment by segment.
         let mut turned = vec![DQuat::IDENTITY; frames * n];
         for j in 0..n {
-            let q = rotations(poses, j);
-            for (s, w) in self.keys.keys[j].windows(2).enumerate() {
+            let (keys, q) = (&self.keys.keys[j], &self.rotations[j]);
+            for (s, w) in keys.windows(2).enumerate() {
                 let (a, b) = (w[0], w[1]);
-                let (qa, qb) = rotation_ends(q[a], q[b]);
+                let (qa, qb) = rotation_ends(q[s], q[s + 1]);
                 let inv = 1.0 / (b - a) as f64;
-                for t in a..=b {
+                turned[a * n + j] = q[s];
+                turned[b * n + j] = q[s + 1];
+                for t in a + 1..b {
                     let u = (t - a) as f64 * inv;
-                    turned[t * n + j] = if t == a || t == b {
-                        q[t]
-                    } else if cubic {
+                    turned[t * n + j] = if cubic {
                         rotation_at(qa, qb, &self.turns[j][s], u)
                     } else {
-                        quat::slerp(q[a], q[b], u)
+                        quat::slerp(q[s], q[s + 1], u)
                     };
                 }
             }
-        }
-        let x = poses.root_path();
-        let mut root = x.to_vec();
-        for (s, w) in self.keys.keys[n].windows(2).enumerate() {
-            let (a, b) = (w[0], w[1]);
-            let inv = 1.0 / (b - a) as f64;
-            for (t, r) in root.iter_mut().enumerate().take(b).skip(a + 1) {
-                let u = (t - a) as f64 * inv;
-                let d = self.path.get(s).copied().unwrap_or([DVec3::ZERO; 2]);
-                *r = at(x[a], x[b], &d, u);
+            if let ([f], [r]) = (keys.as_slice(), q.as_slice()) {
+                turned[f * n + j] = *r;
             }
         }
-        let lengths = poses.lengths(0);
+        let mut root = vec![DVec3::ZERO; frames];
+        let keys = &self.keys.keys[n];
+        for (s, w) in keys.windows(2).enumerate() {
+            let (a, b) = (w[0], w[1]);
+            let (xa, xb) = (self.roots[s], self.roots[s + 1]);
+            let d = self.path.get(s).copied().unwrap_or([DVec3::ZERO; 2]);
+            let inv = 1.0 / (b - a) as f64;
+            for (t, r) in root.iter_mut().enumerate().take(b + 1).skip(a) {
+                let u = (t - a) as f64 * inv;
+                *r = at(xa, xb, &d, u);
+            }
+            root[a] = xa;
+            root[b] = xb;
+        }
+        if let ([f], [r]) = (keys.as_slice(), self.roots.as_slice()) {
+            root[*f] = *r;
+        }
         let mut out = vec![DVec3::ZERO; frames * n];
         for (f, chunk) in out.chunks_exact_mut(n.max(1)).enumerate().take(frames) {
             reconstruct(
-                poses.rig(),
+                &self.rig,
                 root[f],
                 &turned[f * n..(f + 1) * n],
-                lengths,
+                &self.lengths,
                 chunk,
             );
         }

@@ -32,7 +32,7 @@ mod joints;
 mod tolerance;
 
 pub use curves::{ChannelCurve, ChannelCurves};
-pub use joints::{JointChannelsError, JointCurves, joint_tables};
+pub use joints::{JointChannelsError, JointCurves, JointTablesBuilder, joint_tables};
 pub use tolerance::within;
 
 use crate::cubic::{Normal, at};

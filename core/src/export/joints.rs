@@ -85,10 +85,10 @@ pub fn gltf_joint_channels(
         // source's signs (each segment's end on its start's side), so a
         // segment whose start was given the other sign takes it negated.
         let mut previous: Option<DQuat> = None;
-        let aligned: Vec<(DQuat, f64)> = own
+        let aligned: Vec<(DQuat, f64)> = curves.rotations[j]
             .iter()
-            .map(|&f| {
-                let mut q = poses.rotations(f)[j];
+            .map(|&q| {
+                let mut q = q;
                 let mut sign = 1.0;
                 if previous.is_some_and(|r| r.dot(q) < 0.0) {
                     q = -q;
@@ -122,20 +122,20 @@ pub fn gltf_joint_channels(
         }
     }
     let path = &keys.keys[n];
-    let at = |f: usize| poses.root_path()[f] * metres;
+    let at = |k: usize| curves.roots[k] * metres;
     let curve = cubic && path.len() >= 2;
     let values: Vec<[f32; 4]> = if curve {
         curve_keys(
             path,
-            &|k| at(path[k]).extend(0.0),
+            &|k| at(k).extend(0.0),
             &|k| curves.path[k].map(|d: DVec3| (d * metres).extend(0.0)),
             &|fa, _| segment_of(path, fa),
             &seconds,
         )
     } else {
-        path.iter()
-            .map(|&f| {
-                let t = at(f);
+        (0..path.len())
+            .map(|k| {
+                let t = at(k);
                 [t.x as f32, t.y as f32, t.z as f32, 0.0]
             })
             .collect()

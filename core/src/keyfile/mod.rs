@@ -69,10 +69,12 @@ use crate::recover::{Anchor, AnchorRef, Recovery};
 use crate::skeleton::SkeletonSource;
 
 mod channels;
+mod joints;
 mod read;
 mod write;
 
 pub use channels::{CHANNEL_MAGIC, ChannelFile};
+pub use joints::{JOINT_MAGIC, JointFile};
 
 const MAGIC: &[u8; 8] = b"MOKEYKF5";
 

@@ -50,52 +50,8 @@ impl KeyFile {
         let recovery = Recovery::from_name(&recovery_name)
             .ok_or_else(|| err(recovery_at, format!("unknown recovery {recovery_name:?}")))?;
         let params = r.str()?;
-        let nodes_at = r.pos;
-        let nodes = r.u32()?;
-        // Every node takes 32 bytes at least (name length, parent, reference).
-        if nodes > r.left() / 32 {
-            return Err(err(
-                nodes_at,
-                format!(
-                    "{nodes} nodes announced, but only {} bytes follow",
-                    r.left()
-                ),
-            ));
-        }
-        let local = if version == b'1' {
-            false
-        } else {
-            let at = r.pos;
-            match r.take(1)?[0] {
-                0 => false,
-                1 => true,
-                other => {
-                    return Err(err(
-                        at,
-                        format!("unknown rig kind {other} (expected 0 or 1)"),
-                    ));
-                }
-            }
-        };
-        let mut names = Vec::with_capacity(nodes.min(1 << 16));
-        let mut parents = Vec::with_capacity(nodes.min(1 << 16));
-        let mut reference = Vec::with_capacity(nodes.min(1 << 16));
-        for _ in 0..nodes {
-            names.push(r.str()?);
-            let at = r.pos;
-            let p = i32::from_le_bytes(r.take(4)?.try_into().map_err(|_| r.cut())?);
-            parents.push(match p {
-                -1 => None,
-                p if p >= 0 && (p as usize) < nodes => Some(p as usize),
-                _ => {
-                    return Err(err(
-                        at,
-                        format!("parent index {p} out of range for {nodes} nodes"),
-                    ));
-                }
-            });
-            reference.push(r.vec3()?);
-        }
+        let rig = r.rig(version != b'1')?;
+        let (nodes, local) = (rig.skeleton.len(), rig.local);
         // A recovery holds frames × nodes positions: refuse what no capture
         // is (and what would exhaust memory) before allocating it.
         if frames.saturating_mul(nodes.max(1)) > 1 << 31 {
@@ -104,8 +60,6 @@ impl KeyFile {
                 format!("{frames} frames × {nodes} nodes is more than a key-frame file can hold"),
             ));
         }
-        let skeleton = Skeleton::from_parents(names, parents, SkeletonSource::File)
-            .map_err(|e| err(r.pos, format!("the tree is not valid: {e}")))?;
         let (centres, anchors) = if version >= b'3' {
             columns_v3(&mut r, frames, nodes)?
         } else {
@@ -172,11 +126,7 @@ impl KeyFile {
             algorithm,
             recovery,
             params,
-            rig: Rig {
-                skeleton,
-                reference,
-                local,
-            },
+            rig,
             centres,
             anchors,
             presence,
@@ -546,6 +496,64 @@ impl<'a> Reader<'a> {
             lengths.push(self.f64()?);
         }
         Ok(Centre { rotations, lengths })
+    }
+    /// A rig as [`super::write::Writer::rig`] writes it; without `kind`
+    /// (version 1 of the key-frame file) the rig byte is absent and the rig
+    /// is a marker rig.
+    pub(super) fn rig(&mut self, kind: bool) -> Result<Rig, ParseError> {
+        let nodes_at = self.pos;
+        let nodes = self.u32()?;
+        // Every node takes 32 bytes at least (name length, parent, reference).
+        if nodes > self.left() / 32 {
+            return Err(err(
+                nodes_at,
+                format!(
+                    "{nodes} nodes announced, but only {} bytes follow",
+                    self.left()
+                ),
+            ));
+        }
+        let local = if kind {
+            let at = self.pos;
+            match self.take(1)?[0] {
+                0 => false,
+                1 => true,
+                other => {
+                    return Err(err(
+                        at,
+                        format!("unknown rig kind {other} (expected 0 or 1)"),
+                    ));
+                }
+            }
+        } else {
+            false
+        };
+        let mut names = Vec::with_capacity(nodes);
+        let mut parents = Vec::with_capacity(nodes);
+        let mut reference = Vec::with_capacity(nodes);
+        for _ in 0..nodes {
+            names.push(self.str()?);
+            let at = self.pos;
+            let p = i32::from_le_bytes(self.take(4)?.try_into().map_err(|_| self.cut())?);
+            parents.push(match p {
+                -1 => None,
+                p if p >= 0 && (p as usize) < nodes => Some(p as usize),
+                _ => {
+                    return Err(err(
+                        at,
+                        format!("parent index {p} out of range for {nodes} nodes"),
+                    ));
+                }
+            });
+            reference.push(self.vec3()?);
+        }
+        let skeleton = Skeleton::from_parents(names, parents, SkeletonSource::File)
+            .map_err(|e| err(self.pos, format!("the tree is not valid: {e}")))?;
+        Ok(Rig {
+            skeleton,
+            reference,
+            local,
+        })
     }
     pub(super) fn str(&mut self) -> Result<String, ParseError> {
         let n = self.u32()?;

@@ -4,7 +4,7 @@
 use glam::{DQuat, DVec3};
 
 use super::{KeyFile, MAGIC, StoredAnchor, anchor_frame};
-use crate::pose::{Pose, canonical};
+use crate::pose::{Pose, Rig, canonical};
 use crate::presence::Presence;
 use crate::recover::Recovery;
 
@@ -27,16 +27,7 @@ impl KeyFile {
         w.str(self.recovery.as_str());
         w.str(&self.params);
         let s = &self.rig.skeleton;
-        w.u32(s.len());
-        w.0.push(u8::from(self.rig.local));
-        for i in 0..s.len() {
-            w.str(&s.names()[i]);
-            let parent = s
-                .parent(i)
-                .map_or(-1i32, |p| i32::try_from(p).unwrap_or(i32::MAX));
-            w.0.extend_from_slice(&parent.to_le_bytes());
-            w.vec3(self.rig.reference[i]);
-        }
+        w.rig(&self.rig);
         let keys: Vec<&Pose> = self
             .anchors
             .iter()
@@ -141,6 +132,21 @@ impl Writer {
     pub(super) fn str(&mut self, s: &str) {
         self.u32(s.len());
         self.0.extend_from_slice(s.as_bytes());
+    }
+    /// `u32 nodes · u8 rig (0 markers, 1 skeletal) · nodes × (str name ·
+    /// i32 parent (−1 root) · 3×f64 reference)`.
+    pub(super) fn rig(&mut self, rig: &Rig) {
+        let s = &rig.skeleton;
+        self.u32(s.len());
+        self.0.push(u8::from(rig.local));
+        for i in 0..s.len() {
+            self.str(&s.names()[i]);
+            let parent = s
+                .parent(i)
+                .map_or(-1i32, |p| i32::try_from(p).unwrap_or(i32::MAX));
+            self.0.extend_from_slice(&parent.to_le_bytes());
+            self.vec3(rig.reference[i]);
+        }
     }
     /// Unsigned LEB128: seven bits a byte, low first, the top bit set on
     /// all but the last.

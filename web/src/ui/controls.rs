@@ -11,17 +11,29 @@ impl MokeyApp {
     pub(crate) fn controls_ui(&mut self, ui: &mut egui::Ui) {
         let s = &mut self.settings;
         ui.heading("Key frames");
-        let markers = self
-            .doc
-            .as_ref()
-            .is_some_and(|d| d.mode == mokey_core::Mode::Markers);
-        if markers {
-            ui.checkbox(&mut s.per_channel, "each marker its own keys")
-                .on_hover_text("Per-channel keys: every marker gets its own key frames, one budget (the rate, per marker on average) split across the markers where the keys save the most error. Linear or cubic recovery; the timeline marks the chosen marker's keys.");
+        let mode = self.doc.as_ref().map(|d| d.mode);
+        let skeletal = mode == Some(mokey_core::Mode::Skeletal);
+        let (label, hint, unit) = if skeletal {
+            (
+                "each joint its own keys",
+                "Per-channel keys: every joint's rotation and the root's path get their own key frames, one budget (the rate, per channel on average) split where the keys save the most error. Slerp or cubic recovery; the timeline marks the chosen joint's keys.",
+                "keys per channel (%)",
+            )
+        } else {
+            (
+                "each marker its own keys",
+                "Per-channel keys: every marker gets its own key frames, one budget (the rate, per marker on average) split across the markers where the keys save the most error. Linear or cubic recovery; the timeline marks the chosen marker's keys.",
+                "keys per marker (%)",
+            )
+        };
+        if mode.is_some() {
+            ui.checkbox(&mut s.per_channel, label).on_hover_text(hint);
         }
-        let per_channel = markers && s.per_channel;
-        if per_channel && s.recovery() == Recovery::Slerp {
-            // A marker alone has no tree to slerp: cubic, shown selected.
+        let per_channel = mode.is_some() && s.per_channel;
+        // A marker alone has no tree to slerp, a joint's rotation no line.
+        let excluded = mode.map(crate::settings::Settings::per_channel_excludes);
+        if per_channel && Some(s.recovery()) == excluded {
+            // Cubic, shown selected.
             s.recovery = Recovery::Cubic.as_str().to_owned();
         }
         if per_channel {
@@ -29,7 +41,7 @@ impl MokeyApp {
             ui.add(
                 egui::Slider::new(&mut percent, 0.5..=50.0)
                     .logarithmic(true)
-                    .text("keys per marker (%)"),
+                    .text(unit),
             );
             s.rate = percent / 100.0;
         } else {
@@ -48,8 +60,9 @@ impl MokeyApp {
                 (Recovery::Slerp, "The tree's rotations by slerp, the root and the lengths linear."),
             ] {
                 let name = recovery.as_str();
-                // Per-channel keys move markers on their own: no tree to slerp.
-                if per_channel && recovery == Recovery::Slerp {
+                // Per-channel keys: only the recoveries that move a
+                // channel on its own.
+                if per_channel && Some(recovery) == excluded {
                     continue;
                 }
                 if ui

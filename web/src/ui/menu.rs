@@ -7,7 +7,7 @@ use eframe::egui::{self, RichText};
 use mokey_core::export::{Container, ExportError, Format};
 
 use crate::app::MokeyApp;
-use crate::doc::Keys;
+use crate::doc::{ChannelFit, Keys};
 use crate::examples::EXAMPLES;
 use crate::platform;
 use crate::view::UpAxis;
@@ -89,10 +89,10 @@ impl MokeyApp {
                     if fill {
                         p.recovered.clone()
                     } else {
-                        p.file.recover_as_source()
+                        p.as_source.clone()
                     },
                     Ok(()),
-                    "One node per marker, each with its own key frames, for Blender, three.js and game engines (metres, +Y up).",
+                    "One node per marker (or the joint tree), each channel with its own key frames, for Blender, three.js and game engines (metres, +Y up).",
                 ),
             };
             if ui.button(label).clicked() {
@@ -125,9 +125,14 @@ impl MokeyApp {
                         &stem,
                         &format,
                     ),
-                    Keys::Channels(p) => {
-                        mokey_core::export::gltf_channels(&doc.poses, &p.curves, &stem, &format)
-                    }
+                    Keys::Channels(p) => match &p.fit {
+                        ChannelFit::Markers(curves) => {
+                            mokey_core::export::gltf_channels(&doc.poses, curves, &stem, &format)
+                        }
+                        ChannelFit::Joints(curves) => mokey_core::export::gltf_joint_channels(
+                            &doc.poses, curves, &stem, &format,
+                        ),
+                    },
                 };
                 match written {
                     Ok(e) => platform::save(&format!("{stem}.glb"), e.bytes),

@@ -3,6 +3,7 @@
 use eframe::egui::{self, RichText};
 
 use crate::app::MokeyApp;
+use crate::doc::ChannelFit;
 
 impl MokeyApp {
     pub(crate) fn numbers_ui(&self, ui: &mut egui::Ui) {
@@ -42,13 +43,16 @@ impl MokeyApp {
             let raw_bytes = doc.motion.frame_count() * doc.motion.marker_count() * 12;
             egui::Grid::new("numbers").num_columns(2).show(ui, |ui| {
                 if let Some(p) = channels {
-                    ui.label("Keys per marker")
-                        .on_hover_text("Each marker its own key frames: the mean over the markers, the budget split where the keys save the most error.");
+                    let (keys, count) = p.counts();
+                    let what = match p.fit {
+                        ChannelFit::Markers(_) => "markers",
+                        ChannelFit::Joints(_) => "channels",
+                    };
+                    ui.label("Keys per channel")
+                        .on_hover_text("Each marker (or each joint's rotation and the root's path) its own key frames: the mean over the channels, the budget split where the keys save the most error.");
                     ui.label(format!(
-                        "{} on average ({} in all, {} markers)",
+                        "{} on average ({keys} in all, {count} {what})",
                         m.keyframes,
-                        p.curves.total_keys(),
-                        p.curves.curves.len()
                     ));
                     ui.end_row();
                 } else {

@@ -43,9 +43,9 @@ impl MokeyApp {
             );
             ui.checkbox(&mut self.settings.looping, "loop");
             if let Some(doc) = &self.doc
-                && self.computed.as_ref().is_some_and(|c| c.channels().is_some())
+                && let Some(p) = self.computed.as_ref().and_then(|c| c.channels())
             {
-                let names = &doc.motion.marker_names;
+                let names = p.channel_names(&doc.motion.marker_names);
                 let shown = names.get(self.channel_marker).map_or("-", String::as_str);
                 ui.label("keys of");
                 egui::ComboBox::from_id_salt("channel marker")
@@ -56,7 +56,7 @@ impl MokeyApp {
                         }
                     })
                     .response
-                    .on_hover_text("Per-channel keys: the marker whose key frames the timeline and the error plot mark.");
+                    .on_hover_text("Per-channel keys: the marker (or joint) whose key frames the timeline and the error plot mark.");
             }
             if let Some(doc) = &self.doc {
                 let f = self.current_frame();
