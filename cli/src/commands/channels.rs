@@ -45,7 +45,7 @@ pub(crate) struct Planned {
 /// What the per-channel keys are recovered with.
 pub(crate) enum Curves {
     Markers(ChannelCurves),
-    Joints(JointCurves),
+    Joints(Box<JointCurves>),
 }
 
 /// Reads `path`, checks the request, and splits its budget across the
@@ -182,7 +182,7 @@ fn joints(
         bound,
         tolerance_mm: None,
         keys,
-        curves: Curves::Joints(curves),
+        curves: Curves::Joints(Box::new(curves)),
         start,
     })
 }
