@@ -1,5 +1,6 @@
 //! `mokey export --compress` (issue 29, part 3): translations on a
-//! power-of-two grid of metres, the animation's buffer views through
+//! power-of-two grid of metres, LINEAR rotations as normalised 16-bit
+//! integers, the animation's buffer views through
 //! meshoptimizer's codec (`EXT_meshopt_compression`). Read back here by
 //! hand (the GLB, its JSON, meshoptimizer's decoder): the decoded keys are
 //! the plain asset's keys on the grid, bit for bit, and the error moves by
@@ -69,6 +70,7 @@ fn view_bytes(asset: &Asset, v: usize) -> Vec<u8> {
     // Decoded a 4-byte word at a time (every stride is a multiple of 4).
     let words: Vec<[u8; 4]> = match stride {
         4 => decode::<1>(encoded, count),
+        8 => decode::<2>(encoded, count),
         12 => decode::<3>(encoded, count),
         36 => decode::<9>(encoded, count),
         16 => decode::<4>(encoded, count),
@@ -232,5 +234,86 @@ fn a_grid_that_is_not_a_length_is_refused_with_exit_2() {
             "{bad}: {}",
             String::from_utf8_lossy(&run.stderr)
         );
+    }
+}
+
+/// The sampler outputs of LINEAR rotation channels: each key's four
+/// components as the file stores them (normalised `SHORT`s dequantised as
+/// glTF says, or f32s).
+fn rotations(asset: &Asset) -> Vec<Vec<[f64; 4]>> {
+    let json = &asset.json;
+    let animation = &json["animations"][0];
+    animation["channels"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|c| c["target"]["path"] == "rotation")
+        .map(|c| &animation["samplers"][c["sampler"].as_u64().unwrap() as usize])
+        .filter(|s| s["interpolation"] == "LINEAR")
+        .map(|s| {
+            let a = &json["accessors"][s["output"].as_u64().unwrap() as usize];
+            let count = a["count"].as_u64().unwrap() as usize;
+            let bytes = view_bytes(asset, a["bufferView"].as_u64().unwrap() as usize);
+            let at = a["byteOffset"].as_u64().unwrap_or(0) as usize;
+            let values: Vec<f64> = if a["componentType"] == 5122 {
+                assert_eq!(a["normalized"], true);
+                bytes[at..at + 8 * count]
+                    .chunks_exact(2)
+                    .map(|b| (f64::from(i16::from_le_bytes([b[0], b[1]])) / 32767.0).max(-1.0))
+                    .collect()
+            } else {
+                assert_eq!(a["componentType"], 5126);
+                bytes[at..at + 16 * count]
+                    .chunks_exact(4)
+                    .map(|b| f64::from(f32::from_le_bytes([b[0], b[1], b[2], b[3]])))
+                    .collect()
+            };
+            values
+                .chunks_exact(4)
+                .map(|v| [v[0], v[1], v[2], v[3]])
+                .collect()
+        })
+        .collect()
+}
+
+#[test]
+fn a_skeletons_rotations_compress_to_16_bits_within_a_step_and_unit() {
+    for name in ["mass-snu/backflip.bvh", "pybvh/cmu_12_01_walk.bvh"] {
+        let stem = name.replace('/', "_");
+        let flags = ["--recovery", "slerp"];
+        let plain = export(name, &format!("{stem}-slerp-plain.glb"), &flags);
+        let packed = export(
+            name,
+            &format!("{stem}-slerp-packed.glb"),
+            &["--recovery", "slerp", "--compress"],
+        );
+        assert_eq!(packed.report["gltf"]["rotations"], "i16", "{name}");
+        assert_eq!(plain.report["gltf"]["rotations"], "f32", "{name}");
+        let (a, b) = (rotations(&plain), rotations(&packed));
+        assert_eq!(a.len(), b.len());
+        assert!(!a.is_empty(), "{name}: no LINEAR rotation channels");
+        let step = 1.0 / 32767.0;
+        for (x, y) in a.iter().zip(&b) {
+            for (p, q) in x.iter().zip(y) {
+                // Within a step of the key, component by component, and
+                // unit to a fraction of one.
+                for (u, v) in p.iter().zip(q) {
+                    assert!((u - v).abs() <= step, "{name}: {p:?} against {q:?}");
+                }
+                let length = q.iter().map(|v| v * v).sum::<f64>().sqrt();
+                assert!((length - 1.0).abs() < step, "{name}: length {length}");
+            }
+        }
+        // The error the file plays: moved by the rounding only.
+        let moved = (mean(&packed.report) - mean(&plain.report)).abs();
+        assert!(
+            moved < 0.05 + 0.01 * mean(&plain.report),
+            "{name}: {moved} mm"
+        );
+        let (small, large) = (
+            packed.report["gltf"]["bytes"].as_f64().unwrap(),
+            plain.report["gltf"]["bytes"].as_f64().unwrap(),
+        );
+        assert!(small < 0.95 * large, "{name}: {small} against {large}");
     }
 }

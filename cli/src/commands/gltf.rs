@@ -126,5 +126,6 @@ pub(crate) fn gltf_json(file: &Path, source: &Path, e: &Exported) -> Value {
         "hierarchy": e.hierarchy,
         "grid_mm": e.grid_m.map(|g| g * 1e3),
         "compression": e.compressed.then_some("EXT_meshopt_compression"),
+        "rotations": if e.short_rotations { "i16" } else { "f32" },
     })
 }

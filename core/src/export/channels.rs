@@ -112,6 +112,7 @@ pub fn gltf_channels(
         bytes,
         compressed,
         grid_m,
+        short_rotations,
     } = assemble(&nodes, &mut channels, name, &time, &extras, format)?;
     let written = play_back(poses, &nodes, &channels, &time, up);
     let total: usize = channels.iter().map(|c| c.frames.len()).sum();
@@ -151,6 +152,7 @@ pub fn gltf_channels(
         hierarchy: false,
         grid_m,
         compressed,
+        short_rotations,
         measures,
         warnings,
     })

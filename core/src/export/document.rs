@@ -23,14 +23,16 @@ pub(super) struct Written {
 }
 
 /// The document and its binary buffer. `nodes[scene_root]` is the scene's
-/// one root; `time` turns a frame into seconds.
+/// one root; `time` turns a frame into seconds; `short_rotations` writes
+/// LINEAR rotations as normalised `SHORT`s (values
+/// [`super::storage::quantise_rotations`] left on their grid).
 pub(super) fn document(
     nodes: &[Node],
     scene_root: usize,
     channels: &[Channel],
-    name: &str,
-    time: &impl Fn(usize) -> f32,
+    (name, time): (&str, &impl Fn(usize) -> f32),
     extras: &serde_json::Value,
+    short_rotations: bool,
 ) -> Result<Written, ExportError> {
     let mut root = json::Root::default();
     let mut bin: Vec<u8> = Vec::new();
@@ -69,9 +71,14 @@ pub(super) fn document(
                 continue;
             }
             value_blocks[k] = bin.len() - start;
+            let short = short_rotations && (path, cubic) == (Path::Rotation, false);
             for v in &c.values {
-                for x in &v[..path.width()] {
-                    bin.extend_from_slice(&x.to_le_bytes());
+                for &x in &v[..path.width()] {
+                    if short {
+                        bin.extend_from_slice(&super::storage::short(x).to_le_bytes());
+                    } else {
+                        bin.extend_from_slice(&x.to_le_bytes());
+                    }
                 }
             }
         }
@@ -138,7 +145,9 @@ pub(super) fn document(
         value_lens[2],
         value_lens[3],
     ];
-    for (k, (length, stride)) in lengths.into_iter().zip([4, 12, 36, 16, 48]).enumerate() {
+    let rotation_stride = if short_rotations { 8 } else { 16 };
+    let strides = [4, 12, 36, rotation_stride, 48];
+    for (k, (length, stride)) in lengths.into_iter().zip(strides).enumerate() {
         if length > 0 {
             let index = view(&mut root, at, length, None);
             animation_views.push((index, stride));
@@ -158,6 +167,9 @@ pub(super) fn document(
     );
     let f32_type = Valid(json::accessor::GenericComponentType(
         json::accessor::ComponentType::F32,
+    ));
+    let i16_type = Valid(json::accessor::GenericComponentType(
+        json::accessor::ComponentType::I16,
     ));
     let mut times: HashMap<&[usize], json::Index<json::Accessor>> = HashMap::new();
     for (key, &(offset, count, lo, hi)) in time_sets.iter().zip(&time_blocks) {
@@ -209,11 +221,12 @@ pub(super) fn document(
     let mut samplers = Vec::with_capacity(channels.len());
     let mut animation_channels = Vec::with_capacity(channels.len());
     for (k, (c, &offset)) in channels.iter().zip(&value_blocks).enumerate() {
+        let short = short_rotations && c.path == Path::Rotation && !c.cubic;
         let output = root.push(json::Accessor {
             buffer_view: view_of(c).and_then(|k| views[k + 1]),
             byte_offset: Some(USize64::from(offset)),
             count: USize64::from(c.values.len()),
-            component_type: f32_type,
+            component_type: if short { i16_type } else { f32_type },
             extensions: None,
             extras: None,
             type_: Valid(match c.path {
@@ -223,7 +236,7 @@ pub(super) fn document(
             min: None,
             max: None,
             name: None,
-            normalized: false,
+            normalized: short,
             sparse: None,
         });
         samplers.push(json::animation::Sampler {

@@ -174,6 +174,7 @@ pub fn gltf_joint_channels(
         bytes,
         compressed,
         grid_m,
+        short_rotations,
     } = assemble(&nodes, &mut channels, name, &time, &extras, format)?;
     let written = play_back(poses, &nodes, &channels, &time, up);
     let total: usize = keys.keys.iter().map(Vec::len).sum();
@@ -188,6 +189,7 @@ pub fn gltf_joint_channels(
         hierarchy: true,
         grid_m,
         compressed,
+        short_rotations,
         measures,
         warnings: Vec::new(),
     })

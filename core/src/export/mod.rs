@@ -87,6 +87,8 @@ pub struct Exported {
     pub grid_m: Option<f64>,
     /// Whether the animation's buffer views are `EXT_meshopt_compression`'s.
     pub compressed: bool,
+    /// Whether LINEAR rotations are stored as normalised 16-bit integers.
+    pub short_rotations: bool,
     /// The animation as written, played back at every source frame and
     /// measured against the source.
     pub measures: Measures,
@@ -256,6 +258,7 @@ pub fn gltf(
         bytes,
         compressed,
         grid_m,
+        short_rotations,
     } = assemble(&nodes, &mut channels, name, &time, &extras, format)?;
     let written = play_back(poses, &nodes, &channels, &time, up);
     let (keys, references) = keyfile.counts();
@@ -289,6 +292,7 @@ pub fn gltf(
         hierarchy,
         grid_m,
         compressed,
+        short_rotations,
         measures,
         warnings,
     })
@@ -301,18 +305,20 @@ struct Assembled {
     compressed: bool,
     /// The grid the values were rounded to.
     grid_m: Option<f64>,
+    /// Whether LINEAR rotations are normalised `SHORT`s.
+    short_rotations: bool,
 }
 
 /// The file of `nodes` (the take's root last) and `channels` as `format`
 /// asks, `extras` recording how it was stored; `channels` are left as
-/// written (rounded to the grid where it was applied), so that what is
-/// played back is what is in the file.
+/// written (rounded to the grid, and rotations to 16 bits, where that was
+/// applied), so that what is played back is what is in the file.
 ///
-/// With a codec, the compressed file (values on the grid, views through
-/// the codec) is kept only where it is smaller than the plain one (the
-/// values as computed, nothing compressed): on a tiny take the
-/// extension's JSON can outweigh what the codec saves, and the grid then
-/// buys nothing.
+/// With a codec, the compressed file (translations on the grid, LINEAR
+/// rotations as normalised 16-bit integers, views through the codec) is
+/// kept only where it is smaller than the plain one (the values as
+/// computed, nothing compressed): on a tiny take the extension's JSON can
+/// outweigh what the codec saves, and the rounding then buys nothing.
 fn assemble(
     nodes: &[Node],
     channels: &mut [Channel],
@@ -321,34 +327,43 @@ fn assemble(
     extras: &serde_json::Value,
     format: &Format<'_>,
 ) -> Result<Assembled, ExportError> {
-    let noting = |grid: Option<f64>| {
+    let noting = |grid: Option<f64>, short: bool| {
         let mut extras = extras.clone();
         if let Some(mokey) = extras.get_mut("mokey").and_then(|m| m.as_object_mut()) {
             mokey.insert("translation_grid_m".to_owned(), serde_json::json!(grid));
+            if short {
+                mokey.insert(
+                    "rotations".to_owned(),
+                    serde_json::json!("LINEAR rotations as normalised SHORTs, each the rounding closest to unit length"),
+                );
+            }
         }
         extras
     };
     let root = nodes.len() - 1;
+    let named = (name, time);
     let Some(codec) = format.codec else {
         if let Some(grid) = format.grid_m {
             storage::round_to_grid(channels, grid);
         }
-        let written =
-            document::document(nodes, root, channels, name, time, &noting(format.grid_m))?;
+        let noted = noting(format.grid_m, false);
+        let written = document::document(nodes, root, channels, named, &noted, false)?;
         return Ok(Assembled {
             bytes: document::write(&written.root, written.bin, format.container)?,
             compressed: false,
             grid_m: format.grid_m,
+            short_rotations: false,
         });
     };
-    let plain = document::document(nodes, root, channels, name, time, &noting(None))?;
+    let plain = document::document(nodes, root, channels, named, &noting(None, false), false)?;
     let plain = document::write(&plain.root, plain.bin, format.container)?;
     let mut rounded = channels.to_vec();
     if let Some(grid) = format.grid_m {
         storage::round_to_grid(&mut rounded, grid);
     }
-    let mut written =
-        document::document(nodes, root, &rounded, name, time, &noting(format.grid_m))?;
+    let short = storage::quantise_rotations(&mut rounded);
+    let noted = noting(format.grid_m, short);
+    let mut written = document::document(nodes, root, &rounded, named, &noted, short)?;
     let views = &written.animation_views;
     if let Some(bin) = storage::compress(&mut written.root, &written.bin, views, codec)? {
         let packed = document::write(&written.root, bin, format.container)?;
@@ -358,6 +373,7 @@ fn assemble(
                 bytes: packed,
                 compressed: true,
                 grid_m: format.grid_m,
+                short_rotations: short,
             });
         }
     }
@@ -365,6 +381,7 @@ fn assemble(
         bytes: plain,
         compressed: false,
         grid_m: None,
+        short_rotations: false,
     })
 }
 

@@ -8,6 +8,14 @@
 //!   tangent, in metres per second) rounded to a power-of-two grid of
 //!   metres, so its low mantissa bits are zero; the error Mokey reports is
 //!   that of the rounded file;
+//! - **rotations as normalised 16-bit integers** (lossy, and measured):
+//!   glTF allows `SHORT` normalised outputs for rotations. Each LINEAR
+//!   rotation key takes, of the 16 roundings of its components up or
+//!   down, the one whose dequantised length is closest to 1 (a player
+//!   builds its matrix with the unit formula: three.js does not normalise
+//!   a key), so the rotations stay within a step of the key's and unit to
+//!   about 10⁻⁵; Mokey plays the dequantised values back as three.js does.
+//!   CUBICSPLINE rotations stay f32 (their tangents are not in [−1, 1]);
 //! - **`EXT_meshopt_compression`** (lossless): the animation's buffer
 //!   views through meshoptimizer's vertex codec (`ATTRIBUTES` mode), which
 //!   turns those zero bits, and the small steps between neighbouring keys,
@@ -88,6 +96,70 @@ pub(super) fn round_to_grid(channels: &mut [Channel], grid: f64) {
             }
         }
     }
+}
+
+/// A normalised `SHORT`'s scale: glTF dequantises c to max(c / 32767, −1).
+const SHORT_MAX: f64 = 32767.0;
+
+/// The f32 a player reads for the normalised `SHORT` `c` (three.js: the
+/// f64 product with 1 / 32767, stored in a `Float32Array`).
+#[inline]
+fn dequantise(c: i16) -> f32 {
+    (f64::from(c) * (1.0 / SHORT_MAX)) as f32
+}
+
+/// The normalised `SHORT` of a value [`quantise_rotations`] left on the
+/// integer grid.
+#[inline]
+pub(super) fn short(v: f32) -> i16 {
+    (f64::from(v) * SHORT_MAX)
+        .round()
+        .clamp(-SHORT_MAX, SHORT_MAX) as i16
+}
+
+/// The normalised `SHORT`s of the rotation `q`: each component rounded up
+/// or down, the combination whose dequantised length is closest to 1
+/// (ties: the nearest to `q`).
+fn quantise(q: [f32; 4]) -> [i16; 4] {
+    let scaled = q.map(|x| (f64::from(x) * SHORT_MAX).clamp(-SHORT_MAX, SHORT_MAX));
+    let mut best = ([0i16; 4], f64::INFINITY, f64::INFINITY);
+    for combo in 0..16u8 {
+        let c: [i16; 4] = std::array::from_fn(|i| {
+            let x = scaled[i];
+            (if combo >> i & 1 == 1 {
+                x.ceil()
+            } else {
+                x.floor()
+            }) as i16
+        });
+        let length2: f64 = c.iter().map(|&v| f64::from(dequantise(v)).powi(2)).sum();
+        let off = (length2 - 1.0).abs();
+        let moved: f64 = c
+            .iter()
+            .zip(&scaled)
+            .map(|(&v, x)| (f64::from(v) - x).abs())
+            .sum();
+        if off < best.1 || (off == best.1 && moved < best.2) {
+            best = (c, off, moved);
+        }
+    }
+    best.0
+}
+
+/// Every LINEAR rotation key of `channels` replaced by what its
+/// normalised `SHORT`s dequantise to; whether there was any.
+pub(super) fn quantise_rotations(channels: &mut [Channel]) -> bool {
+    let mut any = false;
+    for c in channels
+        .iter_mut()
+        .filter(|c| c.path == Path::Rotation && !c.cubic)
+    {
+        for v in &mut c.values {
+            *v = quantise(*v).map(dequantise);
+            any = true;
+        }
+    }
+    any
 }
 
 /// `EXT_meshopt_compression`'s name.
