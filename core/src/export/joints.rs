@@ -10,12 +10,13 @@
 use glam::{DQuat, DVec3, DVec4};
 
 use super::curves::curve_keys;
-use super::{Assembled, Channel, ExportError, Exported, Format, Node, Path, assemble, play_back};
+use super::{
+    Assembled, Channel, ExportError, Exported, Format, Node, Path, assemble, play_back, tree,
+};
 use crate::axes::Up;
 use crate::channels::JointCurves;
 use crate::measure::measure;
 use crate::pose::Poses;
-use crate::quat;
 use crate::recover::Recovery;
 
 /// The glTF asset of a skeleton's per-channel keys (`poses` in the
@@ -47,10 +48,7 @@ pub fn gltf_joint_channels(
     let rate = poses.rate_hz();
     let time = |f: usize| (f as f64 / rate) as f32;
     let seconds = |f: usize| f64::from(time(f));
-    let rotation = |q: DQuat| -> [f32; 4] {
-        let q = quat::normalize_or(q, DQuat::IDENTITY);
-        [q.x as f32, q.y as f32, q.z as f32, q.w as f32]
-    };
+    let rotation = tree::rotation;
     let root = skeleton.root();
     let mut nodes: Vec<Node> = skeleton
         .names()
@@ -84,20 +82,7 @@ pub fn gltf_joint_channels(
         // takes the short arc, as Mokey's does. A turn was fitted on the
         // source's signs (each segment's end on its start's side), so a
         // segment whose start was given the other sign takes it negated.
-        let mut previous: Option<DQuat> = None;
-        let aligned: Vec<(DQuat, f64)> = curves.rotations[j]
-            .iter()
-            .map(|&q| {
-                let mut q = q;
-                let mut sign = 1.0;
-                if previous.is_some_and(|r| r.dot(q) < 0.0) {
-                    q = -q;
-                    sign = -1.0;
-                }
-                previous = Some(q);
-                (q, sign)
-            })
-            .collect();
+        let aligned = tree::short_arc(curves.rotations[j].iter().copied());
         let curve = cubic && own.len() >= 2;
         let values: Vec<[f32; 4]> = if curve {
             let vec4 = |q: DQuat| DVec4::new(q.x, q.y, q.z, q.w);
@@ -149,13 +134,7 @@ pub fn gltf_joint_channels(
             cubic: curve,
         });
     }
-    let turn = DQuat::from_rotation_x(-std::f64::consts::FRAC_PI_2);
-    nodes.push(Node {
-        name: name.to_owned(),
-        children: vec![root],
-        rotation: (up == Up::Z).then(|| rotation(turn)),
-        ..Node::default()
-    });
+    nodes.push(tree::take_root(name, root, up));
     let extras = serde_json::json!({
         "mokey": {
             "units": "metres",

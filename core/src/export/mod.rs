@@ -41,7 +41,6 @@ use crate::keyfile::KeyFile;
 use crate::measure::{Measures, measure};
 use crate::motion::is_present;
 use crate::pose::Poses;
-use crate::quat;
 use crate::recover::{Anchor, Recovery};
 
 mod channels;
@@ -51,6 +50,7 @@ mod joints;
 mod playback;
 mod sphere;
 mod storage;
+mod tree;
 
 pub use channels::gltf_channels;
 pub use joints::gltf_joint_channels;
@@ -506,10 +506,7 @@ fn joint_tree(
         };
         [t.x as f32, t.y as f32, t.z as f32, 0.0]
     };
-    let rotation = |q: DQuat| -> [f32; 4] {
-        let q = quat::normalize_or(q, DQuat::IDENTITY);
-        [q.x as f32, q.y as f32, q.z as f32, q.w as f32]
-    };
+    let rotation = tree::rotation;
     let mut channels = Vec::new();
     for (node, written) in nodes.iter_mut().enumerate().take(n) {
         let frames = keyed[node].clone();
@@ -559,23 +556,7 @@ fn joint_tree(
                 cubic: false,
             });
         }
-        // Each key on the same side as the one before: glTF's slerp then
-        // takes the short arc between them, as Mokey's does.
-        let mut previous: Option<DQuat> = None;
-        // Each key and the sign it was given (±1 against the file's).
-        let aligned: Vec<(DQuat, f64)> = poses_at
-            .iter()
-            .map(|p| {
-                let mut q = p.rotations[node];
-                let mut sign = 1.0;
-                if previous.is_some_and(|r| r.dot(q) < 0.0) {
-                    q = -q;
-                    sign = -1.0;
-                }
-                previous = Some(q);
-                (q, sign)
-            })
-            .collect();
+        let aligned = tree::short_arc(poses_at.iter().map(|p| p.rotations[node]));
         let rotations: Vec<[f32; 4]> = if cubic {
             // A turn was fitted on the file's signs; a key given the other
             // sign takes its segment's turn negated, the same rotations.
@@ -608,12 +589,6 @@ fn joint_tree(
             });
         }
     }
-    let turn = DQuat::from_rotation_x(-std::f64::consts::FRAC_PI_2);
-    nodes.push(Node {
-        name: name.to_owned(),
-        children: vec![skeleton.root()],
-        rotation: (up == Up::Z).then(|| rotation(turn)),
-        ..Node::default()
-    });
+    nodes.push(tree::take_root(name, skeleton.root(), up));
     (nodes, channels)
 }
