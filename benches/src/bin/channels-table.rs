@@ -6,7 +6,12 @@
 //! the same frames: the optimum of the whole take at that count), with
 //! the time each took. Printed as `motion recovery keys_per_channel split
 //! exact split/exact pose_optimum split/pose split_ms exact_ms`; errors
-//! are mean mm per sample.
+//! are mean mm per sample. Then the same split against the exact
+//! allocation on the three BVH fixtures whole, their channels a skeleton's
+//! (each joint's rotation, the root's path; slerp and cubic), in the
+//! split's own cost (the first-order bound of the node error it
+//! minimises, mm summed over frames): `take recovery keys_per_channel
+//! split exact split/exact split_ms exact_ms`.
 
 /// The system allocator with large blocks on huge pages (see `alloc/`).
 #[global_allocator]
@@ -14,7 +19,7 @@ static ALLOCATOR: mokey_alloc::HugePages = mokey_alloc::HugePages;
 
 use std::time::Instant;
 
-use mokey_core::channels::ChannelTables;
+use mokey_core::channels::{ChannelTables, joint_tables};
 use mokey_core::extract::SegmentCosts;
 use mokey_core::recover::Recovery;
 use mokey_core::trc::ReadOptions;
@@ -88,6 +93,45 @@ fn main() {
                     mode.as_str(),
                     s / e,
                     s / p
+                );
+            }
+        }
+    }
+    skeletons();
+}
+
+/// The split against the exact allocation on each BVH fixture's skeleton.
+fn skeletons() {
+    println!("take recovery keys_per_channel split exact split/exact split_ms exact_ms");
+    for path in [
+        "mass-snu/walk.bvh",
+        "mass-snu/backflip.bvh",
+        "pybvh/cmu_12_01_walk.bvh",
+    ] {
+        let loaded = mokey_core::load(
+            path,
+            &mokey_tests::fixture(path),
+            None,
+            &LoadOptions::default(),
+        )
+        .unwrap_or_else(|e| panic!("{path}: {e}"));
+        let figure = loaded.figure.as_ref().expect("a BVH's rotations");
+        let poses = mokey_core::pose::Poses::from_articulated(figure).expect("a valid tree");
+        for mode in [Recovery::Slerp, Recovery::Cubic] {
+            let tables = joint_tables(&poses, BOUND, mode).expect("bones of fixed length");
+            for per in [4_usize, 8, 16] {
+                let budget = per * tables.channel_count();
+                let t = Instant::now();
+                let split = tables.split(budget);
+                let split_ms = t.elapsed().as_secs_f64() * 1e3;
+                let t = Instant::now();
+                let exact = tables.exact(budget);
+                let exact_ms = t.elapsed().as_secs_f64() * 1e3;
+                let (s, e) = (split.total_error(), exact.total_error());
+                println!(
+                    "{path} {} {per} {s:.1} {e:.1} {:.4} {split_ms:.1} {exact_ms:.1}",
+                    mode.as_str(),
+                    s / e
                 );
             }
         }
