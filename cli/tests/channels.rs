@@ -5,18 +5,9 @@
 
 mod common;
 
-use common::{mokey, scratch};
+use common::{json_of, mokey, scratch};
 use mokey_tests::fixtures_dir;
 use serde_json::Value;
-
-fn json_of(out: &std::process::Output) -> Value {
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).expect("JSON")
-}
 
 #[test]
 fn per_channel_keys_beat_pose_keys_at_the_same_keys_per_marker() {

@@ -14,7 +14,7 @@
 
 mod common;
 
-use common::{mokey, scratch};
+use common::{export_fixture, mokey, scratch};
 use mokey_tests::fixtures_dir;
 use serde_json::Value;
 
@@ -26,25 +26,10 @@ struct Asset {
 }
 
 fn export(name: &str, out: &str, flags: &[&str]) -> Asset {
-    let out = scratch(out);
-    let path = fixtures_dir().join(name);
-    let mut args = vec![
-        "export",
-        "--json",
-        path.to_str().unwrap(),
-        out.to_str().unwrap(),
-    ];
-    args.extend_from_slice(flags);
-    let run = mokey(&args);
-    assert!(
-        run.status.success(),
-        "{name}: {}",
-        String::from_utf8_lossy(&run.stderr)
-    );
-    let bytes = std::fs::read(&out).unwrap();
+    let (report, bytes) = export_fixture(name, out, flags);
     let glb = gltf::binary::Glb::from_slice(&bytes).unwrap();
     Asset {
-        report: serde_json::from_slice(&run.stdout).unwrap(),
+        report,
         json: serde_json::from_slice(&glb.json).unwrap(),
         bin: glb.bin.map(|b| b.into_owned()).unwrap_or_default(),
     }

@@ -12,7 +12,7 @@
 
 mod common;
 
-use common::{mokey, scratch};
+use common::{export_fixture, mokey, scratch};
 use mokey_core::motion::is_present;
 use mokey_tests::{fixtures_dir, poses};
 use serde_json::Value;
@@ -25,24 +25,8 @@ fn export(name: &str, file: &str) -> (Value, gltf::Gltf) {
 
 /// [`export`] with more flags.
 fn export_with(name: &str, file: &str, flags: &[&str]) -> (Value, gltf::Gltf) {
-    let out = scratch(file);
-    let path = fixtures_dir().join(name);
-    let mut args = vec![
-        "export",
-        "--json",
-        path.to_str().unwrap(),
-        out.to_str().unwrap(),
-    ];
-    args.extend_from_slice(flags);
-    let run = mokey(&args);
-    assert!(
-        run.status.success(),
-        "{name}: {}",
-        String::from_utf8_lossy(&run.stderr)
-    );
-    let report: Value = serde_json::from_slice(&run.stdout).unwrap();
-    let asset = gltf::Gltf::from_slice(&std::fs::read(&out).unwrap()).unwrap();
-    (report, asset)
+    let (report, bytes) = export_fixture(name, file, flags);
+    (report, gltf::Gltf::from_slice(&bytes).unwrap())
 }
 
 /// Every key of every channel, against the source.

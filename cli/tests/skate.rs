@@ -5,7 +5,6 @@
 //! does not on every take.
 #![expect(clippy::unwrap_used, reason = "tests")]
 
-#[expect(dead_code, reason = "this file needs no scratch folder")]
 mod common;
 
 use common::mokey;
