@@ -64,14 +64,40 @@ pub mod motions;
 /// If the fixture does not load.
 #[must_use]
 pub fn poses(name: &str) -> (mokey_core::Loaded, mokey_core::pose::Poses) {
-    let loaded = mokey_core::load(
+    let loaded = loaded(name);
+    let poses = mokey_core::pose::Poses::from_markers(&loaded.motion, &loaded.skeleton);
+    (loaded, poses)
+}
+
+/// A fixture as the loader reads it, with the default options.
+///
+/// # Panics
+/// If the fixture does not load.
+#[must_use]
+pub fn loaded(name: &str) -> mokey_core::Loaded {
+    mokey_core::load(
         name,
         &fixture(name),
         None,
         &mokey_core::LoadOptions::default(),
     )
-    .unwrap_or_else(|e| panic!("{name}: {e}"));
-    let poses = mokey_core::pose::Poses::from_markers(&loaded.motion, &loaded.skeleton);
+    .unwrap_or_else(|e| panic!("{name}: {e}"))
+}
+
+/// A rotation fixture (BVH, HTR) and its pose sequence in the skeletal
+/// mode (each joint's local rotation).
+///
+/// # Panics
+/// If the fixture does not load or has no joints' rotations.
+#[must_use]
+pub fn skeletal(name: &str) -> (mokey_core::Loaded, mokey_core::pose::Poses) {
+    let loaded = loaded(name);
+    let figure = loaded
+        .figure
+        .as_ref()
+        .unwrap_or_else(|| panic!("{name}: no joints' rotations"));
+    let poses =
+        mokey_core::pose::Poses::from_articulated(figure).unwrap_or_else(|e| panic!("{name}: {e}"));
     (loaded, poses)
 }
 

@@ -3,29 +3,12 @@
 //! the split near the exact allocation; the per-joint key file holding the
 //! curves bit for bit and refusing damage with the byte, never a panic.
 
+use mokey_core::Location;
 use mokey_core::channels::{JointCurves, joint_tables};
 use mokey_core::keyfile::{JOINT_MAGIC, JointFile};
 use mokey_core::pose::Poses;
 use mokey_core::recover::Recovery;
-use mokey_core::{Loaded, Location};
-use mokey_tests::fixture;
-
-/// A BVH fixture in the skeletal mode.
-fn skeletal(name: &str) -> (Loaded, Poses) {
-    let loaded = mokey_core::load(
-        name,
-        &fixture(name),
-        None,
-        &mokey_core::LoadOptions::default(),
-    )
-    .unwrap_or_else(|e| panic!("{name}: {e}"));
-    let figure = loaded
-        .figure
-        .as_ref()
-        .expect("a BVH has its joints' rotations");
-    let poses = Poses::from_articulated(figure).expect("a valid tree");
-    (loaded, poses)
-}
+use mokey_tests::skeletal;
 
 /// The curves at `per_channel` keys a channel on average.
 fn curves(poses: &Poses, recovery: Recovery, per_channel: usize, bound: usize) -> JointCurves {

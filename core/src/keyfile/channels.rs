@@ -87,10 +87,12 @@ impl ChannelFile {
     #[must_use]
     pub fn to_bytes(&self) -> Vec<u8> {
         let mut w = Writer(Vec::new());
-        w.u32(self.curves.frames);
-        w.f64(self.rate_hz);
-        w.0.extend_from_slice(&self.first_frame_number.to_le_bytes());
-        w.f64(self.first_time_secs);
+        w.timing(
+            self.curves.frames,
+            self.rate_hz,
+            self.first_frame_number,
+            self.first_time_secs,
+        );
         w.str(&self.units);
         w.str(self.curves.recovery.as_str());
         w.str(&self.params);
@@ -107,11 +109,7 @@ impl ChannelFile {
         for c in curves {
             w.uvar(c.marker);
             w.uvar(c.keys.len());
-            let mut previous: Option<usize> = None;
-            for &f in &c.keys {
-                w.uvar(previous.map_or(f, |p| f.saturating_sub(p + 1)));
-                previous = Some(f);
-            }
+            w.frames(c.keys.iter().copied());
         }
         let values: Vec<DVec3> = curves.iter().flat_map(|c| c.values.clone()).collect();
         w.columns(values.len(), 3, |r, c| values[r][c]);
@@ -200,17 +198,7 @@ impl ChannelFile {
                     ),
                 ));
             }
-            let mut keys = Vec::with_capacity(count);
-            for _ in 0..count {
-                let at = r.pos;
-                let step = r.uvar()?;
-                let frame = keys
-                    .last()
-                    .map_or(Some(step), |&p: &usize| p.checked_add(step + 1))
-                    .filter(|&f| f < frames)
-                    .ok_or_else(|| err(at, format!("a key past the take's {frames} frames")))?;
-                keys.push(frame);
-            }
+            let keys = r.frames(count, frames)?;
             curves.push(ChannelCurve {
                 marker,
                 keys,

@@ -74,10 +74,12 @@ impl JointFile {
     pub fn to_bytes(&self) -> Vec<u8> {
         let c = &self.curves;
         let mut w = Writer(Vec::new());
-        w.u32(c.frames);
-        w.f64(self.rate_hz);
-        w.0.extend_from_slice(&self.first_frame_number.to_le_bytes());
-        w.f64(self.first_time_secs);
+        w.timing(
+            c.frames,
+            self.rate_hz,
+            self.first_frame_number,
+            self.first_time_secs,
+        );
         w.str(&self.units);
         w.str(c.recovery.as_str());
         w.str(&self.params);
@@ -85,11 +87,7 @@ impl JointFile {
         w.columns(c.lengths.len(), 1, |r, _| c.lengths[r]);
         for keys in &c.keys.keys {
             w.uvar(keys.len());
-            let mut previous: Option<usize> = None;
-            for &f in keys {
-                w.uvar(previous.map_or(f, |p| f.saturating_sub(p + 1)));
-                previous = Some(f);
-            }
+            w.frames(keys.iter().copied());
         }
         let rotations: Vec<DQuat> = c.rotations.iter().flatten().copied().collect();
         w.columns(rotations.len(), 4, |r, k| rotations[r].to_array()[k]);
@@ -172,17 +170,7 @@ impl JointFile {
                     ),
                 ));
             }
-            let mut own: Vec<usize> = Vec::with_capacity(count);
-            for _ in 0..count {
-                let at = r.pos;
-                let step = r.uvar()?;
-                let frame = own
-                    .last()
-                    .map_or(Some(step), |&p| p.checked_add(step + 1))
-                    .filter(|&f| f < frames)
-                    .ok_or_else(|| err(at, format!("a key past the take's {frames} frames")))?;
-                own.push(frame);
-            }
+            let own = r.frames(count, frames)?;
             if own.first() != Some(&0) || own.last() != Some(&(frames - 1)) {
                 return Err(err(
                     count_at,

@@ -555,6 +555,23 @@ impl<'a> Reader<'a> {
             local,
         })
     }
+    /// `count` frames as [`super::write::Writer::frames`] writes them, each
+    /// below `frames`.
+    pub(super) fn frames(&mut self, count: usize, frames: usize) -> Result<Vec<usize>, ParseError> {
+        let mut out: Vec<usize> = Vec::with_capacity(count.min(self.left()));
+        for _ in 0..count {
+            let at = self.pos;
+            let step = self.uvar()?;
+            let frame = out
+                .last()
+                .map_or(Some(step), |&p| p.checked_add(step + 1))
+                .filter(|&f| f < frames)
+                .ok_or_else(|| err(at, format!("a key past the take's {frames} frames")))?;
+            out.push(frame);
+        }
+        Ok(out)
+    }
+
     pub(super) fn str(&mut self) -> Result<String, ParseError> {
         let n = self.u32()?;
         let at = self.pos;

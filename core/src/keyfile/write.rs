@@ -18,10 +18,12 @@ impl KeyFile {
     #[must_use]
     pub fn to_bytes(&self) -> Vec<u8> {
         let mut w = Writer(Vec::new());
-        w.u32(self.frames);
-        w.f64(self.rate_hz);
-        w.0.extend_from_slice(&self.first_frame_number.to_le_bytes());
-        w.f64(self.first_time_secs);
+        w.timing(
+            self.frames,
+            self.rate_hz,
+            self.first_frame_number,
+            self.first_time_secs,
+        );
         w.str(&self.units);
         w.str(&self.algorithm);
         w.str(self.recovery.as_str());
@@ -39,12 +41,7 @@ impl KeyFile {
         w.u32(self.centres.len());
         w.u32(self.anchors.len());
         w.u32(keys.len());
-        let mut previous: Option<usize> = None;
-        for a in &self.anchors {
-            let frame = anchor_frame(a);
-            w.uvar(previous.map_or(frame, |p| frame.saturating_sub(p + 1)));
-            previous = Some(frame);
-        }
+        w.frames(self.anchors.iter().map(anchor_frame));
         for a in &self.anchors {
             w.0.push(match a {
                 StoredAnchor::Key { .. } => 0,
@@ -127,6 +124,30 @@ impl Writer {
     pub(super) fn vec3(&mut self, v: DVec3) {
         for x in v.to_array() {
             self.f64(x);
+        }
+    }
+    /// `u32 frames · f64 rate_hz · i64 first_frame_number · f64
+    /// first_time_secs`, what [`super::read::Reader::timing`] reads.
+    pub(super) fn timing(
+        &mut self,
+        frames: usize,
+        rate_hz: f64,
+        first_number: i64,
+        first_secs: f64,
+    ) {
+        self.u32(frames);
+        self.f64(rate_hz);
+        self.0.extend_from_slice(&first_number.to_le_bytes());
+        self.f64(first_secs);
+    }
+    /// Frames in order as uvars: the first as it is, then each one's step
+    /// past the one before, less one (what [`super::read::Reader::frames`]
+    /// reads).
+    pub(super) fn frames(&mut self, frames: impl IntoIterator<Item = usize>) {
+        let mut previous: Option<usize> = None;
+        for f in frames {
+            self.uvar(previous.map_or(f, |p| f.saturating_sub(p + 1)));
+            previous = Some(f);
         }
     }
     pub(super) fn str(&mut self, s: &str) {
