@@ -6,7 +6,9 @@
 # BVH also with slerp, as the joint tree with rotation channels; each TRC
 # and C3D also with per-channel keys, cubic and linear; and compact, with
 # --compress: the default request, per-channel linear keys, a BVH's slerp;
-# and a BVH's joints each with their own keys, slerp and cubic),
+# a BVH's joints each with their own keys, slerp and cubic; and
+# per-channel keys shared where that pays, --share-keys, linear on markers
+# and cubic at 2 % on a skeleton),
 # then
 #   - the Khronos glTF-Validator (npm gltf-validator, pinned) must report
 #     no error;
@@ -82,6 +84,12 @@ while read -r f; do
         printf ',{"glb": "%s", "report": "%s", "source": "%s"}\n' "$out/$s.channels-$r.glb" \
           "$out/$s.channels-$r.json" "$out/$s.source.trc" >>"$manifest"
       done
+      # Keys shared across the markers that move together (--share-keys):
+      # one input accessor per set of key times.
+      "$mokey" export --json --per-channel --share-keys --recovery linear "$f" \
+        "$out/$s.channels-shared.glb" >"$out/$s.channels-shared.json" 2>/dev/null
+      printf ',{"glb": "%s", "report": "%s", "source": "%s"}\n' "$out/$s.channels-shared.glb" \
+        "$out/$s.channels-shared.json" "$out/$s.source.trc" >>"$manifest"
       "$mokey" export --json --per-channel --recovery linear --compress "$f" \
         "$out/$s.channels-linear-compressed.glb" >"$out/$s.channels-linear-compressed.json" 2>/dev/null
       printf ',{"glb": "%s", "report": "%s", "source": "%s"}\n' "$out/$s.channels-linear-compressed.glb" \
@@ -101,6 +109,11 @@ while read -r f; do
         printf ',{"glb": "%s", "report": "%s", "source": "%s"}\n' "$out/$s.joints-$r.glb" \
           "$out/$s.joints-$r.json" "$out/$s.source.trc" >>"$manifest"
       done
+      "$mokey" export --json --per-channel --share-keys --recovery cubic --rate 0.02 "$f" \
+        "$out/$s.joints-shared.glb" >"$out/$s.joints-shared.json" 2>/dev/null
+      printf ',{"glb": "%s", "report": "%s", "source": "%s"}\n' "$out/$s.joints-shared.glb" \
+        "$out/$s.joints-shared.json" "$out/$s.source.trc" >>"$manifest"
+
       "$mokey" export --json --recovery slerp --compress "$f" "$out/$s.slerp-compressed.glb" \
         >"$out/$s.slerp-compressed.json" 2>/dev/null
       printf ',{"glb": "%s", "report": "%s", "source": "%s"}\n' "$out/$s.slerp-compressed.glb" \

@@ -56,6 +56,11 @@ pub(crate) enum Command {
         /// or `MOKEYKJ1` for a skeleton), which `recover` reads.
         #[arg(long)]
         per_channel: bool,
+        /// With --per-channel: channels that move together share their key
+        /// times where that recovers better at the same file size (a key's
+        /// time stored once for them all buys more keys).
+        #[arg(long, requires = "per_channel")]
+        share_keys: bool,
         /// Write every sample in the TRC outputs, the source's gaps filled
         /// as the representation fills them (by default a sample is written
         /// only where the source had one).
@@ -89,6 +94,11 @@ pub(crate) enum Command {
         /// or cubic).
         #[arg(long)]
         per_channel: bool,
+        /// With --per-channel: channels that move together share their key
+        /// times (one input accessor) where that recovers better at the
+        /// same file size.
+        #[arg(long, requires = "per_channel")]
+        share_keys: bool,
         #[command(flatten)]
         storage: GltfArgs,
         /// Print one JSON object instead of text (extract's, with the

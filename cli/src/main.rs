@@ -67,6 +67,7 @@ fn run(cli: Cli) -> Result<()> {
             recovered_trc,
             keyframes_trc,
             per_channel,
+            share_keys,
             fill_gaps,
             json,
             mode,
@@ -80,18 +81,20 @@ fn run(cli: Cli) -> Result<()> {
                 fill_gaps,
                 gltf: None,
             };
-            let run = if per_channel {
-                channels::extract
+            let limits = limits.limits()?;
+            if per_channel {
+                let knobs = (&knobs, share_keys);
+                channels::extract(&file, knobs, &outputs, json, &mode, read, limits)
             } else {
-                extract::run
-            };
-            run(&file, &knobs, &outputs, json, &mode, read, limits.limits()?)
+                extract::run(&file, &knobs, &outputs, json, &mode, read, limits)
+            }
         }
         Command::Export {
             file,
             out,
             knobs,
             per_channel: true,
+            share_keys,
             storage,
             json,
             mode,
@@ -100,7 +103,7 @@ fn run(cli: Cli) -> Result<()> {
         } => channels::export(
             &file,
             (&out, &storage),
-            &knobs,
+            (&knobs, share_keys),
             json,
             &mode,
             read,
@@ -111,6 +114,7 @@ fn run(cli: Cli) -> Result<()> {
             out,
             knobs,
             per_channel: false,
+            share_keys: _,
             storage,
             json,
             mode,

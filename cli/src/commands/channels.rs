@@ -7,7 +7,8 @@ use std::path::Path;
 
 use anyhow::{Context as _, Result};
 use mokey_core::channels::{
-    ChannelCurves, ChannelKeys, ChannelTables, JointCurves, MAX_BOUND, segment_bound, within,
+    ChannelCurves, ChannelKeys, ChannelTables, JointCurves, KeyBytes, MAX_BOUND, segment_bound,
+    within,
 };
 use mokey_core::keyfile::{ChannelFile, JointFile};
 use mokey_core::pipeline::Target;
@@ -35,12 +36,29 @@ pub(crate) struct Planned {
     /// `--max-error`: each marker's fewest keys within it (mm).
     pub(crate) tolerance_mm: Option<f64>,
     pub(crate) keys: ChannelKeys,
+    /// `--share-keys`: the sets of key times the channels have (fewer than
+    /// the channels where some share), and the per-channel split's error
+    /// (mm, summed) and modelled bytes they are measured against.
+    pub(crate) shared: Option<Shared>,
     /// The markers' curves, or on a skeleton its joints' (its channels
     /// are the joints' rotations and the root's path,
     /// `channels::joint_tables`).
     pub(crate) curves: Curves,
     pub(crate) start: std::time::Instant,
 }
+
+/// `--share-keys`'s outcome.
+pub(crate) struct Shared {
+    /// The sets of key times.
+    pub(crate) sets: usize,
+    /// The bytes (glTF's, modelled) of the per-channel split's keys,
+    /// which the shared keys' do not pass.
+    pub(crate) budget_bytes: usize,
+}
+
+/// `--share-keys`'s outcome with the per-channel split it is measured
+/// against, when asked.
+type Sharing = Option<(Shared, ChannelKeys)>;
 
 /// What the per-channel keys are recovered with.
 pub(crate) enum Curves {
@@ -52,7 +70,7 @@ pub(crate) enum Curves {
 /// markers (warnings go to stderr and into `loaded.warnings`).
 pub(crate) fn plan(
     path: &Path,
-    knobs: &Knobs,
+    (knobs, share): (&Knobs, bool),
     mode: &ModeArgs,
     read: ReadArgs,
     limits: mokey_core::cost::Limits,
@@ -73,14 +91,14 @@ pub(crate) fn plan(
         .map_err(|e| InputError(format!("{shown}: {e}")))?;
     let frames = poses.frame_count();
     if used == mokey_core::Mode::Skeletal {
-        return joints(path, loaded, poses, request, limits, start);
+        return joints(path, loaded, poses, (request, share), limits, start);
     }
     if poses.skeleton().names() != loaded.motion.marker_names.as_slice() {
         return Err(
             InputError(format!("{shown}: the skeleton's nodes are not the markers")).into(),
         );
     }
-    let (keys, count, bound, tolerance_mm) = match request.target {
+    let (keys, count, bound, tolerance_mm, shared) = match request.target {
         Target::MaxError { .. } if !request.weights.items.is_empty() => {
             return Err(InputError(
                 "--per-channel --max-error holds every marker to the same tolerance: --weights does not apply".to_owned(),
@@ -97,16 +115,23 @@ pub(crate) fn plan(
             // Each marker's fewest keys within the tolerance: no table,
             // segments up to MAX_BOUND frames.
             let bound = MAX_BOUND.min(frames.saturating_sub(1)).max(1);
+            if share {
+                return Err(InputError(
+                    "--share-keys shares key times at a budget (--rate or --count); --max-error keeps each marker's fewest keys within it".to_owned(),
+                )
+                .into());
+            }
             let keys = within(&loaded.motion, request.recovery, mm, bound);
             let count = keys.total_keys().div_ceil(keys.markers.len().max(1));
-            (keys, count, bound, Some(mm))
+            (keys, count, bound, Some(mm), None)
         }
         Target::Rate(_) | Target::Count(_) => {
             let Some(count) = request.target.count(frames) else {
                 return Err(InputError(format!("{shown}: no frames")).into());
             };
-            let (keys, bound) = split(&mut loaded, request.recovery, count, limits, path)?;
-            (keys, count, bound, None)
+            let (keys, bound, shared) =
+                split(&mut loaded, (request.recovery, share), count, limits, path)?;
+            (keys, count, bound, None, shared)
         }
         Target::Threshold(_) => {
             return Err(InputError(
@@ -116,7 +141,8 @@ pub(crate) fn plan(
             .into());
         }
     };
-    let curves = ChannelCurves::fit(&loaded.motion, &keys, request.recovery);
+    let fit = |k: &ChannelKeys| ChannelCurves::fit(&loaded.motion, k, request.recovery);
+    let (keys, curves, shared) = kept(&poses, count, (keys, shared), fit, ChannelCurves::positions);
     Ok(Planned {
         loaded,
         poses,
@@ -126,6 +152,7 @@ pub(crate) fn plan(
         bound,
         tolerance_mm,
         keys,
+        shared,
         curves: Curves::Markers(curves),
         start,
     })
@@ -137,7 +164,7 @@ fn joints(
     path: &Path,
     loaded: mokey_core::Loaded,
     poses: mokey_core::pose::Poses,
-    request: mokey_core::pipeline::Request,
+    (request, share): (mokey_core::pipeline::Request, bool),
     limits: mokey_core::cost::Limits,
     start: std::time::Instant,
 ) -> Result<Planned> {
@@ -171,8 +198,15 @@ fn joints(
     }
     let tables = mokey_core::channels::joint_tables(&poses, bound, request.recovery)
         .map_err(|e| InputError(format!("{shown}: {e}")))?;
-    let keys = tables.split(count * tables.channel_count());
-    let curves = JointCurves::fit(&poses, keys.clone(), request.recovery);
+    let n = poses.node_count();
+    // Channel j < n is joint j's rotation (4 components), n the root's path.
+    let components: Vec<usize> = (0..tables.channel_count())
+        .map(|c| if c < n { 4 } else { 3 })
+        .collect();
+    let asked = count * tables.channel_count();
+    let planned = budget(&tables, asked, share, &components, request.recovery);
+    let fit = |k: &ChannelKeys| JointCurves::fit(&poses, k.clone(), request.recovery);
+    let (keys, curves, shared) = kept(&poses, count, planned, fit, JointCurves::positions);
     Ok(Planned {
         loaded,
         poses,
@@ -182,6 +216,7 @@ fn joints(
         bound,
         tolerance_mm: None,
         keys,
+        shared,
         curves: Curves::Joints(Box::new(curves)),
         start,
     })
@@ -191,11 +226,11 @@ fn joints(
 /// keys and the segment bound.
 fn split(
     loaded: &mut mokey_core::Loaded,
-    recovery: mokey_core::recover::Recovery,
+    (recovery, share): (mokey_core::recover::Recovery, bool),
     count: usize,
     limits: mokey_core::cost::Limits,
     path: &Path,
-) -> Result<(ChannelKeys, usize)> {
+) -> Result<(ChannelKeys, usize, Sharing)> {
     let shown = path.display();
     let frames = loaded.motion.frame_count();
     // A segment costs its length to measure, so a table costs frames ×
@@ -215,8 +250,9 @@ fn split(
     }
     let tables = ChannelTables::new(&loaded.motion, recovery, bound);
     let asked = count * tables.channel_count();
-    let keys = tables.split(asked);
-    if keys.total_keys() != asked {
+    let components = vec![3; tables.channel_count()];
+    let (keys, shared) = budget(&tables, asked, share, &components, recovery);
+    if shared.is_none() && keys.total_keys() != asked {
         loaded.warnings.push(mokey_core::Warning::new(
             mokey_core::WarningCode::KeyBudget,
             format!(
@@ -229,7 +265,56 @@ fn split(
             loaded.warnings[loaded.warnings.len() - 1]
         );
     }
-    Ok((keys, bound))
+    Ok((keys, bound, shared))
+}
+
+/// The keys and their curves: with `--share-keys`, the shared keys only
+/// if what they recover is nearer the source than the split's (the tables'
+/// error is a skeleton's only to first order, and a marker's before the
+/// f32 rounding of what is stored), else the split's, one set per channel.
+fn kept<C>(
+    poses: &mokey_core::pose::Poses,
+    count: usize,
+    (keys, shared): (ChannelKeys, Sharing),
+    fit: impl Fn(&ChannelKeys) -> C,
+    positions: impl Fn(&C) -> Vec<glam::DVec3>,
+) -> (ChannelKeys, C, Option<Shared>) {
+    let curves = fit(&keys);
+    let Some((mut s, split)) = shared else {
+        return (keys, curves, None);
+    };
+    if s.sets == keys.markers.len() {
+        return (keys, curves, Some(s));
+    }
+    let alone = fit(&split);
+    let error = |c: &C| mokey_core::measure::measure(poses, &positions(c), count, 0).mean_error();
+    if error(&alone) <= error(&curves) {
+        s.sets = split.markers.len();
+        return (split, alone, Some(s));
+    }
+    (keys, curves, Some(s))
+}
+
+/// The split of `asked` keys, or with `share` the keys shared where that
+/// pays at the split's bytes (glTF's, each channel's value of
+/// `components[c]` f32s), with the split itself.
+fn budget(
+    tables: &ChannelTables,
+    asked: usize,
+    share: bool,
+    components: &[usize],
+    recovery: mokey_core::recover::Recovery,
+) -> (ChannelKeys, Sharing) {
+    if !share {
+        return (tables.split(asked), None);
+    }
+    let bytes = KeyBytes::gltf(components, recovery == mokey_core::recover::Recovery::Cubic);
+    let s = tables.shared_split(asked, &bytes);
+    let shared = Shared {
+        sets: s.groups.len(),
+        budget_bytes: s.budget_bytes,
+    };
+    (s.keys, Some((shared, s.split)))
 }
 
 /// `--json`'s fields every per-channel output has, with the error `m`.
@@ -275,6 +360,10 @@ fn report(p: &Planned, m: &mokey_core::measure::Measures) -> serde_json::Map<Str
         "tolerance_mm": p.tolerance_mm,
         "elapsed_ms": p.start.elapsed().as_secs_f64() * 1e3,
         "channel_keys": per,
+        "shared_keys": p.shared.as_ref().map(|s| json!({
+            "key_sets": s.sets,
+            "modelled_bytes": s.budget_bytes,
+        })),
     });
     match value {
         Value::Object(map) => map,
@@ -304,7 +393,7 @@ fn summary(p: &Planned, m: &mokey_core::measure::Measures, what: &str) -> String
 pub(crate) fn export(
     path: &Path,
     (out, storage): (&Path, &GltfArgs),
-    knobs: &Knobs,
+    knobs: (&Knobs, bool),
     as_json: bool,
     mode: &ModeArgs,
     read: ReadArgs,
@@ -345,7 +434,7 @@ pub(crate) fn export(
 /// `--fill-gaps`), the measures.
 pub(crate) fn extract(
     path: &Path,
-    knobs: &Knobs,
+    knobs: (&Knobs, bool),
     outputs: &crate::commands::extract::Outputs<'_>,
     as_json: bool,
     mode: &ModeArgs,

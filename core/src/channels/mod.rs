@@ -29,10 +29,13 @@ use glam::DVec3;
 
 mod curves;
 mod joints;
+mod shared;
+mod split;
 mod tolerance;
 
 pub use curves::{ChannelCurve, ChannelCurves};
 pub use joints::{JointChannelsError, JointCurves, JointTablesBuilder, joint_tables};
+pub use shared::{KeyBytes, SharedKeys};
 pub use tolerance::within;
 
 use crate::cubic::{Normal, at};
@@ -209,7 +212,10 @@ impl ChannelTables {
     /// sample, and no segment past the bound with a sample inside).
     #[must_use]
     pub fn min_total(&self) -> usize {
-        self.all_penalised(1e300).iter().map(|(k, _)| k.len()).sum()
+        self.all_penalised(1e300, &vec![1; self.channel_count()])
+            .iter()
+            .map(|(k, _)| k.len())
+            .sum()
     }
 
     /// The most keys over all channels: every sample a key.
@@ -267,107 +273,6 @@ impl ChannelTables {
         (keys, best[n - 1].2)
     }
 
-    fn all_penalised(&self, lambda: f64) -> Vec<Answer> {
-        (0..self.channel_count())
-            .map(|c| self.penalised(c, lambda))
-            .collect()
-    }
-
-    /// The least total error with `budget` keys over all channels (clamped
-    /// to [`Self::min_total`]..=[`Self::max_total`]), by the Lagrange
-    /// split.
-    #[must_use]
-    pub fn split(&self, budget: usize) -> ChannelKeys {
-        let count = |s: &[Answer]| s.iter().map(|(k, _)| k.len()).sum::<usize>();
-        let fewest = self.all_penalised(1e300);
-        let budget = budget.clamp(count(&fewest), self.max_total());
-        // λ = 0 keys every sample worth a key; past a channel's whole
-        // error at its fewest keys, no key it adds can pay for itself.
-        let top = fewest.iter().map(|(_, e)| *e).fold(0.0, f64::max) + 1.0;
-        let (mut lo, mut hi) = (0.0, top);
-        let mut rich = self.all_penalised(lo);
-        let mut lean = self.all_penalised(hi);
-        if count(&rich) <= budget {
-            lean.clone_from(&rich);
-        } else {
-            let mut counts = (count(&rich), count(&lean));
-            for _ in 0..BISECTIONS {
-                // Close enough: the channels that jump and single keys
-                // make up the rest.
-                if counts.0 - counts.1 <= self.channel_count() {
-                    break;
-                }
-                let mid = 0.5 * (lo + hi);
-                let s = self.all_penalised(mid);
-                let k = count(&s);
-                if k == budget {
-                    rich.clone_from(&s);
-                    lean = s;
-                    break;
-                }
-                if k > budget {
-                    lo = mid;
-                    rich = s;
-                    counts.0 = k;
-                } else {
-                    hi = mid;
-                    lean = s;
-                    counts.1 = k;
-                }
-            }
-        }
-        // From the lean answer, the channels whose rich answer saves the
-        // most error per key move to it while the budget holds.
-        let mut chosen = lean;
-        let mut total = count(&chosen);
-        let mut moves: Vec<(f64, usize)> = (0..self.channel_count())
-            .filter(|&c| rich[c].0.len() > chosen[c].0.len())
-            .map(|c| {
-                let keys = (rich[c].0.len() - chosen[c].0.len()) as f64;
-                ((chosen[c].1 - rich[c].1) / keys, c)
-            })
-            .collect();
-        moves.sort_by(|x, y| y.0.total_cmp(&x.0).then(x.1.cmp(&y.1)));
-        for (_, c) in moves {
-            let extra = rich[c].0.len() - chosen[c].0.len();
-            if total + extra <= budget {
-                chosen[c].clone_from(&rich[c]);
-                total += extra;
-            }
-        }
-        // The keys left, one at a time where one saves the most.
-        while total < budget {
-            let Some((c, at, key, saved)) = self.best_insertion(&chosen) else {
-                break;
-            };
-            chosen[c].0.insert(at, key);
-            chosen[c].1 -= saved;
-            total += 1;
-        }
-        self.keys_of(chosen)
-    }
-
-    /// The one key whose insertion saves the most error: (channel, place
-    /// in its keys, frame, error saved).
-    fn best_insertion(&self, chosen: &[Answer]) -> Option<(usize, usize, usize, f64)> {
-        let mut best: Option<(usize, usize, usize, f64)> = None;
-        for (c, (keys, _)) in chosen.iter().enumerate() {
-            let p = &self.present[c];
-            for (i, pair) in keys.windows(2).enumerate() {
-                let (a, b) = (pair[0], pair[1]);
-                let whole = self.cost(c, a, b);
-                let inside = &p[p.partition_point(|&f| f <= a)..p.partition_point(|&f| f < b)];
-                for &m in inside {
-                    let saved = whole - self.cost(c, a, m) - self.cost(c, m, b);
-                    if saved.is_finite() && best.is_none_or(|(.., s)| saved > s) {
-                        best = Some((c, i + 1, m, saved));
-                    }
-                }
-            }
-        }
-        best
-    }
-
     /// The least total error with `budget` keys over all channels, exactly:
     /// every channel's optimum at every count, the counts chosen by dynamic
     /// programming. Costs a channel's optimum at each count up to the
@@ -376,7 +281,7 @@ impl ChannelTables {
     pub fn exact(&self, budget: usize) -> ChannelKeys {
         let channels = self.channel_count();
         let lowest: Vec<usize> = self
-            .all_penalised(1e300)
+            .all_penalised(1e300, &vec![1; channels])
             .iter()
             .map(|(k, _)| k.len())
             .collect();
