@@ -153,3 +153,38 @@ fn where_sharing_does_not_pay_the_answer_is_the_split() {
     assert_eq!(shared.groups, vec![vec![0], vec![1]]);
     assert_eq!(shared.keys, tables.split(20));
 }
+
+/// The take `keys` recover on a skeleton, its mean error (mm).
+fn joint_error(poses: &mokey_core::pose::Poses, keys: &ChannelKeys, recovery: Recovery) -> f64 {
+    let curves = mokey_core::channels::JointCurves::fit(poses, keys.clone(), recovery);
+    mokey_core::measure::measure(poses, &curves.positions(), 0, 0)
+        .mean_error()
+        .expect("a skeleton has every sample")
+}
+
+#[test]
+fn on_a_skeleton_shared_keys_stay_only_where_the_figure_is_nearer() {
+    // A joint's table is its own error, the figure's only to first order:
+    // what the product keeps is judged on the figure recovered.
+    let mut kept_shared = 0;
+    for name in ["mass-snu/backflip.bvh", "mass-snu/walk.bvh"] {
+        let (loaded, poses) = mokey_tests::skeletal(name);
+        let frames = poses.frame_count();
+        let count = ((frames as f64 * 0.02).round() as usize).max(2);
+        for recovery in [Recovery::Slerp, Recovery::Cubic] {
+            let bound = segment_bound(frames, count);
+            let tables = mokey_core::channels::joint_tables(&poses, bound, recovery).unwrap();
+            let budget = count * tables.channel_count();
+            let shared = tables.shared_for(budget, (&loaded.motion, &poses), recovery);
+            let split = joint_error(&poses, &shared.split, recovery);
+            let kept = joint_error(&poses, &shared.keys, recovery);
+            if shared.groups.len() == tables.channel_count() {
+                assert_eq!(shared.keys, shared.split, "{name} {recovery:?}");
+            } else {
+                kept_shared += 1;
+                assert!(kept < split, "{name} {recovery:?}: {kept} against {split}");
+            }
+        }
+    }
+    assert!(kept_shared > 0, "nothing shared on either skeleton");
+}

@@ -2,7 +2,8 @@
 //! segment-cost table (a marker's position, or on a skeleton a joint's
 //! rotation and the root's path), built a channel at a time between the
 //! engine's slices and kept for the next request of the same recovery and
-//! bound (a new rate then splits at once), and the split of the budget.
+//! bound (a new rate then splits at once), and the split of the budget
+//! (with shared key times where they pay, if asked).
 
 use mokey_core::Motion;
 use mokey_core::channels::{
@@ -20,6 +21,8 @@ pub(crate) struct ChannelAsk {
     pub(crate) recovery: Recovery,
     /// Keys per channel, on average.
     pub(crate) count: usize,
+    /// Channels that move together share their key times where it pays.
+    pub(crate) share: bool,
 }
 
 /// A table under way: the markers', or a skeleton's channels'.
@@ -121,7 +124,16 @@ impl ChannelWork {
             });
         }
         match &self.built {
-            Some(tables) => Advance::Done(tables.split(ask.count * tables.channel_count())),
+            Some(tables) => {
+                let budget = ask.count * tables.channel_count();
+                Advance::Done(if ask.share {
+                    tables
+                        .shared_for(budget, (motion, poses), ask.recovery)
+                        .keys
+                } else {
+                    tables.split(budget)
+                })
+            }
             None => Advance::Working,
         }
     }

@@ -19,6 +19,8 @@ pub(crate) struct Asked {
     pub(crate) mode: Mode,
     /// Per-channel keys asked (then the rate is the request).
     pub(crate) per_channel: bool,
+    /// And their key times shared where that pays.
+    pub(crate) share_keys: bool,
     pub(crate) started_ms: f64,
     pub(crate) answered: bool,
 }
@@ -50,15 +52,17 @@ impl MokeyApp {
         }
         let Some(doc) = &self.doc else { return };
         let per_channel = self.settings.per_channel_in(doc.mode);
+        let share_keys = self.settings.share_keys_in(doc.mode);
         let mut request = self.settings.request();
         if per_channel {
             // Per-channel keys take the rate, whatever the algorithm's
             // target is set to (the engine does the same).
             request.target = pipeline::Target::Rate(self.settings.rate);
         }
-        let same = |r: &Request, m: Mode, p: bool| {
+        let same = |r: &Request, m: Mode, (p, s): (bool, bool)| {
             m == doc.mode
                 && p == per_channel
+                && s == share_keys
                 && (*r == request
                     // Per-channel keys take only the rate and the recovery.
                     || (p && r.recovery == request.recovery && r.target == request.target))
@@ -66,11 +70,11 @@ impl MokeyApp {
         if self
             .computed
             .as_ref()
-            .is_some_and(|c| same(&c.request, c.mode, c.per_channel))
+            .is_some_and(|c| same(&c.request, c.mode, (c.per_channel, c.share_keys)))
             || self
                 .asked
                 .as_ref()
-                .is_some_and(|a| same(&a.request, a.mode, a.per_channel))
+                .is_some_and(|a| same(&a.request, a.mode, (a.per_channel, a.share_keys)))
         {
             return;
         }
@@ -80,6 +84,7 @@ impl MokeyApp {
             request,
             mode: doc.mode,
             per_channel,
+            share_keys,
             started_ms: platform::now_ms(),
             answered: false,
         });
@@ -190,6 +195,7 @@ impl MokeyApp {
             request,
             mode: asked.mode,
             per_channel: false,
+            share_keys: false,
             keys: Keys::Pose(Box::new(outcome)),
             elapsed_ms: now - asked.started_ms,
             red_mm,
@@ -266,6 +272,7 @@ impl MokeyApp {
             request,
             mode: asked.mode,
             per_channel: true,
+            share_keys: asked.share_keys,
             keys: Keys::Channels(Box::new(ChannelOutcome {
                 fit,
                 recovered,

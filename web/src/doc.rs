@@ -184,6 +184,19 @@ impl ChannelOutcome {
         }
     }
 
+    /// The distinct sets of key times over the channels (as many as the
+    /// channels unless some share theirs).
+    #[must_use]
+    pub fn key_sets(&self) -> usize {
+        let mut sets: Vec<&[usize]> = match &self.fit {
+            ChannelFit::Markers(c) => c.curves.iter().map(|k| k.keys.as_slice()).collect(),
+            ChannelFit::Joints(c) => c.keys.keys.iter().map(Vec::as_slice).collect(),
+        };
+        sets.sort_unstable();
+        sets.dedup();
+        sets.len()
+    }
+
     /// Keys over every channel, and the channels.
     #[must_use]
     pub fn counts(&self) -> (usize, usize) {
@@ -201,6 +214,9 @@ pub struct Computed {
     pub mode: Mode,
     /// Each marker its own keys (the settings' `per_channel`).
     pub per_channel: bool,
+    /// Their key times shared where that pays (the settings'
+    /// `share_keys`).
+    pub share_keys: bool,
     pub keys: Keys,
     pub elapsed_ms: f64,
     /// The largest single-marker error (mm): red on the tint scale.

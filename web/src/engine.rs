@@ -114,6 +114,7 @@ impl Engine {
                         count: Target::Rate(settings.rate)
                             .count(d.poses.frame_count())
                             .unwrap_or(2),
+                        share: settings.share_keys,
                     });
                 self.ask = Some(Ask {
                     id,

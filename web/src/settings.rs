@@ -47,6 +47,10 @@ pub struct Settings {
     /// Each marker its own key frames, one budget shared (markers mode,
     /// linear or cubic, at a rate): `mokey_core::channels`.
     pub per_channel: bool,
+    /// With per-channel keys: channels that move together share their key
+    /// times where that recovers better at the same glTF bytes
+    /// (`ChannelTables::shared_for`).
+    pub share_keys: bool,
     pub side_by_side: bool,
     /// `None`: detected from the motion.
     pub up: Option<UpAxis>,
@@ -82,6 +86,7 @@ impl Default for Settings {
             guard_ends: false,
             skeletal: true,
             per_channel: false,
+            share_keys: false,
             side_by_side: false,
             up: None,
             speed: 1.0,
@@ -112,6 +117,13 @@ impl Settings {
         } else {
             Mode::Markers
         }
+    }
+
+    /// Whether these settings ask for shared key times on a document in
+    /// `mode` (per-channel keys, and sharing asked).
+    #[must_use]
+    pub fn share_keys_in(&self, mode: Mode) -> bool {
+        self.per_channel_in(mode) && self.share_keys
     }
 
     /// Whether these settings ask for per-channel keys on a document in

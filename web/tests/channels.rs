@@ -198,3 +198,49 @@ fn a_skeletons_joints_take_their_own_keys_in_the_app_as_in_the_core() {
     h.get_by_label_contains("keys of");
     h.get_by_label_contains("channels)");
 }
+
+#[test]
+fn shared_key_times_in_the_app_are_the_cores_and_say_how_many_sets() {
+    let settings = Settings {
+        per_channel: true,
+        share_keys: true,
+        rate: 0.05,
+        recovery: "linear".to_owned(),
+        ..Settings::default()
+    };
+    let mut h = Harness::builder()
+        .with_size(eframe::egui::vec2(1280.0, 800.0))
+        .build_eframe(move |_cc| MokeyApp::with_settings(settings, false));
+    h.run_steps(2);
+    h.state_mut()
+        .open_bytes("walk.trc", &fixture("bmc/walk.trc"));
+    let mut frames = 0;
+    while !h.state().computed.as_ref().is_some_and(|c| c.share_keys) {
+        h.run_steps(1);
+        frames += 1;
+        assert!(frames < 5_000, "no shared keys in {frames} frames");
+        assert!(h.state().error.is_none(), "{:?}", h.state().error);
+    }
+    let app = h.state();
+    let (doc, c) = (app.doc.as_ref().unwrap(), app.computed.as_ref().unwrap());
+    let frames = doc.motion.frame_count();
+    let count = (0.05 * frames as f64).round() as usize;
+    let tables = ChannelTables::new(&doc.motion, Recovery::Linear, segment_bound(frames, count));
+    let budget = count * tables.channel_count();
+    let shared = tables.shared_for(budget, (&doc.motion, &doc.poses), Recovery::Linear);
+    let curves = ChannelCurves::fit(&doc.motion, &shared.keys, Recovery::Linear);
+    let p = c.channels().unwrap();
+    let ChannelFit::Markers(fitted) = &p.fit else {
+        panic!("a marker take's channels are its markers")
+    };
+    assert_eq!(*fitted, curves);
+    let (_, channels) = p.counts();
+    assert_eq!(p.key_sets(), shared.groups.len());
+    assert!(p.key_sets() < channels, "{} sets", p.key_sets());
+    // Below the split's error, as the core measures both.
+    let alone = ChannelCurves::fit(&doc.motion, &shared.split, Recovery::Linear);
+    let split = mokey_core::measure::measure(&doc.poses, &alone.positions(), count, 0);
+    assert!(c.measures().mean_error_mm < split.mean_error_mm);
+    h.run_steps(2);
+    h.get_by_label_contains("sets for");
+}

@@ -7,8 +7,7 @@ use std::path::Path;
 
 use anyhow::{Context as _, Result};
 use mokey_core::channels::{
-    ChannelCurves, ChannelKeys, ChannelTables, JointCurves, KeyBytes, MAX_BOUND, segment_bound,
-    within,
+    ChannelCurves, ChannelKeys, ChannelTables, JointCurves, MAX_BOUND, segment_bound, within,
 };
 use mokey_core::keyfile::{ChannelFile, JointFile};
 use mokey_core::pipeline::Target;
@@ -55,10 +54,6 @@ pub(crate) struct Shared {
     /// which the shared keys' do not pass.
     pub(crate) budget_bytes: usize,
 }
-
-/// `--share-keys`'s outcome with the per-channel split it is measured
-/// against, when asked.
-type Sharing = Option<(Shared, ChannelKeys)>;
 
 /// What the per-channel keys are recovered with.
 pub(crate) enum Curves {
@@ -129,8 +124,9 @@ pub(crate) fn plan(
             let Some(count) = request.target.count(frames) else {
                 return Err(InputError(format!("{shown}: no frames")).into());
             };
+            let take = (&mut loaded, &poses);
             let (keys, bound, shared) =
-                split(&mut loaded, (request.recovery, share), count, limits, path)?;
+                split(take, (request.recovery, share), count, limits, path)?;
             (keys, count, bound, None, shared)
         }
         Target::Threshold(_) => {
@@ -141,8 +137,7 @@ pub(crate) fn plan(
             .into());
         }
     };
-    let fit = |k: &ChannelKeys| ChannelCurves::fit(&loaded.motion, k, request.recovery);
-    let (keys, curves, shared) = kept(&poses, count, (keys, shared), fit, ChannelCurves::positions);
+    let curves = ChannelCurves::fit(&loaded.motion, &keys, request.recovery);
     Ok(Planned {
         loaded,
         poses,
@@ -198,15 +193,10 @@ fn joints(
     }
     let tables = mokey_core::channels::joint_tables(&poses, bound, request.recovery)
         .map_err(|e| InputError(format!("{shown}: {e}")))?;
-    let n = poses.node_count();
-    // Channel j < n is joint j's rotation (4 components), n the root's path.
-    let components: Vec<usize> = (0..tables.channel_count())
-        .map(|c| if c < n { 4 } else { 3 })
-        .collect();
     let asked = count * tables.channel_count();
-    let planned = budget(&tables, asked, share, &components, request.recovery);
-    let fit = |k: &ChannelKeys| JointCurves::fit(&poses, k.clone(), request.recovery);
-    let (keys, curves, shared) = kept(&poses, count, planned, fit, JointCurves::positions);
+    let take = (&loaded.motion, &poses);
+    let (keys, shared) = budget(&tables, asked, share, take, request.recovery);
+    let curves = JointCurves::fit(&poses, keys.clone(), request.recovery);
     Ok(Planned {
         loaded,
         poses,
@@ -225,12 +215,12 @@ fn joints(
 /// The budget of `count` keys per marker split across the markers: the
 /// keys and the segment bound.
 fn split(
-    loaded: &mut mokey_core::Loaded,
+    (loaded, poses): (&mut mokey_core::Loaded, &mokey_core::pose::Poses),
     (recovery, share): (mokey_core::recover::Recovery, bool),
     count: usize,
     limits: mokey_core::cost::Limits,
     path: &Path,
-) -> Result<(ChannelKeys, usize, Sharing)> {
+) -> Result<(ChannelKeys, usize, Option<Shared>)> {
     let shown = path.display();
     let frames = loaded.motion.frame_count();
     // A segment costs its length to measure, so a table costs frames ×
@@ -250,8 +240,7 @@ fn split(
     }
     let tables = ChannelTables::new(&loaded.motion, recovery, bound);
     let asked = count * tables.channel_count();
-    let components = vec![3; tables.channel_count()];
-    let (keys, shared) = budget(&tables, asked, share, &components, recovery);
+    let (keys, shared) = budget(&tables, asked, share, (&loaded.motion, poses), recovery);
     if shared.is_none() && keys.total_keys() != asked {
         loaded.warnings.push(mokey_core::Warning::new(
             mokey_core::WarningCode::KeyBudget,
@@ -268,53 +257,25 @@ fn split(
     Ok((keys, bound, shared))
 }
 
-/// The keys and their curves: with `--share-keys`, the shared keys only
-/// if what they recover is nearer the source than the split's (the tables'
-/// error is a skeleton's only to first order, and a marker's before the
-/// f32 rounding of what is stored), else the split's, one set per channel.
-fn kept<C>(
-    poses: &mokey_core::pose::Poses,
-    count: usize,
-    (keys, shared): (ChannelKeys, Sharing),
-    fit: impl Fn(&ChannelKeys) -> C,
-    positions: impl Fn(&C) -> Vec<glam::DVec3>,
-) -> (ChannelKeys, C, Option<Shared>) {
-    let curves = fit(&keys);
-    let Some((mut s, split)) = shared else {
-        return (keys, curves, None);
-    };
-    if s.sets == keys.markers.len() {
-        return (keys, curves, Some(s));
-    }
-    let alone = fit(&split);
-    let error = |c: &C| mokey_core::measure::measure(poses, &positions(c), count, 0).mean_error();
-    if error(&alone) <= error(&curves) {
-        s.sets = split.markers.len();
-        return (split, alone, Some(s));
-    }
-    (keys, curves, Some(s))
-}
-
 /// The split of `asked` keys, or with `share` the keys shared where that
-/// pays at the split's bytes (glTF's, each channel's value of
-/// `components[c]` f32s), with the split itself.
+/// pays at the split's glTF bytes, judged on the take recovered
+/// (`ChannelTables::shared_for`).
 fn budget(
     tables: &ChannelTables,
     asked: usize,
     share: bool,
-    components: &[usize],
+    take: (&mokey_core::Motion, &mokey_core::pose::Poses),
     recovery: mokey_core::recover::Recovery,
-) -> (ChannelKeys, Sharing) {
+) -> (ChannelKeys, Option<Shared>) {
     if !share {
         return (tables.split(asked), None);
     }
-    let bytes = KeyBytes::gltf(components, recovery == mokey_core::recover::Recovery::Cubic);
-    let s = tables.shared_split(asked, &bytes);
+    let s = tables.shared_for(asked, take, recovery);
     let shared = Shared {
         sets: s.groups.len(),
         budget_bytes: s.budget_bytes,
     };
-    (s.keys, Some((shared, s.split)))
+    (s.keys, Some(shared))
 }
 
 /// `--json`'s fields every per-channel output has, with the error `m`.

@@ -22,7 +22,11 @@
 
 use std::collections::HashMap;
 
-use super::{ChannelKeys, ChannelTables};
+use super::{ChannelCurves, ChannelKeys, ChannelTables, JointCurves};
+use crate::measure::measure;
+use crate::motion::Motion;
+use crate::pose::Poses;
+use crate::recover::Recovery;
 
 /// Each channel's candidates to share keys with: its nearest channels by
 /// key frames.
@@ -102,6 +106,55 @@ struct Group {
 }
 
 impl ChannelTables {
+    /// What the product asks for: [`Self::shared_split`] with glTF's bytes
+    /// for the take's channels (a marker's position 3 f32s; on a skeleton,
+    /// `poses`' rig local, channel j < joints a joint's rotation, 4, and
+    /// the last the root's path, 3), judged on the take recovered: the
+    /// shared keys stay only if what they recover (as the key file and
+    /// the glTF do) is nearer the source than the split's, since the
+    /// tables' error is the figure's only to first order on a skeleton,
+    /// and a marker's before the f32 rounding of what is stored. Otherwise
+    /// the answer is the split's, each channel its own set.
+    #[must_use]
+    pub fn shared_for(
+        &self,
+        budget: usize,
+        (motion, poses): (&Motion, &Poses),
+        recovery: Recovery,
+    ) -> SharedKeys {
+        let joints = poses.rig().local;
+        let n = poses.node_count();
+        let components: Vec<usize> = self
+            .markers
+            .iter()
+            .map(|&c| if joints && c < n { 4 } else { 3 })
+            .collect();
+        let bytes = KeyBytes::gltf(&components, recovery == Recovery::Cubic);
+        let shared = self.shared_split(budget, &bytes);
+        if shared.groups.len() == shared.keys.markers.len() {
+            return shared;
+        }
+        let error = |keys: &ChannelKeys| {
+            let positions = if joints {
+                JointCurves::fit(poses, keys.clone(), recovery).positions()
+            } else {
+                ChannelCurves::fit(motion, keys, recovery).positions()
+            };
+            measure(poses, &positions, 0, 0)
+                .mean_error()
+                .unwrap_or(f64::INFINITY)
+        };
+        if error(&shared.keys) < error(&shared.split) {
+            return shared;
+        }
+        let channels = shared.split.markers.len();
+        SharedKeys {
+            keys: shared.split.clone(),
+            groups: (0..channels).map(|c| vec![c]).collect(),
+            ..shared
+        }
+    }
+
     /// The per-channel split at `budget` keys, then channels that move
     /// together keyed together where that recovers better at the same
     /// bytes (see the module's head).

@@ -37,6 +37,8 @@ impl MokeyApp {
             s.recovery = Recovery::Cubic.as_str().to_owned();
         }
         if per_channel {
+            ui.checkbox(&mut s.share_keys, "share key times where it pays")
+                .on_hover_text("Channels that move together share one set of key times where that recovers better at the same glTF size: a key's time is stored once for them all, and the bytes saved buy more keys. Kept only if the recovered take is nearer the source.");
             let mut percent = s.rate * 100.0;
             ui.add(
                 egui::Slider::new(&mut percent, 0.5..=50.0)

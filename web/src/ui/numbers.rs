@@ -55,6 +55,12 @@ impl MokeyApp {
                         m.keyframes,
                     ));
                     ui.end_row();
+                    if c.share_keys {
+                        ui.label("Key times")
+                            .on_hover_text("The distinct sets of key times: channels that move together share one where that recovers better at the same glTF size.");
+                        ui.label(format!("{} sets for {count} {what}", p.key_sets()));
+                        ui.end_row();
+                    }
                 } else {
                     ui.label("Key frames");
                     ui.label(format!("{}", m.keyframes));
