@@ -1,7 +1,10 @@
 #!/usr/bin/env bash
 # Mokey's glTF against the glTF tools people already use (issue 29, part 4),
-# on the three marker motions of docs/experiments/ (stand, walk, swing):
-#   - each take written as a full-rate glTF (Mokey, every frame a LINEAR key);
+# on the four motions of docs/experiments/ (stand, walk, swing: markers;
+# turn over: the backflip's joint tree):
+#   - each take written as a full-rate glTF (Mokey, every frame a LINEAR key:
+#     the markers' translations, or the joints' rotations and the root's
+#     translation);
 #   - glTF-Transform 4.5.1 `resample` at a ladder of tolerances (each channel
 #     keeps its own key times), and gltfpack 1.3.0 at its defaults (30 Hz
 #     resampling, quantisation), with `-af 0`, and with `-c` (its meshopt
@@ -10,17 +13,18 @@
 #     (scripts/bench-peers-gltf.mjs), its error against the source measured
 #     as Mokey measures;
 #   - Mokey at the same keys per channel (pose key frames, cubic; per-channel
-#     keys, linear and cubic) and, at the same file bytes, the least error of
-#     any file Mokey wrote for the motion (a ladder of counts: 2, 3, 4 keys
-#     and 0.5 to 75 % of the frames, pose and per-channel, linear and cubic,
-#     each also with --compress (per-channel also lossless, --grid-mm 0),
-#     and the files at the peers' keys) no
-#     larger than the peer's.
+#     keys, linear and cubic; on the skeleton slerp for linear) and, at the
+#     same file bytes, the least error of any file Mokey wrote for the motion
+#     (a ladder of counts: 2, 3, 4 keys and 0.5 to 75 % of the frames, pose
+#     and per-channel, linear and cubic, each also with --compress
+#     (per-channel also lossless, --grid-mm 0), per-channel also with
+#     --share-keys, and the files at the peers' keys) no larger than the
+#     peer's.
 # Mokey's errors are its `export --json` (the file as written; three.js plays
 # Mokey's files to the same error within 0.01 mm, scripts/gltf-check.sh).
 # Prints a Markdown table. npm packages go into target/tools/gltf-peers.
 #
-#   scripts/bench-peers-gltf.sh [stand|walk|swing ...]
+#   scripts/bench-peers-gltf.sh [stand|walk|swing|turn-over ...]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 if ! command -v node >/dev/null || ! command -v npm >/dev/null; then
@@ -45,6 +49,7 @@ MOTIONS = [
     ("stand", "tests/fixtures/bmc/static_run.trc", []),
     ("walk", "tests/fixtures/opensim-core/test_walking.trc", ["--zeros-missing"]),
     ("swing", "tests/fixtures/kineticstoolkit/kinematics_tennis_serve.c3d", []),
+    ("turn-over", "tests/fixtures/mass-snu/backflip.bvh", []),
 ]
 TOLERANCES = [1e-5, 1e-4, 3e-4, 1e-3, 3e-3, 1e-2]
 RATES = [0.005, 0.01, 0.02, 0.03, 0.05, 0.07, 0.1, 0.15, 0.2, 0.3, 0.5, 0.75]
@@ -77,12 +82,14 @@ for name, path, read in MOTIONS:
         continue
     info = json.loads(run([MOKEY, "info", path, "--json", *read]))
     frames = info["frames"]
+    # A skeleton's channels are rotations: slerp where markers are linear.
+    line = "slerp" if path.endswith((".bvh", ".htr")) else "linear"
     source = f"{OUT}/{name}.source.trc"
     run([MOKEY, "convert", path, source, *read])
     full = f"{OUT}/{name}.full.glb"
     report = json.loads(
         run([MOKEY, "export", path, full, "--json", "--count", str(frames), "--algorithm", "uniform",
-             "--recovery", "linear", *read])
+             "--recovery", line, *read])
     )
     # The asset's own note of its units and axes.
     with open(full, "rb") as f:
@@ -108,18 +115,24 @@ for name, path, read in MOTIONS:
     counts = sorted({2, 3, 4, *(max(2, round(rate * frames)) for rate in RATES)})
     for count in counts:
         for label, extra in [
-            ("pose, linear", ["--recovery", "linear"]),
+            (f"pose, {line}", ["--recovery", line]),
             ("pose, cubic", ["--recovery", "cubic"]),
-            ("per-channel, linear", ["--per-channel", "--recovery", "linear"]),
+            (f"per-channel, {line}", ["--per-channel", "--recovery", line]),
             ("per-channel, cubic", ["--per-channel", "--recovery", "cubic"]),
-            ("pose, linear, compressed", ["--recovery", "linear", "--compress"]),
+            (f"pose, {line}, compressed", ["--recovery", line, "--compress"]),
             ("pose, cubic, compressed", ["--recovery", "cubic", "--compress"]),
-            ("per-channel, linear, compressed", ["--per-channel", "--recovery", "linear", "--compress"]),
+            (f"per-channel, {line}, compressed", ["--per-channel", "--recovery", line, "--compress"]),
             ("per-channel, cubic, compressed", ["--per-channel", "--recovery", "cubic", "--compress"]),
-            ("per-channel, linear, compressed lossless",
-             ["--per-channel", "--recovery", "linear", "--compress", "--grid-mm", "0"]),
+            (f"per-channel, {line}, compressed lossless",
+             ["--per-channel", "--recovery", line, "--compress", "--grid-mm", "0"]),
             ("per-channel, cubic, compressed lossless",
              ["--per-channel", "--recovery", "cubic", "--compress", "--grid-mm", "0"]),
+            (f"per-channel, {line}, shared", ["--per-channel", "--share-keys", "--recovery", line]),
+            ("per-channel, cubic, shared", ["--per-channel", "--share-keys", "--recovery", "cubic"]),
+            (f"per-channel, {line}, shared, compressed",
+             ["--per-channel", "--share-keys", "--recovery", line, "--compress"]),
+            ("per-channel, cubic, shared, compressed",
+             ["--per-channel", "--share-keys", "--recovery", "cubic", "--compress"]),
         ]:
             out = f"{OUT}/{name}.mokey-{count}-{label.replace(', ', '-')}.glb"
             m = mokey_export(path, read, out, ["--count", str(count), *extra])
@@ -131,7 +144,7 @@ for name, path, read in MOTIONS:
         same = {}
         for mlabel, extra in [
             ("pose, cubic", ["--recovery", "cubic"]),
-            ("per-channel, linear", ["--per-channel", "--recovery", "linear"]),
+            (f"per-channel, {line}", ["--per-channel", "--recovery", line]),
             ("per-channel, cubic", ["--per-channel", "--recovery", "cubic"]),
         ]:
             out = f"{OUT}/{name}.same-{k}-{mlabel.replace(', ', '-')}.glb"
@@ -142,12 +155,12 @@ for name, path, read in MOTIONS:
     for label, p, k, same in measured:
         fits = [(m["mean_error_mm"], l, c, m["bytes"]) for l, c, m in ladder if m["bytes"] <= p["bytes"]]
         best_bytes = min(fits) if fits else None
-        rows.append((name, frames, label, p, k, same, best_bytes))
+        rows.append((name, frames, label, p, k, same, best_bytes, line))
 
-print("| motion | peer | peer keys / channel (% of frames) | peer bytes | peer error | Mokey at those keys: pose cubic / per-channel linear / per-channel cubic | best ÷ peer | Mokey at ≤ those bytes (what, keys) | ÷ peer |")
+print("| motion | peer | peer keys / channel (% of frames) | peer bytes | peer error | Mokey at those keys: pose cubic / per-channel linear (slerp on the skeleton) / per-channel cubic | best ÷ peer | Mokey at ≤ those bytes (what, keys) | ÷ peer |")
 print("| --- | --- | ---: | ---: | ---: | --- | ---: | --- | ---: |")
-for name, frames, label, p, k, same, best_bytes in rows:
-    errs = [same[m]["mean_error_mm"] for m in ("pose, cubic", "per-channel, linear", "per-channel, cubic")]
+for name, frames, label, p, k, same, best_bytes, line in rows:
+    errs = [same[m]["mean_error_mm"] for m in ("pose, cubic", f"per-channel, {line}", "per-channel, cubic")]
     best = min(errs)
     peer = p["mean_error_mm"]
     ratio = best / peer if peer > 0 else (1.0 if best == 0 else float("inf"))

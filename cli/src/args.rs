@@ -257,7 +257,9 @@ pub(crate) struct GltfArgs {
     /// Round translation keys (and cubic tangents, per second) to a grid of
     /// this many mm, the coarsest power of two of metres within it, so a
     /// key moves by at most half of it (the error reported includes it);
-    /// 0 keeps the computed values. Default: 0.01 with --compress, else 0.
+    /// 0 keeps the computed values (with --compress, rotations too stay
+    /// f32 rather than normalised 16-bit integers: the codec alone, lossless).
+    /// Default: 0.01 with --compress, else 0.
     #[arg(long, value_name = "MM", allow_negative_numbers = true)]
     pub(crate) grid_mm: Option<f64>,
 }

@@ -262,7 +262,7 @@ fn rotations(asset: &Asset) -> Vec<Vec<[f64; 4]>> {
 }
 
 #[test]
-fn a_skeletons_rotations_compress_to_16_bits_within_a_step_and_unit() {
+fn a_skeletons_rotations_compress_to_the_nearest_16_bit_step() {
     for name in ["mass-snu/backflip.bvh", "pybvh/cmu_12_01_walk.bvh"] {
         let stem = name.replace('/', "_");
         let flags = ["--recovery", "slerp"];
@@ -280,13 +280,16 @@ fn a_skeletons_rotations_compress_to_16_bits_within_a_step_and_unit() {
         let step = 1.0 / 32767.0;
         for (x, y) in a.iter().zip(&b) {
             for (p, q) in x.iter().zip(y) {
-                // Within a step of the key, component by component, and
-                // unit to a fraction of one.
+                // The nearest step to the key, component by component (to
+                // f32's rounding), so unit to within a step.
                 for (u, v) in p.iter().zip(q) {
-                    assert!((u - v).abs() <= step, "{name}: {p:?} against {q:?}");
+                    assert!(
+                        (u - v).abs() <= 0.5 * step + 1e-7,
+                        "{name}: {p:?} against {q:?}"
+                    );
                 }
                 let length = q.iter().map(|v| v * v).sum::<f64>().sqrt();
-                assert!((length - 1.0).abs() < step, "{name}: length {length}");
+                assert!((length - 1.0).abs() <= step, "{name}: length {length}");
             }
         }
         // The error the file plays: moved by the rounding only.
@@ -300,5 +303,36 @@ fn a_skeletons_rotations_compress_to_16_bits_within_a_step_and_unit() {
             plain.report["gltf"]["bytes"].as_f64().unwrap(),
         );
         assert!(small < 0.95 * large, "{name}: {small} against {large}");
+    }
+}
+
+#[test]
+fn a_zero_grid_keeps_every_value_and_compresses_losslessly() {
+    // `--grid-mm 0`: nothing rounded, rotations f32 too; the codec alone.
+    for name in ["mass-snu/backflip.bvh", "pybvh/cmu_12_01_walk.bvh"] {
+        let stem = name.replace('/', "_");
+        let plain = export(
+            name,
+            &format!("{stem}-slerp-plain0.glb"),
+            &["--recovery", "slerp"],
+        );
+        let packed = export(
+            name,
+            &format!("{stem}-slerp-lossless.glb"),
+            &["--recovery", "slerp", "--compress", "--grid-mm", "0"],
+        );
+        let g = &packed.report["gltf"];
+        assert_eq!(g["rotations"], "f32", "{name}");
+        assert_eq!(g["compression"], "EXT_meshopt_compression", "{name}");
+        assert!(g["grid_mm"].is_null(), "{name}");
+        assert_eq!(rotations(&plain), rotations(&packed), "{name}");
+        assert_eq!(
+            packed.report["mean_error_mm"],
+            plain.report["mean_error_mm"]
+        );
+        assert!(
+            g["bytes"].as_u64().unwrap() < plain.report["gltf"]["bytes"].as_u64().unwrap(),
+            "{name}"
+        );
     }
 }

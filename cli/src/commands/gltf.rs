@@ -108,6 +108,8 @@ pub(crate) fn format<'a>(
     Ok(Format {
         container,
         grid_m,
+        // `--grid-mm 0` keeps every computed value: rotations too.
+        short_rotations: grid_m.is_some(),
         codec: args.compress.then_some(codec as &dyn Codec),
     })
 }

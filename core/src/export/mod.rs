@@ -334,7 +334,7 @@ fn assemble(
             if short {
                 mokey.insert(
                     "rotations".to_owned(),
-                    serde_json::json!("LINEAR rotations as normalised SHORTs, each the rounding closest to unit length"),
+                    serde_json::json!("LINEAR rotations as normalised SHORTs, each component rounded to the nearest step"),
                 );
             }
         }
@@ -361,7 +361,7 @@ fn assemble(
     if let Some(grid) = format.grid_m {
         storage::round_to_grid(&mut rounded, grid);
     }
-    let short = storage::quantise_rotations(&mut rounded);
+    let short = format.short_rotations && storage::quantise_rotations(&mut rounded);
     let noted = noting(format.grid_m, short);
     let mut written = document::document(nodes, root, &rounded, named, &noted, short)?;
     let views = &written.animation_views;

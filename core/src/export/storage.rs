@@ -10,11 +10,13 @@
 //!   that of the rounded file;
 //! - **rotations as normalised 16-bit integers** (lossy, and measured):
 //!   glTF allows `SHORT` normalised outputs for rotations. Each LINEAR
-//!   rotation key takes, of the 16 roundings of its components up or
-//!   down, the one whose dequantised length is closest to 1 (a player
-//!   builds its matrix with the unit formula: three.js does not normalise
-//!   a key), so the rotations stay within a step of the key's and unit to
-//!   about 10⁻⁵; Mokey plays the dequantised values back as three.js does.
+//!   rotation key's components are rounded to the nearest step (1/32767);
+//!   the key is then unit only to about 10⁻⁴, and a player that builds its
+//!   matrix with the unit formula without normalising (three.js) plays it
+//!   slightly scaled, which Mokey's playback does too, so the error it
+//!   reports is three.js's. (Choosing, of the 16 roundings up or down, the
+//!   one closest to unit length, as session 23 did, gave 1.4–1.8× the
+//!   error of the nearest on the three BVH fixtures at every frame.)
 //!   CUBICSPLINE rotations stay f32 (their tangents are not in [−1, 1]);
 //! - **`EXT_meshopt_compression`** (lossless): the animation's buffer
 //!   views through meshoptimizer's vertex codec (`ATTRIBUTES` mode), which
@@ -49,6 +51,9 @@ pub struct Format<'a> {
     /// Metres between the values a translation key may take (a power of
     /// two, [`grid_for`]); `None` writes the f32 of the computed value.
     pub grid_m: Option<f64>,
+    /// With a codec: LINEAR rotations as normalised 16-bit integers
+    /// ([`quantise_rotations`]); else the f32 of the computed value.
+    pub short_rotations: bool,
     /// `EXT_meshopt_compression` on the animation's buffer views.
     pub codec: Option<&'a dyn Codec>,
 }
@@ -70,6 +75,7 @@ impl Format<'_> {
         Self {
             container,
             grid_m: None,
+            short_rotations: false,
             codec: None,
         }
     }
@@ -117,35 +123,6 @@ pub(super) fn short(v: f32) -> i16 {
         .clamp(-SHORT_MAX, SHORT_MAX) as i16
 }
 
-/// The normalised `SHORT`s of the rotation `q`: each component rounded up
-/// or down, the combination whose dequantised length is closest to 1
-/// (ties: the nearest to `q`).
-fn quantise(q: [f32; 4]) -> [i16; 4] {
-    let scaled = q.map(|x| (f64::from(x) * SHORT_MAX).clamp(-SHORT_MAX, SHORT_MAX));
-    let mut best = ([0i16; 4], f64::INFINITY, f64::INFINITY);
-    for combo in 0..16u8 {
-        let c: [i16; 4] = std::array::from_fn(|i| {
-            let x = scaled[i];
-            (if combo >> i & 1 == 1 {
-                x.ceil()
-            } else {
-                x.floor()
-            }) as i16
-        });
-        let length2: f64 = c.iter().map(|&v| f64::from(dequantise(v)).powi(2)).sum();
-        let off = (length2 - 1.0).abs();
-        let moved: f64 = c
-            .iter()
-            .zip(&scaled)
-            .map(|(&v, x)| (f64::from(v) - x).abs())
-            .sum();
-        if off < best.1 || (off == best.1 && moved < best.2) {
-            best = (c, off, moved);
-        }
-    }
-    best.0
-}
-
 /// Every LINEAR rotation key of `channels` replaced by what its
 /// normalised `SHORT`s dequantise to; whether there was any.
 pub(super) fn quantise_rotations(channels: &mut [Channel]) -> bool {
@@ -155,7 +132,7 @@ pub(super) fn quantise_rotations(channels: &mut [Channel]) -> bool {
         .filter(|c| c.path == Path::Rotation && !c.cubic)
     {
         for v in &mut c.values {
-            *v = quantise(*v).map(dequantise);
+            *v = v.map(|x| dequantise(short(x)));
             any = true;
         }
     }
