@@ -17,9 +17,9 @@
 #     same file bytes, the least error of any file Mokey wrote for the motion
 #     (a ladder of counts: 2, 3, 4 keys and 0.5 to 75 % of the frames, pose
 #     and per-channel, linear and cubic, each also with --compress
-#     (per-channel also lossless, --grid-mm 0), per-channel also with
-#     --share-keys, and the files at the peers' keys) no larger than the
-#     peer's.
+#     (per-channel also lossless, --grid-mm 0; and on a grid of 10⁻⁴ mm),
+#     per-channel also with --share-keys, and the files at the peers' keys)
+#     no larger than the peer's.
 # Mokey's errors are its `export --json` (the file as written; three.js plays
 # Mokey's files to the same error within 0.01 mm, scripts/gltf-check.sh).
 # Prints a Markdown table. npm packages go into target/tools/gltf-peers.
@@ -127,6 +127,9 @@ for name, path, read in MOTIONS:
              ["--per-channel", "--recovery", line, "--compress", "--grid-mm", "0"]),
             ("per-channel, cubic, compressed lossless",
              ["--per-channel", "--recovery", "cubic", "--compress", "--grid-mm", "0"]),
+            (f"pose, {line}, compressed, fine grid", ["--recovery", line, "--compress", "--grid-mm", "0.0001"]),
+            (f"per-channel, {line}, compressed, fine grid",
+             ["--per-channel", "--recovery", line, "--compress", "--grid-mm", "0.0001"]),
             (f"per-channel, {line}, shared", ["--per-channel", "--share-keys", "--recovery", line]),
             ("per-channel, cubic, shared", ["--per-channel", "--share-keys", "--recovery", "cubic"]),
             (f"per-channel, {line}, shared, compressed",

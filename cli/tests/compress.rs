@@ -222,10 +222,10 @@ fn a_grid_that_is_not_a_length_is_refused_with_exit_2() {
     }
 }
 
-/// The sampler outputs of LINEAR rotation channels: each key's four
-/// components as the file stores them (normalised `SHORT`s dequantised as
-/// glTF says, or f32s).
-fn rotations(asset: &Asset) -> Vec<Vec<[f64; 4]>> {
+/// The sampler outputs of LINEAR rotation channels, by target node: each
+/// key's four components as the file stores them (normalised `SHORT`s
+/// dequantised as glTF says, or f32s).
+fn rotations(asset: &Asset) -> std::collections::BTreeMap<u64, Vec<[f64; 4]>> {
     let json = &asset.json;
     let animation = &json["animations"][0];
     animation["channels"]
@@ -233,9 +233,12 @@ fn rotations(asset: &Asset) -> Vec<Vec<[f64; 4]>> {
         .unwrap()
         .iter()
         .filter(|c| c["target"]["path"] == "rotation")
-        .map(|c| &animation["samplers"][c["sampler"].as_u64().unwrap() as usize])
-        .filter(|s| s["interpolation"] == "LINEAR")
-        .map(|s| {
+        .map(|c| {
+            let sampler = &animation["samplers"][c["sampler"].as_u64().unwrap() as usize];
+            (c["target"]["node"].as_u64().unwrap(), sampler)
+        })
+        .filter(|(_, s)| s["interpolation"] == "LINEAR")
+        .map(|(node, s)| {
             let a = &json["accessors"][s["output"].as_u64().unwrap() as usize];
             let count = a["count"].as_u64().unwrap() as usize;
             let bytes = view_bytes(asset, a["bufferView"].as_u64().unwrap() as usize);
@@ -253,10 +256,11 @@ fn rotations(asset: &Asset) -> Vec<Vec<[f64; 4]>> {
                     .map(|b| f64::from(f32::from_le_bytes([b[0], b[1], b[2], b[3]])))
                     .collect()
             };
-            values
+            let keys = values
                 .chunks_exact(4)
                 .map(|v| [v[0], v[1], v[2], v[3]])
-                .collect()
+                .collect();
+            (node, keys)
         })
         .collect()
 }
@@ -275,10 +279,27 @@ fn a_skeletons_rotations_compress_to_the_nearest_16_bit_step() {
         assert_eq!(packed.report["gltf"]["rotations"], "i16", "{name}");
         assert_eq!(plain.report["gltf"]["rotations"], "f32", "{name}");
         let (a, b) = (rotations(&plain), rotations(&packed));
-        assert_eq!(a.len(), b.len());
-        assert!(!a.is_empty(), "{name}: no LINEAR rotation channels");
+        assert!(!b.is_empty(), "{name}: no LINEAR rotation channels");
         let step = 1.0 / 32767.0;
-        for (x, y) in a.iter().zip(&b) {
+        for (node, x) in &a {
+            let Some(y) = b.get(node) else {
+                // Held still: every key within half a step of the node's
+                // rotation, which is unit (f32).
+                let r = &packed.json["nodes"][*node as usize]["rotation"];
+                let r: Vec<f64> = (0..4).map(|i| r[i].as_f64().unwrap()).collect();
+                for p in x {
+                    for (u, v) in p.iter().zip(&r) {
+                        assert!(
+                            (u - v).abs() <= 0.5 * step + 1e-7,
+                            "{name}: {p:?} held at {r:?}"
+                        );
+                    }
+                }
+                let length = r.iter().map(|v| v * v).sum::<f64>().sqrt();
+                assert!((length - 1.0).abs() < 1e-6, "{name}: {length}");
+                continue;
+            };
+            assert_eq!(x.len(), y.len(), "{name}");
             for (p, q) in x.iter().zip(y) {
                 // The nearest step to the key, component by component (to
                 // f32's rounding), so unit to within a step.

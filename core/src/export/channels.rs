@@ -113,7 +113,7 @@ pub fn gltf_channels(
         compressed,
         grid_m,
         short_rotations,
-    } = assemble(&nodes, &mut channels, name, &time, &extras, format)?;
+    } = assemble(&mut nodes, &mut channels, name, &time, &extras, format)?;
     let written = play_back(poses, &nodes, &channels, &time, up);
     let total: usize = channels.iter().map(|c| c.frames.len()).sum();
     // The key-frame count the measures carry: the mean per channel.

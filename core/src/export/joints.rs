@@ -154,7 +154,7 @@ pub fn gltf_joint_channels(
         compressed,
         grid_m,
         short_rotations,
-    } = assemble(&nodes, &mut channels, name, &time, &extras, format)?;
+    } = assemble(&mut nodes, &mut channels, name, &time, &extras, format)?;
     let written = play_back(poses, &nodes, &channels, &time, up);
     let total: usize = keys.keys.iter().map(Vec::len).sum();
     let per_channel = total.div_ceil(keys.keys.len().max(1));

@@ -218,7 +218,7 @@ pub fn gltf(
                 .collect()
         })
         .collect();
-    let (nodes, mut channels) = if hierarchy {
+    let (mut nodes, mut channels) = if hierarchy {
         joint_tree(poses, keyfile, &anchors, &keyed, name, up)
     } else {
         marker_nodes(poses, keyfile, recovered, &keyed, name, up)
@@ -259,7 +259,7 @@ pub fn gltf(
         compressed,
         grid_m,
         short_rotations,
-    } = assemble(&nodes, &mut channels, name, &time, &extras, format)?;
+    } = assemble(&mut nodes, &mut channels, name, &time, &extras, format)?;
     let written = play_back(poses, &nodes, &channels, &time, up);
     let (keys, references) = keyfile.counts();
     let measures = if keyless_nodes.is_empty() {
@@ -314,14 +314,16 @@ struct Assembled {
 /// written (rounded to the grid, and rotations to 16 bits, where that was
 /// applied), so that what is played back is what is in the file.
 ///
-/// With a codec, the compressed file (translations on the grid, LINEAR
-/// rotations as normalised 16-bit integers, views through the codec) is
-/// kept only where it is smaller than the plain one (the values as
-/// computed, nothing compressed): on a tiny take the extension's JSON can
-/// outweigh what the codec saves, and the rounding then buys nothing.
+/// With a codec, the compact file (translations on the grid; rotation
+/// channels that never move by half a 16-bit step held as their node's
+/// rotation, the others' LINEAR keys as normalised 16-bit integers; the
+/// views through the codec where it saves) is kept only where it is
+/// smaller than the plain one (the values as computed, nothing
+/// compressed): on a tiny take the extension's JSON can outweigh what the
+/// codec saves, and the rounding then buys nothing.
 fn assemble(
-    nodes: &[Node],
-    channels: &mut [Channel],
+    nodes: &mut [Node],
+    channels: &mut Vec<Channel>,
     name: &str,
     time: &impl Fn(usize) -> f32,
     extras: &serde_json::Value,
@@ -357,25 +359,36 @@ fn assemble(
     };
     let plain = document::document(nodes, root, channels, named, &noting(None, false), false)?;
     let plain = document::write(&plain.root, plain.bin, format.container)?;
-    let mut rounded = channels.to_vec();
+    let mut rounded = channels.clone();
+    let mut held = nodes.to_vec();
+    if format.short_rotations {
+        storage::hold_still(&mut held, &mut rounded);
+    }
     if let Some(grid) = format.grid_m {
         storage::round_to_grid(&mut rounded, grid);
     }
     let short = format.short_rotations && storage::quantise_rotations(&mut rounded);
     let noted = noting(format.grid_m, short);
-    let mut written = document::document(nodes, root, &rounded, named, &noted, short)?;
+    let mut written = document::document(&held, root, &rounded, named, &noted, short)?;
     let views = &written.animation_views;
-    if let Some(bin) = storage::compress(&mut written.root, &written.bin, views, codec)? {
-        let packed = document::write(&written.root, bin, format.container)?;
-        if packed.len() < plain.len() {
-            channels.clone_from_slice(&rounded);
-            return Ok(Assembled {
-                bytes: packed,
-                compressed: true,
-                grid_m: format.grid_m,
-                short_rotations: short,
-            });
-        }
+    // The codec where it saves; the 16-bit rotations and the held channels
+    // may save without it.
+    let coded = storage::compress(&mut written.root, &written.bin, views, codec)?;
+    let compressed = coded.is_some();
+    let packed = document::write(
+        &written.root,
+        coded.unwrap_or(written.bin),
+        format.container,
+    )?;
+    if packed.len() < plain.len() {
+        *channels = rounded;
+        nodes.clone_from_slice(&held);
+        return Ok(Assembled {
+            bytes: packed,
+            compressed,
+            grid_m: format.grid_m,
+            short_rotations: short,
+        });
     }
     Ok(Assembled {
         bytes: plain,

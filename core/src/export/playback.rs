@@ -2,7 +2,7 @@
 //! the error of an exported asset is measured on (the tests play the same
 //! files with three.js and find the same error).
 
-use glam::{DQuat, DVec3};
+use glam::{DMat3, DQuat, DVec3};
 
 use super::{Channel, Node, Path};
 use crate::axes::Up;
@@ -69,14 +69,7 @@ pub(super) fn play_back(
         }
         match c.path {
             Path::Translation => [0, 1, 2, 3].map(|i| a[i] + s * (b[i] - a[i])),
-            Path::Rotation => {
-                let q = quat::slerp(
-                    DQuat::from_xyzw(a[0], a[1], a[2], a[3]),
-                    DQuat::from_xyzw(b[0], b[1], b[2], b[3]),
-                    s,
-                );
-                [q.x, q.y, q.z, q.w]
-            }
+            Path::Rotation => slerp_flat(a, b, s),
         }
     };
     let root = nodes.len() - 1;
@@ -93,7 +86,11 @@ pub(super) fn play_back(
     let mut out = vec![DVec3::NAN; frames * n];
     let mut translation = vec![DVec3::ZERO; nodes.len()];
     let mut rotation = vec![DQuat::IDENTITY; nodes.len()];
-    let mut world = vec![(DVec3::ZERO, DQuat::IDENTITY); nodes.len()];
+    // A node's world place and its matrix, composed as three.js composes
+    // them: each local matrix from its quaternion by the unit formula, not
+    // normalised (a 16-bit key is unit only to about 10⁻⁵, and a player
+    // plays it so).
+    let mut world = vec![(DVec3::ZERO, DMat3::IDENTITY); nodes.len()];
     let mut parent = vec![None; nodes.len()];
     for (p, node) in nodes.iter().enumerate() {
         for &c in &node.children {
@@ -120,10 +117,10 @@ pub(super) fn play_back(
         }
         for &k in &order {
             world[k] = match parent[k] {
-                None => (translation[k], rotation[k]),
+                None => (translation[k], DMat3::from_quat(rotation[k])),
                 Some(p) => {
-                    let (pp, pr) = world[p];
-                    (pp + pr * translation[k], pr * rotation[k])
+                    let (pp, pm) = world[p];
+                    (pp + pm * translation[k], pm * DMat3::from_quat(rotation[k]))
                 }
             };
         }
@@ -134,4 +131,32 @@ pub(super) fn play_back(
         }
     }
     out
+}
+
+/// glTF's LINEAR on a rotation as three.js plays it (`Quaternion.slerpFlat`,
+/// three 0.187): equal keys as they are; else on the short arc, slerp
+/// where the keys' dot is below 0.9995, and a lerp then normalised above
+/// it. Nothing else is normalised, so a 16-bit key (unit only to about
+/// 10⁻⁵) plays as the player plays it; on unit keys this is slerp.
+fn slerp_flat(a: [f64; 4], b: [f64; 4], t: f64) -> [f64; 4] {
+    if a == b {
+        return a;
+    }
+    let mut dot: f64 = a.iter().zip(&b).map(|(x, y)| x * y).sum();
+    let b = if dot < 0.0 {
+        dot = -dot;
+        b.map(|x| -x)
+    } else {
+        b
+    };
+    let s = 1.0 - t;
+    if dot < 0.9995 {
+        let theta = dot.acos();
+        let sin = theta.sin();
+        let (s, t) = ((s * theta).sin() / sin, (t * theta).sin() / sin);
+        return [0, 1, 2, 3].map(|i| a[i] * s + b[i] * t);
+    }
+    let q = [0, 1, 2, 3].map(|i| a[i] * s + b[i] * t);
+    let f = 1.0 / q.iter().map(|x| x * x).sum::<f64>().sqrt();
+    q.map(|x| x * f)
 }

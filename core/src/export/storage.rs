@@ -30,7 +30,7 @@
 use gltf_json as json;
 use json::validation::USize64;
 
-use super::{Channel, ExportError, Path};
+use super::{Channel, ExportError, Node, Path};
 
 /// meshoptimizer's vertex codec, as `EXT_meshopt_compression` asks for it.
 pub trait Codec {
@@ -121,6 +121,38 @@ pub(super) fn short(v: f32) -> i16 {
     (f64::from(v) * SHORT_MAX)
         .round()
         .clamp(-SHORT_MAX, SHORT_MAX) as i16
+}
+
+/// The LINEAR rotation channels whose every key lies within half a
+/// 16-bit step of their mean, component by component (motion no
+/// normalised `SHORT` can carry, as gltfpack drops such tracks): each
+/// becomes its node's rotation, the mean normalised, as f32 (nearer each
+/// key than its rounding could be), and leaves `channels`.
+pub(super) fn hold_still(nodes: &mut [Node], channels: &mut Vec<Channel>) {
+    channels.retain(|c| {
+        if c.path != Path::Rotation || c.cubic || c.values.is_empty() {
+            return true;
+        }
+        let mut mean = [0.0f64; 4];
+        for v in &c.values {
+            for (m, x) in mean.iter_mut().zip(v) {
+                *m += f64::from(*x);
+            }
+        }
+        let mean = mean.map(|m| m / c.values.len() as f64);
+        let half = 0.5 / SHORT_MAX;
+        let still = c.values.iter().all(|v| {
+            v.iter()
+                .zip(&mean)
+                .all(|(x, m)| (f64::from(*x) - m).abs() <= half)
+        });
+        let length = mean.iter().map(|m| m * m).sum::<f64>().sqrt();
+        if !still || length == 0.0 {
+            return true;
+        }
+        nodes[c.node].rotation = Some(mean.map(|m| (m / length) as f32));
+        false
+    });
 }
 
 /// Every LINEAR rotation key of `channels` replaced by what its
