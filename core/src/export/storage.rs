@@ -52,7 +52,8 @@ pub struct Format<'a> {
     /// two, [`grid_for`]); `None` writes the f32 of the computed value.
     pub grid_m: Option<f64>,
     /// With a codec: LINEAR rotations as normalised 16-bit integers
-    /// ([`quantise_rotations`]); else the f32 of the computed value.
+    /// (each component rounded to the nearest step); else the f32 of the
+    /// computed value.
     pub short_rotations: bool,
     /// `EXT_meshopt_compression` on the animation's buffer views.
     pub codec: Option<&'a dyn Codec>,
