@@ -115,27 +115,34 @@ fn what_per_channel_keys_cannot_do_is_refused_with_why() {
 fn a_budget_below_one_key_per_segment_bound_is_raised_and_said_so() {
     // 1 091 frames, 2 keys per marker asked: a marker keeps a key at
     // least every 128 frames, so more are written, with a warning.
+    // With --share-keys too: the split it is measured against was raised.
     let path = fixtures_dir().join("trc-data-reader/test_file_06_2tab_one_space.trc");
     let out = scratch("raised.glb");
-    let v = json_of(&mokey(&[
-        "export",
-        path.to_str().expect("path"),
-        out.to_str().expect("path"),
-        "--per-channel",
-        "--count",
-        "2",
-        "--json",
-    ]));
-    assert_eq!(v["segment_bound"], 128, "{v}");
-    let written = v["keys"].as_u64().expect("keys");
-    let markers = v["channels"].as_u64().expect("channels");
-    assert!(written >= markers * (1090_u64.div_ceil(128) + 1), "{v}");
-    let warned = v["warnings"]
-        .as_array()
-        .expect("warnings")
-        .iter()
-        .any(|w| w["code"] == "key_budget");
-    assert!(warned, "{v}");
+    for share in [&[][..], &["--share-keys"][..]] {
+        let mut args = vec![
+            "export",
+            path.to_str().expect("path"),
+            out.to_str().expect("path"),
+            "--per-channel",
+            "--count",
+            "2",
+            "--json",
+        ];
+        args.extend_from_slice(share);
+        let v = json_of(&mokey(&args));
+        assert_eq!(v["segment_bound"], 128, "{v}");
+        let written = v["keys"].as_u64().expect("keys");
+        let markers = v["channels"].as_u64().expect("channels");
+        if share.is_empty() {
+            assert!(written >= markers * (1090_u64.div_ceil(128) + 1), "{v}");
+        }
+        let warned = v["warnings"]
+            .as_array()
+            .expect("warnings")
+            .iter()
+            .any(|w| w["code"] == "key_budget");
+        assert!(warned, "{share:?}: {v}");
+    }
 }
 
 /// A TRC's marker columns, row after row (the frame and time columns left

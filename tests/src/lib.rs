@@ -344,3 +344,35 @@ pub fn total_error(
 ) -> f64 {
     recover_selection(poses, selection, recovery).total_error_mm
 }
+
+/// A synthetic take (mm, 100 Hz, frames numbered from 1): the markers
+/// `names` and, frame by frame, their positions.
+///
+/// # Panics
+/// If the positions are not whole frames of the markers.
+#[must_use]
+pub fn synthetic_motion(names: &[&str], positions: Vec<glam::DVec3>) -> mokey_core::Motion {
+    assert!(!names.is_empty() && positions.len().is_multiple_of(names.len()));
+    let frames = positions.len() / names.len();
+    mokey_core::Motion::new(
+        names.iter().map(|&n| n.to_owned()).collect(),
+        100.0,
+        mokey_core::Units::new("mm"),
+        (1..=frames as i64).collect(),
+        (0..frames).map(|f| f as f64 / 100.0).collect(),
+        positions,
+    )
+}
+
+/// Synthetic (by code): marker "still" stands, marker "swing" goes round a
+/// circle of 100 mm, `frames` frames.
+#[must_use]
+pub fn still_and_swinging(frames: usize) -> mokey_core::Motion {
+    let mut positions = Vec::new();
+    for f in 0..frames {
+        let t = f as f64 / 10.0;
+        positions.push(glam::DVec3::new(1.0, 2.0, 3.0));
+        positions.push(glam::DVec3::new(t.cos(), 1.0, t.sin()) * 100.0);
+    }
+    synthetic_motion(&["still", "swing"], positions)
+}

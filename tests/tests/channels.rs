@@ -3,10 +3,9 @@
 //! least error there is), and is within 1.05× of it on real excerpts; a
 //! still marker keeps its two keys while a moving one takes the rest.
 
-use glam::DVec3;
+use mokey_core::Motion;
 use mokey_core::channels::ChannelTables;
 use mokey_core::recover::Recovery;
-use mokey_core::{Motion, Units};
 use mokey_tests::poses;
 
 /// Frames `from .. from + frames` of a fixture's motion.
@@ -69,20 +68,7 @@ fn a_still_marker_keeps_two_keys_and_the_moving_one_takes_the_rest() {
     // Synthetic: marker "still" stands; marker "swing" goes round a
     // circle, 100 frames.
     let frames = 100;
-    let mut positions = Vec::new();
-    for f in 0..frames {
-        let t = f as f64 / 10.0;
-        positions.push(DVec3::new(1.0, 2.0, 3.0));
-        positions.push(DVec3::new(t.cos(), 1.0, t.sin()) * 100.0);
-    }
-    let motion = Motion::new(
-        vec!["still".to_owned(), "swing".to_owned()],
-        100.0,
-        Units::new("mm"),
-        (1..=frames as i64).collect(),
-        (0..frames).map(|f| f as f64 / 100.0).collect(),
-        positions,
-    );
+    let motion = mokey_tests::still_and_swinging(frames);
     let tables = ChannelTables::new(&motion, Recovery::Linear, 99);
     let split = tables.split(20);
     assert_eq!(split.keys[0], vec![0, frames - 1], "{split:?}");

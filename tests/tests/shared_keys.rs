@@ -6,10 +6,10 @@
 //! split's.
 
 use glam::DVec3;
+use mokey_core::Motion;
 use mokey_core::channels::{ChannelKeys, ChannelTables, KeyBytes, segment_bound};
 use mokey_core::motion::is_present;
 use mokey_core::recover::Recovery;
-use mokey_core::{Motion, Units};
 use mokey_tests::poses;
 
 /// What every answer holds: the groups partition the channels, a group's
@@ -95,14 +95,7 @@ fn two_together_one_apart(frames: usize) -> Motion {
             80.0 * (3.0 * t).sin(),
         ));
     }
-    Motion::new(
-        vec!["a".to_owned(), "b".to_owned(), "c".to_owned()],
-        100.0,
-        Units::new("mm"),
-        (1..=frames as i64).collect(),
-        (0..frames).map(|f| f as f64 / 100.0).collect(),
-        positions,
-    )
+    mokey_tests::synthetic_motion(&["a", "b", "c"], positions)
 }
 
 #[test]
@@ -128,21 +121,7 @@ fn markers_that_move_as_one_share_their_keys() {
 fn where_sharing_does_not_pay_the_answer_is_the_split() {
     // A still marker and a swinging one: nothing moves together, and
     // with keys' times free (no bytes to save) nothing is shared.
-    let frames = 100;
-    let mut positions = Vec::new();
-    for f in 0..frames {
-        let t = f as f64 / 10.0;
-        positions.push(DVec3::new(1.0, 2.0, 3.0));
-        positions.push(DVec3::new(t.cos(), 1.0, t.sin()) * 100.0);
-    }
-    let motion = Motion::new(
-        vec!["still".to_owned(), "swing".to_owned()],
-        100.0,
-        Units::new("mm"),
-        (1..=frames as i64).collect(),
-        (0..frames).map(|f| f as f64 / 100.0).collect(),
-        positions,
-    );
+    let motion = mokey_tests::still_and_swinging(100);
     let tables = ChannelTables::new(&motion, Recovery::Linear, 99);
     let free = KeyBytes {
         values: vec![12, 12],

@@ -16,18 +16,26 @@ use mokey_core::keyfile::{ChannelFile, JointFile};
 use mokey_core::recover::Recovery;
 use mokey_tests::fixture;
 
-#[test]
-fn per_channel_keys_answer_in_slices_and_match_the_core() {
+/// The app asking for per-channel keys at 5 % with `recovery` (and shared
+/// key times if `share`), its first frames drawn.
+fn per_channel_app(recovery: &str, share: bool) -> Harness<'static, MokeyApp> {
     let settings = Settings {
         per_channel: true,
+        share_keys: share,
         rate: 0.05,
-        recovery: "cubic".to_owned(),
+        recovery: recovery.to_owned(),
         ..Settings::default()
     };
     let mut h = Harness::builder()
         .with_size(eframe::egui::vec2(1280.0, 800.0))
         .build_eframe(move |_cc| MokeyApp::with_settings(settings, false));
     h.run_steps(2);
+    h
+}
+
+#[test]
+fn per_channel_keys_answer_in_slices_and_match_the_core() {
+    let mut h = per_channel_app("cubic", false);
     h.state_mut().sliced = true;
     let name = "opensim-core/test_walking.c3d";
     h.state_mut().open_bytes("test_walking.c3d", &fixture(name));
@@ -82,16 +90,7 @@ fn per_channel_keys_answer_in_slices_and_match_the_core() {
 
 #[test]
 fn a_new_rate_splits_the_tables_already_built() {
-    let settings = Settings {
-        per_channel: true,
-        rate: 0.05,
-        recovery: "linear".to_owned(),
-        ..Settings::default()
-    };
-    let mut h = Harness::builder()
-        .with_size(eframe::egui::vec2(1280.0, 800.0))
-        .build_eframe(move |_cc| MokeyApp::with_settings(settings, false));
-    h.run_steps(2);
+    let mut h = per_channel_app("linear", false);
     h.state_mut().open_bytes(
         "walk_free_01.trc",
         &fixture("opensim-core/walk_free_01.trc"),
@@ -132,16 +131,7 @@ fn a_new_rate_splits_the_tables_already_built() {
 fn a_skeletons_joints_take_their_own_keys_in_the_app_as_in_the_core() {
     // Linear is no recovery for a joint's rotation: the controls turn it
     // to cubic.
-    let settings = Settings {
-        per_channel: true,
-        rate: 0.05,
-        recovery: "linear".to_owned(),
-        ..Settings::default()
-    };
-    let mut h = Harness::builder()
-        .with_size(eframe::egui::vec2(1280.0, 800.0))
-        .build_eframe(move |_cc| MokeyApp::with_settings(settings, false));
-    h.run_steps(2);
+    let mut h = per_channel_app("linear", false);
     h.state_mut().sliced = true;
     h.state_mut()
         .open_bytes("backflip.bvh", &fixture("mass-snu/backflip.bvh"));
@@ -201,17 +191,7 @@ fn a_skeletons_joints_take_their_own_keys_in_the_app_as_in_the_core() {
 
 #[test]
 fn shared_key_times_in_the_app_are_the_cores_and_say_how_many_sets() {
-    let settings = Settings {
-        per_channel: true,
-        share_keys: true,
-        rate: 0.05,
-        recovery: "linear".to_owned(),
-        ..Settings::default()
-    };
-    let mut h = Harness::builder()
-        .with_size(eframe::egui::vec2(1280.0, 800.0))
-        .build_eframe(move |_cc| MokeyApp::with_settings(settings, false));
-    h.run_steps(2);
+    let mut h = per_channel_app("linear", true);
     h.state_mut()
         .open_bytes("walk.trc", &fixture("bmc/walk.trc"));
     let mut frames = 0;

@@ -36,8 +36,8 @@ pub(crate) struct Planned {
     pub(crate) tolerance_mm: Option<f64>,
     pub(crate) keys: ChannelKeys,
     /// `--share-keys`: the sets of key times the channels have (fewer than
-    /// the channels where some share), and the per-channel split's error
-    /// (mm, summed) and modelled bytes they are measured against.
+    /// the channels where some share), and what they are measured
+    /// against.
     pub(crate) shared: Option<Shared>,
     /// The markers' curves, or on a skeleton its joints' (its channels
     /// are the joints' rotations and the root's path,
@@ -53,6 +53,9 @@ pub(crate) struct Shared {
     /// The bytes (glTF's, modelled) of the per-channel split's keys,
     /// which the shared keys' do not pass.
     pub(crate) budget_bytes: usize,
+    /// The per-channel split's keys over all channels (the budget as the
+    /// split met it).
+    pub(crate) split_keys: usize,
 }
 
 /// What the per-channel keys are recovered with.
@@ -241,12 +244,16 @@ fn split(
     let tables = ChannelTables::new(&loaded.motion, recovery, bound);
     let asked = count * tables.channel_count();
     let (keys, shared) = budget(&tables, asked, share, (&loaded.motion, poses), recovery);
-    if shared.is_none() && keys.total_keys() != asked {
+    // A budget raised to the fewest keys is said so, shared or not (shared
+    // keys are measured at the split's bytes, not its count).
+    let (met, what) = shared.as_ref().map_or((keys.total_keys(), "written"), |s| {
+        (s.split_keys, "in the per-channel split")
+    });
+    if met != asked {
         loaded.warnings.push(mokey_core::Warning::new(
             mokey_core::WarningCode::KeyBudget,
             format!(
-                "{asked} keys asked ({count} per marker), {} written: each marker keeps its first and last sample and a key at least every {bound} frames, and has no more keys than samples",
-                keys.total_keys()
+                "{asked} keys asked ({count} per marker), {met} {what}: each marker keeps its first and last sample and a key at least every {bound} frames, and has no more keys than samples"
             ),
         ));
         eprintln!(
@@ -274,6 +281,7 @@ fn budget(
     let shared = Shared {
         sets: s.groups.len(),
         budget_bytes: s.budget_bytes,
+        split_keys: s.split.total_keys(),
     };
     (s.keys, Some(shared))
 }

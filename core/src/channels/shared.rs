@@ -97,6 +97,18 @@ pub struct SharedKeys {
     pub split: ChannelKeys,
 }
 
+impl SharedKeys {
+    /// The split as the answer: each channel its own set of key times.
+    fn unshared(split: ChannelKeys, budget_bytes: usize) -> Self {
+        Self {
+            keys: split.clone(),
+            groups: (0..split.markers.len()).map(|c| vec![c]).collect(),
+            budget_bytes,
+            split,
+        }
+    }
+}
+
 /// A group being formed: its channels, summed segment costs and score.
 struct Group {
     members: Vec<usize>,
@@ -147,12 +159,7 @@ impl ChannelTables {
         if error(&shared.keys) < error(&shared.split) {
             return shared;
         }
-        let channels = shared.split.markers.len();
-        SharedKeys {
-            keys: shared.split.clone(),
-            groups: (0..channels).map(|c| vec![c]).collect(),
-            ..shared
-        }
+        SharedKeys::unshared(shared.split, shared.budget_bytes)
     }
 
     /// The per-channel split at `budget` keys, then channels that move
@@ -169,20 +176,14 @@ impl ChannelTables {
         let split = self.keys_of(alone.chosen);
         let budget_bytes = bytes.of(&split);
         let split_error = split.total_error();
-        let unshared = |split: ChannelKeys| SharedKeys {
-            keys: split.clone(),
-            groups: (0..channels).map(|c| vec![c]).collect(),
-            budget_bytes,
-            split,
-        };
         if channels < 2 {
-            return unshared(split);
+            return SharedKeys::unshared(split, budget_bytes);
         }
         let per_byte = alone.lambda * channels as f64
             / bytes.values.iter().map(|v| v + bytes.time).sum::<usize>() as f64;
         let groups = self.groups(&split, bytes, per_byte);
         if groups.len() == channels {
-            return unshared(split);
+            return SharedKeys::unshared(split, budget_bytes);
         }
         // The groups' own tables, each key weighing its bytes, split to
         // the bytes left once each set is paid for.
@@ -207,7 +208,7 @@ impl ChannelTables {
         }
         let keys = self.keys_of(answer);
         if keys.total_error() >= split_error || bytes.of(&keys) > budget_bytes {
-            return unshared(split);
+            return SharedKeys::unshared(split, budget_bytes);
         }
         SharedKeys {
             keys,
