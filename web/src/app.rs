@@ -377,6 +377,11 @@ impl eframe::App for MokeyApp {
         self.last_end = Some((platform::now_ms(), self.link.busy_in_place()));
     }
 
+    /// The panels' colour: they draw no background of their own.
+    fn clear_color(&self, visuals: &egui::Visuals) -> [f32; 4] {
+        visuals.panel_fill.to_normalized_gamma_f32()
+    }
+
     fn save(&mut self, storage: &mut dyn eframe::Storage) {
         eframe::set_value(storage, eframe::APP_KEY, &self.settings);
     }
@@ -392,9 +397,16 @@ impl MokeyApp {
         self.playback(&ctx);
         self.update_title(&ctx);
 
-        egui::Panel::top("menu").show(ui, |ui| self.menu_bar_ui(ui));
+        // The panels leave their background to the frame's clear
+        // (`clear_color`): the same colour, but a fill of every pixel with
+        // egui's shader was half of a frame's time on a software GPU.
+        let style = ctx.global_style();
+        let bare = egui::Frame::side_top_panel(&style).fill(Color32::TRANSPARENT);
+        egui::Panel::top("menu")
+            .frame(bare)
+            .show(ui, |ui| self.menu_bar_ui(ui));
         if let Some(e) = self.error.clone() {
-            egui::Panel::top("error").show(ui, |ui| {
+            egui::Panel::top("error").frame(bare).show(ui, |ui| {
                 ui.horizontal(|ui| {
                     ui.label(
                         RichText::new(format!("Error: {e}")).color(Color32::from_rgb(230, 90, 80)),
@@ -406,12 +418,14 @@ impl MokeyApp {
             });
         }
         egui::Panel::left("controls")
+            .frame(bare)
             .resizable(true)
             .default_size(290.0)
             .show(ui, |ui| {
                 egui::ScrollArea::vertical().show(ui, |ui| self.controls_ui(ui));
             });
         egui::Panel::bottom("timeline")
+            .frame(bare)
             .resizable(true)
             .default_size(230.0)
             .show(ui, |ui| {
@@ -422,6 +436,8 @@ impl MokeyApp {
                 self.timeline_ui(ui);
                 self.plots_ui(ui);
             });
-        egui::CentralPanel::default().show(ui, |ui| self.view3d_ui(ui));
+        egui::CentralPanel::default()
+            .frame(egui::Frame::central_panel(&style).fill(Color32::TRANSPARENT))
+            .show(ui, |ui| self.view3d_ui(ui));
     }
 }
