@@ -76,31 +76,26 @@ impl Evaluator {
     }
 
     /// [`Self::linear_cost`] on the cubic segment: its tangents fitted to
-    /// the samples inside (one pass), then its error (a second).
+    /// the samples inside, from their [`Moments`] after `a` (summed once
+    /// per anchor: the next `b` of a row adds only its new frames), then
+    /// its error (one pass).
     fn cubic_cost(&self, poses: &Poses, a: usize, b: usize, s: &mut Scratch) -> f64 {
         let n = poses.node_count();
         let mm = poses.mm_per_unit();
         let xa = &self.anchor[a * n..(a + 1) * n];
         let xb = &self.anchor[b * n..(b + 1) * n];
+        self.moments_to(a, b, xa, s);
         s.points.clear();
         s.points.extend(xb.iter().zip(xa).map(|(b, a)| *b - *a));
         let delta = &s.points;
         let inv = 1.0 / (b - a) as f64;
-        s.normals.clear();
-        s.normals.resize(n, Normal::default());
-        // The weights once per frame; x_a + Δ·u is the chord's point as
-        // `cubic::at` computes it (glam's lerp), to the bit.
-        for t in a + 1..b {
-            let u = (t - a) as f64 * inv;
-            let (w0, w1) = weights(u);
-            for &(m, o) in &self.present[self.starts[t]..self.starts[t + 1]] {
-                let m = m as usize;
-                s.normals[m].add_weighted(w0, w1, o - (xa[m] + delta[m] * u));
-            }
-        }
         s.tangents.clear();
-        s.tangents
-            .extend(s.normals.iter().map(Normal::<DVec3>::solve));
+        s.tangents.extend(
+            s.moments
+                .iter()
+                .zip(delta)
+                .map(|(m, d)| m.normal(*d, inv).solve()),
+        );
         let mut total = 0.0;
         for t in a + 1..b {
             let samples = &self.present[self.starts[t]..self.starts[t + 1]];
@@ -118,6 +113,30 @@ impl Evaluator {
             total += sum / samples.len() as f64 * mm;
         }
         total
+    }
+
+    /// Brings `s.moments` to the samples strictly between `a` and `b`:
+    /// on from where they are when they are `a`'s up to an earlier frame,
+    /// else summed again from `a`. Either way each sum is added in frame
+    /// order, so a segment's moments do not depend on what came before.
+    fn moments_to(&self, a: usize, b: usize, xa: &[DVec3], s: &mut Scratch) {
+        let from = match s.moments_of {
+            Some((anchor, through)) if anchor == a && through <= b => through,
+            _ => {
+                s.moments.clear();
+                s.moments.resize(xa.len(), Moments::default());
+                a + 1
+            }
+        };
+        for t in from..b {
+            let tau = (t - a) as f64;
+            let powers = Moments::powers(tau);
+            for &(m, o) in &self.present[self.starts[t]..self.starts[t + 1]] {
+                let m = m as usize;
+                s.moments[m].add(&powers, o - xa[m]);
+            }
+        }
+        s.moments_of = Some((a, b.max(from)));
     }
 
     fn linear_cost(&self, poses: &Poses, a: usize, b: usize, delta: &mut Vec<DVec3>) -> f64 {
@@ -431,8 +450,73 @@ struct Memo<'a> {
 #[derive(Debug, Default)]
 struct Scratch {
     points: Vec<DVec3>,
-    normals: Vec<Normal<DVec3>>,
     tangents: Vec<Tangents>,
+    /// Per marker, the cubic fit's sums over the frames from `a + 1` up to
+    /// (not including) `through`, for `moments_of = (a, through)`.
+    moments: Vec<Moments>,
+    moments_of: Option<(usize, usize)>,
+}
+
+/// One marker's sums over its samples after an anchor `a`, from which the
+/// cubic fit's normal equations follow for any segment `a`–`b`: with
+/// τ = t − a, the count, Σ τᵏ for k = 2…6, and Σ τᵏ (o − x_a) for
+/// k = 1…3. The tangents' weights are polynomials in u = τ / (b − a)
+/// (`u(1 − u)²` and `u²(u − 1)`), so each of the fit's sums is a
+/// combination of these: a row of segments from one anchor sums each
+/// sample once, not once per segment.
+#[derive(Clone, Copy, Debug, Default)]
+struct Moments {
+    count: u32,
+    /// Σ τᵏ for k = 2…6 (index k − 2).
+    p: [f64; 5],
+    /// Σ τᵏ (o − x_a) for k = 1…3 (index k − 1).
+    q: [DVec3; 3],
+}
+
+impl Moments {
+    /// τ¹ … τ⁶.
+    fn powers(tau: f64) -> [f64; 6] {
+        let t2 = tau * tau;
+        let t3 = t2 * tau;
+        [tau, t2, t3, t2 * t2, t3 * t2, t3 * t3]
+    }
+
+    fn add(&mut self, powers: &[f64; 6], r: DVec3) {
+        self.count += 1;
+        for (p, k) in self.p.iter_mut().zip(&powers[1..]) {
+            *p += k;
+        }
+        for (q, k) in self.q.iter_mut().zip(powers) {
+            *q += r * *k;
+        }
+    }
+
+    /// The normal equations of the segment of chord `delta` = x_b − x_a
+    /// and `inv` = 1 / (b − a): with uᵏ-sums Uₖ = Σ τᵏ·invᵏ,
+    /// Σw₀² = U₂ − 4U₃ + 6U₄ − 4U₅ + U₆, Σw₀w₁ = −U₃ + 3U₄ − 3U₅ + U₆,
+    /// Σw₁² = U₄ − 2U₅ + U₆, and against the residual from the chord
+    /// r = (o − x_a) − u·Δ: Σw₀r = Q₁ − 2Q₂ + Q₃ − Δ(U₂ − 2U₃ + U₄),
+    /// Σw₁r = Q₃ − Q₂ − Δ(U₄ − U₃), Qₖ = Σ τᵏ(o − x_a)·invᵏ.
+    fn normal(&self, delta: DVec3, inv: f64) -> Normal<DVec3> {
+        let i2 = inv * inv;
+        let i3 = i2 * inv;
+        let [u2, u3, u4, u5, u6] = [
+            self.p[0] * i2,
+            self.p[1] * i3,
+            self.p[2] * i2 * i2,
+            self.p[3] * i3 * i2,
+            self.p[4] * i3 * i3,
+        ];
+        let [q1, q2, q3] = [self.q[0] * inv, self.q[1] * i2, self.q[2] * i3];
+        Normal::from_sums(
+            u2 - 4.0 * u3 + 6.0 * u4 - 4.0 * u5 + u6,
+            -u3 + 3.0 * u4 - 3.0 * u5 + u6,
+            u4 - 2.0 * u5 + u6,
+            q1 - 2.0 * q2 + q3 - delta * (u2 - 2.0 * u3 + u4),
+            q3 - q2 - delta * (u4 - u3),
+            self.count,
+        )
+    }
 }
 
 impl Memo<'_> {
