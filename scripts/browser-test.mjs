@@ -6,7 +6,9 @@
 // time from navigation to the first motion, where the start-up went (the
 // page's "mokey timing" lines), each drop's time to its key frames, and
 // the page's frame interval (requestAnimationFrame) while the engine
-// works against the one while it does not.
+// works against the one while it does not, and the same ratio for a page
+// that only clears a WebGL canvas while a worker computes (the machine's
+// own share of it).
 //
 //   node scripts/browser-test.mjs URL SHOT.png FILE...
 import { readFileSync } from "node:fs";
@@ -134,4 +136,32 @@ await page.screenshot({ path: side });
 console.log(`screenshot: ${side}`);
 const status = logs.filter((l) => l.includes("mokey status"));
 console.log(`status lines on the console: ${status.length}; last: ${status.at(-1)}`);
+
+// The machine's own share: a page that only clears a WebGL canvas each
+// frame, idle and then with a worker computing (a busy loop), the same
+// median, with the app's page closed. On a 2-core VM with the software GPU this alone slows the frames
+// 1.5-2x, whatever the page draws: the floor under the app's ratio above.
+await page.close();
+const control = await browser.newPage({ viewport: { width: 1280, height: 800 } });
+await control.setContent(`<canvas id=c width=1280 height=800></canvas><script>
+const gl = document.getElementById("c").getContext("webgl2");
+window.__frames = [];
+let k = 0;
+const loop = (t) => { window.__frames.push(t); k++; gl.clearColor((k % 60) / 60, 0.2, 0.3, 1); gl.clear(gl.COLOR_BUFFER_BIT); requestAnimationFrame(loop); };
+requestAnimationFrame(loop);
+window.busy = () => new Worker(URL.createObjectURL(new Blob(["let x = 0; for (;;) x += Math.sqrt(x + 1);"])));
+</script>`);
+const controlMedian = async (ms) => {
+  const from = await control.evaluate(() => performance.now());
+  await control.waitForTimeout(ms);
+  return median(await control.evaluate((from) => {
+    const f = window.__frames.filter((t) => t >= from);
+    return f.slice(1).map((t, i) => t - f[i]);
+  }, from));
+};
+await control.waitForTimeout(1000);
+const calm = await controlMedian(3000);
+await control.evaluate(() => window.busy());
+const loaded = await controlMedian(3000);
+console.log(`control: a page that only clears a WebGL canvas, median frame interval ${calm.toFixed(1)} ms idle, ${loaded.toFixed(1)} ms while a worker computes (${(loaded / calm).toFixed(2)}×)`);
 await browser.close();
