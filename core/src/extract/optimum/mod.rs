@@ -578,15 +578,32 @@ fn banded(memo: &mut Memo<'_>, keys: &[usize], step: usize, holds: &[usize]) -> 
     let mut prev: Vec<(usize, f64)> = vec![(keys[0], 0.0)];
     let mut from: Vec<Vec<u32>> = Vec::with_capacity(k);
     for layer in &layers[1..] {
+        // The costs first, each start's segments in order of their end (a
+        // cubic cost carries its fit's sums on from one to the next).
+        let costs: Vec<Vec<f64>> = prev
+            .iter()
+            .map(|&(q, base)| {
+                layer
+                    .iter()
+                    .map(|&p| {
+                        if q >= p || !base.is_finite() {
+                            f64::INFINITY
+                        } else {
+                            memo.cost(q, p)
+                        }
+                    })
+                    .collect()
+            })
+            .collect();
         let mut next = Vec::new();
         let mut back = Vec::new();
-        for &p in layer {
+        for (pi, &p) in layer.iter().enumerate() {
             let mut best = (f64::INFINITY, u32::MAX);
             for (qi, &(q, base)) in prev.iter().enumerate() {
                 if q >= p || !base.is_finite() {
                     continue;
                 }
-                let v = base + memo.cost(q, p);
+                let v = base + costs[qi][pi];
                 if v < best.0 {
                     best = (v, qi as u32);
                 }
@@ -630,9 +647,10 @@ pub const NEAR_FLOOR_RATE: f64 = 0.02;
 /// about a second either way.
 const NEAR_BUDGET_LINEAR: f64 = 2.5e8;
 const NEAR_BUDGET_SLERP: f64 = 5.0e7;
-/// Cubic: two passes per segment (the fit, then the error), 1.1–1.3× a
-/// linear evaluation here; at 2e8 the finer grids made both the table and
-/// the rate changes slower on the experiment motions (`docs/benchmarks.md`).
+/// Cubic: set in session 24, when a segment took two passes (the fit, then
+/// the error; at 2e8 the finer grids made both the table and the rate
+/// changes slower on the experiment motions, `docs/benchmarks.md`). Its
+/// rows now fit from moments, one error pass per segment.
 const NEAR_BUDGET_CUBIC: f64 = 1.0e8;
 
 /// The table the near-optimum uses at `count` key frames on `frames`
