@@ -139,8 +139,9 @@ console.log(`status lines on the console: ${status.length}; last: ${status.at(-1
 
 // The machine's own share: a page that only clears a WebGL canvas each
 // frame, idle and then with a worker computing (a busy loop), the same
-// median, with the app's page closed. On a 2-core VM with the software GPU this alone slows the frames
-// 1.5-2x, whatever the page draws: the floor under the app's ratio above.
+// median, with the app's page closed. On the 2-core VM with the software
+// GPU this was 1.0x in most runs and 2.0x in some: what a busy core costs
+// a page that draws almost nothing, beside the app's ratio above.
 await page.close();
 const control = await browser.newPage({ viewport: { width: 1280, height: 800 } });
 await control.setContent(`<canvas id=c width=1280 height=800></canvas><script>

@@ -138,7 +138,7 @@ impl Evaluator {
                 s.moments[m].add(&powers, o - xa[m]);
             }
         }
-        s.moments_of = Some((a, b.max(from)));
+        s.moments_of = Some((a, b));
     }
 
     fn linear_cost(&self, poses: &Poses, a: usize, b: usize, delta: &mut Vec<DVec3>) -> f64 {
@@ -519,7 +519,8 @@ fn banded(memo: &mut Memo<'_>, keys: &[usize], step: usize, holds: &[usize]) -> 
     let mut from: Vec<Vec<u32>> = Vec::with_capacity(k);
     for layer in &layers[1..] {
         // The costs first, each start's segments in order of their end (a
-        // cubic cost carries its fit's sums on from one to the next).
+        // cubic cost carries its fit's sums on from one to the next); +∞
+        // where no segment can be.
         let costs: Vec<Vec<f64>> = prev
             .iter()
             .map(|&(q, base)| {
@@ -539,10 +540,7 @@ fn banded(memo: &mut Memo<'_>, keys: &[usize], step: usize, holds: &[usize]) -> 
         let mut back = Vec::new();
         for (pi, &p) in layer.iter().enumerate() {
             let mut best = (f64::INFINITY, u32::MAX);
-            for (qi, &(q, base)) in prev.iter().enumerate() {
-                if q >= p || !base.is_finite() {
-                    continue;
-                }
+            for (qi, &(_, base)) in prev.iter().enumerate() {
                 let v = base + costs[qi][pi];
                 if v < best.0 {
                     best = (v, qi as u32);
