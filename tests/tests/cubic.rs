@@ -181,12 +181,13 @@ fn a_cubic_key_frame_file_holds_its_tangents_and_refuses_without_them() {
 }
 
 /// The tables fit each cubic segment from per-anchor moments of the
-/// samples (each sample summed once per row, not once per segment); the
-/// recovery fits sample by sample. On real takes with gaps, at the
-/// optimum's keys for three rates, the table's total is what the recovery
-/// measures.
+/// samples (each sample summed once per row, not once per segment), and
+/// sum every position recovery's error in blocks of markers with the gaps
+/// masked out; the recovery fits and measures sample by sample. On real
+/// takes with gaps, at the optimum's keys for three rates, the table's
+/// total is what the recovery measures, cubic and linear.
 #[test]
-fn the_cubic_tables_costs_are_what_the_recovery_measures() {
+fn the_tables_costs_are_what_the_recovery_measures() {
     for name in [
         "opensim-core/hist_walk1.trc",
         "trc-data-reader/test_file_03.trc",
@@ -199,16 +200,20 @@ fn the_cubic_tables_costs_are_what_the_recovery_measures() {
             .filter(|o| !is_present(*o))
             .count();
         assert!(gaps > 0, "{name}: a take with gaps");
-        let table = extract::SegmentCosts::new(&p, Recovery::Cubic, n);
-        for rate in [0.03, 0.05, 0.1] {
-            let (keys, total) = table.optimal(count(&p, rate));
-            let measured =
-                recover_selection(&p, &Selection::from_keyframes(n, &keys), Recovery::Cubic)
-                    .total_error_mm;
-            assert!(
-                (total - measured).abs() <= 1e-9 * measured,
-                "{name} {rate}: table {total}, recovered {measured}"
-            );
+        // Both recoveries on positions: their costs are summed in blocks
+        // of markers, with the gaps masked out.
+        for recovery in [Recovery::Cubic, Recovery::Linear] {
+            let table = extract::SegmentCosts::new(&p, recovery, n);
+            for rate in [0.03, 0.05, 0.1] {
+                let (keys, total) = table.optimal(count(&p, rate));
+                let measured =
+                    recover_selection(&p, &Selection::from_keyframes(n, &keys), recovery)
+                        .total_error_mm;
+                assert!(
+                    (total - measured).abs() <= 1e-9 * measured,
+                    "{name} {recovery:?} {rate}: table {total}, recovered {measured}"
+                );
+            }
         }
     }
 }

@@ -54,7 +54,7 @@ pub struct Engine {
     ask: Option<Ask>,
     /// A segment-cost table being built, and for what (kept when a newer
     /// request needs the same table).
-    building: Option<(TableNeed, extract::CostsBuilder)>,
+    building: Option<(TableNeed, Box<extract::CostsBuilder>)>,
     sweep: Option<(u64, SlicedSweep)>,
     /// The per-marker tables (per-channel keys), kept for the document.
     channels: ChannelWork,
@@ -421,7 +421,7 @@ pub(crate) const SWEEP_RATES: [f64; 4] = [0.02, 0.05, 0.1, 0.2];
 /// Where one point of a sliced sweep stands.
 enum PointStage {
     Search(Box<CountSearch>),
-    Table(TableNeed, Option<(TableNeed, extract::CostsBuilder)>),
+    Table(TableNeed, Option<(TableNeed, Box<extract::CostsBuilder>)>),
     Direct,
 }
 
@@ -430,14 +430,14 @@ enum PointStage {
 /// finished table goes into the document's tables. Returns whether it is in.
 fn build_table(
     doc: &Doc,
-    building: &mut Option<(TableNeed, extract::CostsBuilder)>,
+    building: &mut Option<(TableNeed, Box<extract::CostsBuilder>)>,
     request: &Request,
     need: TableNeed,
     over: impl Fn() -> bool,
 ) -> bool {
     let poses = &doc.poses;
     if building.as_ref().is_none_or(|(b, _)| !b.serves(&need)) {
-        *building = Some((need, need.builder(poses)));
+        *building = Some((need, Box::new(need.builder(poses))));
     }
     let Some((_, builder)) = building.as_mut() else {
         return false;

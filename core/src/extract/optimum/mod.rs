@@ -1,171 +1,17 @@
 //! The optimum for a given count (dynamic programming over the
 //! segment-cost table) and the near-optimum (the product's default).
 
-use glam::DVec3;
-
-use crate::cubic::{Tangents, weights};
 use crate::pose::Poses;
 use crate::recover::Recovery;
 
 mod builder;
+mod evaluator;
+mod lanes;
 mod moments;
 pub use builder::CostsBuilder;
-use moments::Moments;
+use evaluator::{Evaluator, Scratch};
 
-use super::baseline::segment_errors;
 use super::selection::Selection;
-
-/// Exact segment costs: the total recovery error (mm) of the frames
-/// strictly between two key frames, for either recovery. Linear recovery
-/// is summed straight from every frame's reconstructed positions and the
-/// file's samples, with no per-segment set-up; slerp recovers through the
-/// tree ([`Segment`]).
-#[derive(Clone, Debug)]
-struct Evaluator {
-    mode: Recovery,
-    /// Cubic on a skeletal rig: the tree's curves, through the walk.
-    tree: bool,
-    /// Linear: every frame's anchor positions, reconstructed once.
-    anchor: Vec<DVec3>,
-    /// Linear: the file's samples, packed per frame with their marker.
-    present: Vec<(u32, DVec3)>,
-    starts: Vec<usize>,
-}
-
-impl Evaluator {
-    fn new(poses: &Poses, mode: Recovery) -> Self {
-        let frames = poses.frame_count();
-        let (mut anchor, mut present, mut starts) = (Vec::new(), Vec::new(), Vec::new());
-        let tree = mode == Recovery::Cubic && poses.rig().local;
-        if mode.on_positions() && !tree {
-            anchor = poses.reconstruct_all();
-            starts.reserve(frames + 1);
-            for f in 0..frames {
-                starts.push(present.len());
-                for (m, o) in poses.original(f).iter().enumerate() {
-                    if crate::motion::is_present(*o) {
-                        present.push((m as u32, *o));
-                    }
-                }
-            }
-            starts.push(present.len());
-        }
-        Self {
-            mode,
-            tree,
-            anchor,
-            present,
-            starts,
-        }
-    }
-
-    /// The total error of the frames strictly between `a` and `b`.
-    fn cost(&self, poses: &Poses, a: usize, b: usize, scratch: &mut Scratch) -> f64 {
-        if b <= a + 1 {
-            return 0.0;
-        }
-        match self.mode {
-            Recovery::Linear => self.linear_cost(poses, a, b, &mut scratch.points),
-            Recovery::Cubic if !self.tree => self.cubic_cost(poses, a, b, scratch),
-            Recovery::Slerp | Recovery::Cubic => {
-                let mut total = 0.0;
-                segment_errors(poses, a, b, self.mode, &mut scratch.points, |_, e| {
-                    total += e;
-                });
-                total
-            }
-        }
-    }
-
-    /// [`Self::linear_cost`] on the cubic segment: its tangents fitted to
-    /// the samples inside, from their [`Moments`] after `a` (summed once
-    /// per anchor: the next `b` of a row adds only its new frames), then
-    /// its error (one pass).
-    fn cubic_cost(&self, poses: &Poses, a: usize, b: usize, s: &mut Scratch) -> f64 {
-        let n = poses.node_count();
-        let mm = poses.mm_per_unit();
-        let xa = &self.anchor[a * n..(a + 1) * n];
-        let xb = &self.anchor[b * n..(b + 1) * n];
-        self.moments_to(a, b, xa, s);
-        s.points.clear();
-        s.points.extend(xb.iter().zip(xa).map(|(b, a)| *b - *a));
-        let delta = &s.points;
-        let inv = 1.0 / (b - a) as f64;
-        s.tangents.clear();
-        s.tangents.extend(
-            s.moments
-                .iter()
-                .zip(delta)
-                .map(|(m, d)| m.normal(*d, inv).solve()),
-        );
-        let mut total = 0.0;
-        for t in a + 1..b {
-            let samples = &self.present[self.starts[t]..self.starts[t + 1]];
-            if samples.is_empty() {
-                continue;
-            }
-            let u = (t - a) as f64 * inv;
-            let (w0, w1) = weights(u);
-            let mut sum = 0.0;
-            for &(m, o) in samples {
-                let m = m as usize;
-                let d = &s.tangents[m];
-                sum += (o - (xa[m] + delta[m] * u + d[0] * w0 + d[1] * w1)).length();
-            }
-            total += sum / samples.len() as f64 * mm;
-        }
-        total
-    }
-
-    /// Brings `s.moments` to the samples strictly between `a` and `b`:
-    /// on from where they are when they are `a`'s up to an earlier frame,
-    /// else summed again from `a`. Either way each sum is added in frame
-    /// order, so a segment's moments do not depend on what came before.
-    fn moments_to(&self, a: usize, b: usize, xa: &[DVec3], s: &mut Scratch) {
-        let from = match s.moments_of {
-            Some((anchor, through)) if anchor == a && through <= b => through,
-            _ => {
-                s.moments.clear();
-                s.moments.resize(xa.len(), Moments::default());
-                a + 1
-            }
-        };
-        for t in from..b {
-            let tau = (t - a) as f64;
-            let powers = Moments::powers(tau);
-            for &(m, o) in &self.present[self.starts[t]..self.starts[t + 1]] {
-                let m = m as usize;
-                s.moments[m].add(&powers, o - xa[m]);
-            }
-        }
-        s.moments_of = Some((a, b));
-    }
-
-    fn linear_cost(&self, poses: &Poses, a: usize, b: usize, delta: &mut Vec<DVec3>) -> f64 {
-        let n = poses.node_count();
-        let mm = poses.mm_per_unit();
-        let xa = &self.anchor[a * n..(a + 1) * n];
-        let xb = &self.anchor[b * n..(b + 1) * n];
-        delta.clear();
-        delta.extend(xb.iter().zip(xa).map(|(b, a)| *b - *a));
-        let mut total = 0.0;
-        let inv = 1.0 / (b - a) as f64;
-        for t in a + 1..b {
-            let samples = &self.present[self.starts[t]..self.starts[t + 1]];
-            if samples.is_empty() {
-                continue;
-            }
-            let u = (t - a) as f64 * inv;
-            let mut sum = 0.0;
-            for &(m, o) in samples {
-                let m = m as usize;
-                sum += (o - (xa[m] + u * delta[m])).length();
-            }
-            total += sum / samples.len() as f64 * mm;
-        }
-        total
-    }
-}
 
 /// The cost of every segment up to a length bound, between frames of a
 /// grid: every `stride`-th frame and the last. `cost(a, b)` is the total
@@ -446,17 +292,6 @@ struct Memo<'a> {
     poses: &'a Poses,
     known: std::collections::HashMap<(usize, usize), f64>,
     scratch: Scratch,
-}
-
-/// What a segment's cost is worked in, kept from one segment to the next.
-#[derive(Debug, Default)]
-struct Scratch {
-    points: Vec<DVec3>,
-    tangents: Vec<Tangents>,
-    /// Per marker, the cubic fit's sums over the frames from `a + 1` up to
-    /// (not including) `through`, for `moments_of = (a, through)`.
-    moments: Vec<Moments>,
-    moments_of: Option<(usize, usize)>,
 }
 
 impl Memo<'_> {

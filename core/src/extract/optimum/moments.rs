@@ -4,22 +4,25 @@
 
 use glam::DVec3;
 
+use super::lanes::{Block, Columns, LANES, Mask, masked};
 use crate::cubic::Normal;
 
-/// One marker's sums over its samples after an anchor `a`, from which the
-/// cubic fit's normal equations follow for any segment `a`–`b`: with
+/// Every marker's sums over its samples after an anchor `a`, from which
+/// the cubic fit's normal equations follow for any segment `a`–`b`: with
 /// τ = t − a, the count, Σ τᵏ for k = 2…6, and Σ τᵏ (o − x_a) for
 /// k = 1…3. The tangents' weights are polynomials in u = τ / (b − a)
 /// (`u(1 − u)²` and `u²(u − 1)`), so each of the fit's sums is a
 /// combination of these: a row of segments from one anchor sums each
-/// sample once, not once per segment.
-#[derive(Clone, Copy, Debug, Default)]
+/// sample once, not once per segment. Kept in blocks of markers
+/// ([`super::lanes`]); each marker's sums are added in frame order.
+#[derive(Clone, Debug, Default)]
 pub(super) struct Moments {
-    count: u32,
+    /// The samples' count (exact in an f64).
+    count: Vec<Block>,
     /// Σ τᵏ for k = 2…6 (index k − 2).
-    p: [f64; 5],
+    p: [Vec<Block>; 5],
     /// Σ τᵏ (o − x_a) for k = 1…3 (index k − 1).
-    q: [DVec3; 3],
+    q: [Columns; 3],
 }
 
 impl Moments {
@@ -30,40 +33,111 @@ impl Moments {
         [tau, t2, t3, t2 * t2, t3 * t2, t3 * t3]
     }
 
-    pub(super) fn add(&mut self, powers: &[f64; 6], r: DVec3) {
-        self.count += 1;
-        for (p, k) in self.p.iter_mut().zip(&powers[1..]) {
-            *p += k;
+    /// No samples, for `blocks` blocks of markers.
+    pub(super) fn reset(&mut self, blocks: usize) {
+        for v in std::iter::once(&mut self.count).chain(&mut self.p) {
+            v.clear();
+            v.resize(blocks, [0.0; LANES]);
         }
-        for (q, k) in self.q.iter_mut().zip(powers) {
-            *q += r * *k;
+        for q in &mut self.q {
+            q.reset(blocks);
         }
     }
 
-    /// The normal equations of the segment of chord `delta` = x_b − x_a
-    /// and `inv` = 1 / (b − a): with uᵏ-sums Uₖ = Σ τᵏ·invᵏ,
+    /// Adds a frame's samples `o` (where `present`), at `powers` of its τ,
+    /// against the anchor's positions `x`.
+    pub(super) fn add(
+        &mut self,
+        powers: &[f64; 6],
+        present: &[Mask],
+        [ox, oy, oz]: [&[Block]; 3],
+        [xx, xy, xz]: [&[Block]; 3],
+    ) {
+        let n = self.count.len();
+        let (present, ox, oy, oz) = (&present[..n], &ox[..n], &oy[..n], &oz[..n]);
+        let (xx, xy, xz) = (&xx[..n], &xy[..n], &xz[..n]);
+        let count = &mut self.count[..n];
+        let [p2, p3, p4, p5, p6] = &mut self.p;
+        let mut p = [
+            &mut p2[..n],
+            &mut p3[..n],
+            &mut p4[..n],
+            &mut p5[..n],
+            &mut p6[..n],
+        ];
+        let [q1, q2, q3] = &mut self.q;
+        let mut q = [
+            [&mut q1.x[..n], &mut q1.y[..n], &mut q1.z[..n]],
+            [&mut q2.x[..n], &mut q2.y[..n], &mut q2.z[..n]],
+            [&mut q3.x[..n], &mut q3.y[..n], &mut q3.z[..n]],
+        ];
+        for k in 0..n {
+            let mask = present[k];
+            if mask == [0; LANES] {
+                continue;
+            }
+            let r = [
+                sub(&ox[k], &xx[k]),
+                sub(&oy[k], &xy[k]),
+                sub(&oz[k], &xz[k]),
+            ];
+            add(&mut count[k], &mask, |_| 1.0);
+            for (pj, tj) in p.iter_mut().zip(&powers[1..]) {
+                add(&mut pj[k], &mask, |_| *tj);
+            }
+            for (qj, tj) in q.iter_mut().zip(powers) {
+                for (qc, rc) in qj.iter_mut().zip(&r) {
+                    add(&mut qc[k], &mask, |l| rc[l] * tj);
+                }
+            }
+        }
+    }
+
+    /// Marker `m`'s normal equations on the segment of chord `delta` =
+    /// x_b − x_a and `inv` = 1 / (b − a): with uᵏ-sums Uₖ = Σ τᵏ·invᵏ,
     /// Σw₀² = U₂ − 4U₃ + 6U₄ − 4U₅ + U₆, Σw₀w₁ = −U₃ + 3U₄ − 3U₅ + U₆,
     /// Σw₁² = U₄ − 2U₅ + U₆, and against the residual from the chord
     /// r = (o − x_a) − u·Δ: Σw₀r = Q₁ − 2Q₂ + Q₃ − Δ(U₂ − 2U₃ + U₄),
     /// Σw₁r = Q₃ − Q₂ − Δ(U₄ − U₃), Qₖ = Σ τᵏ(o − x_a)·invᵏ.
-    pub(super) fn normal(&self, delta: DVec3, inv: f64) -> Normal<DVec3> {
+    pub(super) fn normal(&self, m: usize, delta: DVec3, inv: f64) -> Normal<DVec3> {
+        let (k, l) = (m / LANES, m % LANES);
+        let p = |j: usize| self.p[j][k][l];
         let i2 = inv * inv;
         let i3 = i2 * inv;
         let [u2, u3, u4, u5, u6] = [
-            self.p[0] * i2,
-            self.p[1] * i3,
-            self.p[2] * i2 * i2,
-            self.p[3] * i3 * i2,
-            self.p[4] * i3 * i3,
+            p(0) * i2,
+            p(1) * i3,
+            p(2) * i2 * i2,
+            p(3) * i3 * i2,
+            p(4) * i3 * i3,
         ];
-        let [q1, q2, q3] = [self.q[0] * inv, self.q[1] * i2, self.q[2] * i3];
+        let q = |j: usize| self.q[j].get(m);
+        let [q1, q2, q3] = [q(0) * inv, q(1) * i2, q(2) * i3];
+        #[expect(
+            clippy::cast_possible_truncation,
+            clippy::cast_sign_loss,
+            reason = "a count of samples, whole and below 2³²"
+        )]
+        let count = self.count[k][l] as u32;
         Normal::from_sums(
             u2 - 4.0 * u3 + 6.0 * u4 - 4.0 * u5 + u6,
             -u3 + 3.0 * u4 - 3.0 * u5 + u6,
             u4 - 2.0 * u5 + u6,
             q1 - 2.0 * q2 + q3 - delta * (u2 - 2.0 * u3 + u4),
             q3 - q2 - delta * (u4 - u3),
-            self.count,
+            count,
         )
+    }
+}
+
+fn sub(a: &Block, b: &Block) -> Block {
+    std::array::from_fn(|l| a[l] - b[l])
+}
+
+/// `sum` += `v(l)` in each lane `l` where `mask` is set.
+#[inline]
+fn add(sum: &mut Block, mask: &Mask, v: impl Fn(usize) -> f64) {
+    for l in 0..LANES {
+        sum[l] += masked(v(l), mask[l]);
     }
 }
