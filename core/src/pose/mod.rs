@@ -464,15 +464,21 @@ impl Poses {
         let n = self.node_count();
         let mut all = vec![DVec3::ZERO; self.frames * n];
         for (f, out) in all.chunks_exact_mut(n.max(1)).enumerate() {
-            reconstruct(
-                &self.rig,
-                self.root_positions[f],
-                self.rotations(f),
-                self.lengths(f),
-                out,
-            );
+            self.reconstruct_frame(f, out);
         }
         all
+    }
+
+    /// Frame `f`'s positions reconstructed from its own pose, into `out`
+    /// (one per node).
+    pub(crate) fn reconstruct_frame(&self, f: usize, out: &mut [DVec3]) {
+        reconstruct(
+            &self.rig,
+            self.root_positions[f],
+            self.rotations(f),
+            self.lengths(f),
+            out,
+        );
     }
 }
 

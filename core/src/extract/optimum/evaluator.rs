@@ -31,7 +31,7 @@ pub(super) struct Evaluator {
     /// (0 in the padding of the last block).
     anchor: Columns,
     /// On positions: the file's samples (0 where missing), and whether
-    /// each is there (all ones) or not (0): a mask on the error's bits.
+    /// each is there.
     sample: Columns,
     present: Vec<Mask>,
     /// Per frame, how many samples it has.
@@ -74,11 +74,12 @@ impl Evaluator {
             eval.sample = Columns::zeroed(frames * blocks);
             eval.present = vec![[0; LANES]; frames * blocks];
             eval.counts = vec![0; frames];
-            let anchor = poses.reconstruct_all();
+            let mut anchor = vec![DVec3::ZERO; markers];
             for f in 0..frames {
-                for (m, o) in poses.original(f).iter().enumerate() {
+                poses.reconstruct_frame(f, &mut anchor);
+                for (m, (o, x)) in poses.original(f).iter().zip(&anchor).enumerate() {
                     let at = f * width + m;
-                    eval.anchor.set(at, anchor[f * markers + m]);
+                    eval.anchor.set(at, *x);
                     if crate::motion::is_present(*o) {
                         eval.sample.set(at, *o);
                         eval.present[at / LANES][at % LANES] = u64::MAX;
