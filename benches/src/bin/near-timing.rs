@@ -5,7 +5,10 @@
 //! key-frame file), against the optimum's own table. Best of 3, printed
 //! as `motion recovery algorithm step ms`; arguments pick motions and
 //! `near` skips the optimum (its 2 % tables take a minute natively);
-//! `MOKEY_RECOVERY=linear|cubic|slerp` picks one recovery.
+//! `MOKEY_RECOVERY=linear|cubic|slerp` picks one recovery. `stand-x8` (only
+//! when named) is the browser test's 12 000-frame drop: the stand tiled
+//! eight times (synthetic by construction), with the dropped file's whole
+//! request at 5 % timed first, as the app's engine runs it.
 
 /// The system allocator with large blocks on huge pages (see `alloc/`).
 #[global_allocator]
@@ -59,12 +62,48 @@ fn best<T>(mut f: impl FnMut() -> T) -> (f64, T) {
     (best, out.unwrap_or_else(|| unreachable!("ran three times")))
 }
 
+/// The browser test's tiled take (`scripts/browser-test.sh`): a TRC's rows
+/// `copies` times, frames and times renumbered at 150 Hz.
+fn tiled(bytes: &[u8], copies: usize) -> Vec<u8> {
+    let text = String::from_utf8_lossy(bytes);
+    let lines: Vec<&str> = text.split('\n').collect();
+    let rows: Vec<&str> = lines[5..]
+        .iter()
+        .copied()
+        .filter(|l| {
+            let first = l.split('\t').next().unwrap_or("").trim();
+            !first.is_empty() && first.bytes().all(|b| b.is_ascii_digit())
+        })
+        .collect();
+    let mut head: Vec<String> = lines[..5].iter().map(|l| (*l).to_owned()).collect();
+    let mut fields: Vec<String> = head[2].split('\t').map(str::to_owned).collect();
+    fields[2] = (rows.len() * copies).to_string();
+    fields[7] = fields[2].clone();
+    head[2] = fields.join("\t");
+    let mut out = head;
+    out.push(String::new());
+    for k in 0..copies {
+        for r in &rows {
+            let mut f: Vec<String> = r.split('\t').map(str::to_owned).collect();
+            let n = k * rows.len() + f[0].trim().parse::<usize>().unwrap_or(0);
+            f[0] = n.to_string();
+            f[1] = format!("{:.5}", (n as f64 - 1.0) / 150.0);
+            out.push(f.join("\t"));
+        }
+    }
+    (out.join("\n") + "\n").into_bytes()
+}
+
 fn main() {
     let mut only: Vec<String> = std::env::args().skip(1).collect();
     let near_only = only.iter().any(|a| a == "near");
     only.retain(|a| a != "near");
-    for (name, path, bytes, zeros) in MOTIONS {
-        if !only.is_empty() && !only.iter().any(|o| o == name) {
+    let stand = tiled(MOTIONS[0].2, 8);
+    let x8 = ("stand-x8", "static_run_x8.trc", stand.as_slice(), false);
+    let named = |n: &str| only.iter().any(|o| o == n);
+    let all = MOTIONS.into_iter().chain(named("stand-x8").then_some(x8));
+    for (name, path, bytes, zeros) in all {
+        if !only.is_empty() && !named(name) {
             continue;
         }
         let options = LoadOptions {
@@ -93,6 +132,26 @@ fn main() {
                     recovery,
                     ..Request::default()
                 };
+                if name == "stand-x8" {
+                    // The dropped file's request, from nothing: the
+                    // first run (as the app's first), then the best of 3.
+                    for step in ["request-0.05-first", "request-0.05"] {
+                        let runs = if step.ends_with("first") { 1 } else { 3 };
+                        let mut ms = f64::INFINITY;
+                        let mut mean = f64::NAN;
+                        for _ in 0..runs {
+                            let t = Instant::now();
+                            let out = pipeline::run(&poses, &loaded.motion, &request(0.05));
+                            ms = ms.min(t.elapsed().as_secs_f64() * 1e3);
+                            mean = out.map_or(f64::NAN, |o| o.measures.mean_error_mm);
+                        }
+                        println!(
+                            "{name} {} {} {step} {ms:.1} mean {mean:.4}",
+                            recovery.as_str(),
+                            algorithm.as_str()
+                        );
+                    }
+                }
                 // The table for the lowest rate the slider starts from.
                 let need = pipeline::table_need(&request(0.02), &poses)
                     .unwrap_or_else(|| unreachable!("the optimum by rate"));

@@ -1,13 +1,20 @@
 //! Markers in blocks of [`LANES`], one coordinate per array, so that a sum
 //! over a frame's markers runs as [`LANES`] independent sums the compiler
-//! puts side by side (one f64x2 register with SSE2 and with WebAssembly's
-//! SIMD). Each lane adds in the same order on every platform, so the sums
-//! are the same to the bit everywhere.
+//! puts side by side (f64x2 registers with SSE2 and with WebAssembly's
+//! SIMD).
 
 use glam::DVec3;
 
-/// Markers per block.
+/// Markers per block, as measured best for the cubic error pass (the
+/// app's default) on each target (`docs/benchmarks.md`, session 26): two
+/// natively, one SSE2 register (four spilled the sums to the stack, 1.4×
+/// slower); four in WebAssembly, where V8's code for blocks of two was
+/// 1.35× slower. The lanes' sums therefore differ between the two in the
+/// last bits; within each target they are the same run to run.
+#[cfg(not(target_arch = "wasm32"))]
 pub(super) const LANES: usize = 2;
+#[cfg(target_arch = "wasm32")]
+pub(super) const LANES: usize = 4;
 pub(super) type Block = [f64; LANES];
 /// Per lane, all ones where a sample is there, 0 where not: a mask on a
 /// value's bits, which makes even a NaN beside a missing sample +0. (One
