@@ -118,8 +118,14 @@ async function drop(fixture) {
   const asked = logs.filter((l) => l.includes(`timing: ${name} asked at`)).at(-1);
   const m = asked && asked.match(/asked at (\d+) ms.* at (\d+) ms$/);
   if (m) {
-    const working = median(await intervals(Number(m[1]), Number(m[2])));
-    console.log(`  frame interval while the engine works: median ${working.toFixed(1)} ms (${(working / idle).toFixed(2)}× idle)`);
+    const [from, to] = [Number(m[1]), Number(m[2])];
+    const working = median(await intervals(from, to));
+    if (Number.isNaN(working)) {
+      // Answered within a frame or two: no interval lies inside.
+      console.log(`  frame interval while the engine works: none (answered in ${(to - from).toFixed(0)} ms, within two frames)`);
+    } else {
+      console.log(`  frame interval while the engine works: median ${working.toFixed(1)} ms (${(working / idle).toFixed(2)}× idle)`);
+    }
   }
   if (!/\d+ frames, \d+ key frames/.test(title)) fail(`the title does not give frames and key frames: ${title}`);
 }

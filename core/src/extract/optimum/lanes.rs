@@ -18,7 +18,7 @@ pub(super) const LANES: usize = 4;
 pub(super) type Block = [f64; LANES];
 /// Per lane, all ones where a sample is there, 0 where not: a mask on a
 /// value's bits, which makes even a NaN beside a missing sample +0. (One
-/// bit per lane, expanded in the loops, was 10 % slower.)
+/// bit per lane, expanded in the loops, was up to 12 % slower.)
 pub(super) type Mask = [u64; LANES];
 
 /// `v` where `mask` is set, else +0.
