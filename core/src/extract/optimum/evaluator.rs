@@ -15,10 +15,10 @@ use crate::pose::Poses;
 use crate::recover::Recovery;
 
 /// Exact segment costs: linear recovery summed straight from every frame's
-/// reconstructed positions and the file's samples, with no per-segment
-/// set-up; cubic on markers from the tangents' least-squares fit (read off
-/// [`Moments`]) and one error pass; slerp, and cubic on a skeletal rig,
-/// through the tree ([`segment_errors`]).
+/// reconstructed positions and the file's samples, with only the chord
+/// set up per segment; cubic on markers from the tangents' least-squares
+/// fit (read off [`Moments`]) and one error pass; slerp, and cubic on a
+/// skeletal rig, through the tree ([`segment_errors`]).
 #[derive(Clone, Debug)]
 pub(super) struct Evaluator {
     mode: Recovery,
