@@ -59,6 +59,10 @@ pub struct MokeyApp {
     /// When the last frame's `ui` ended, and whether long work was under
     /// way then.
     pub(crate) last_end: Option<(f64, bool)>,
+    /// The request the page's worker began on before the app started (its
+    /// first example with the default settings, `worker::worker_warm`):
+    /// its answer (id 0) is this app's while its first request is that.
+    pub(crate) warm: Option<mokey_core::pipeline::Request>,
 }
 
 impl std::fmt::Debug for MokeyApp {
@@ -101,7 +105,13 @@ impl MokeyApp {
         let mut app = Self::with_settings(settings, has_gpu).off_thread(&cc.egui_ctx);
         app.sliced = true;
         match (example, EXAMPLES.first()) {
-            (Some(bytes), Some(first)) => app.open_bytes(first.file_name, &bytes),
+            (Some(bytes), Some(first)) => {
+                app.open_bytes(first.file_name, &bytes);
+                // The worker began on these bytes with the default settings.
+                if app.settings == Settings::default() {
+                    app.warm = Some(app.settings.request());
+                }
+            }
             _ => app.open_example(0, &cc.egui_ctx),
         }
         app.playing = true;
@@ -135,6 +145,7 @@ impl MokeyApp {
             sliced: false,
             slice_ms: SLICE_MS,
             last_end: None,
+            warm: None,
         }
     }
 
@@ -167,6 +178,7 @@ impl MokeyApp {
     /// Loads a file's bytes; on an error the message is shown and the
     /// motion already loaded stays.
     pub fn open_bytes(&mut self, name: &str, bytes: &[u8]) {
+        self.warm = None;
         // The engine reads it too, at the same time (keeping the file before
         // if this one does not load).
         self.link.send(ToEngine::Open {

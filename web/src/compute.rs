@@ -160,8 +160,16 @@ impl MokeyApp {
         let (Some(doc), Some(asked)) = (&self.doc, self.asked.as_mut()) else {
             return;
         };
-        if asked.id != id {
-            return; // An answer to a request since superseded.
+        // The worker's answer on the page's first example, begun before the
+        // app started, is the answer to the app's first request when that
+        // is the same (it often comes before the first frame).
+        let warm = id == 0
+            && self
+                .warm
+                .take()
+                .is_some_and(|w| w == asked.request && !asked.per_channel);
+        if (asked.id != id && !warm) || asked.answered {
+            return; // An answer to a request since superseded, or one shown.
         }
         asked.answered = true;
         let selection = match selection {
@@ -312,5 +320,61 @@ impl MokeyApp {
             Some((end, true)) => (now - end).clamp(SLICE_MS, SLICE_MAX_MS),
             _ => SLICE_MS,
         };
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use mokey_core::extract::Selection;
+
+    use crate::app::MokeyApp;
+    use crate::examples::EXAMPLES;
+    use crate::settings::Settings;
+
+    /// The first example opened as the page opens it, with the worker's
+    /// warm request noted and the app's first request asked.
+    fn started(settings: Settings) -> MokeyApp {
+        let mut app = MokeyApp::with_settings(settings, false);
+        let first = &EXAMPLES[0];
+        app.open_bytes(first.file_name, first.bytes());
+        app.warm = Some(Settings::default().request());
+        app.schedule();
+        app
+    }
+
+    fn keys(app: &MokeyApp) -> Selection {
+        Selection::from_keyframes(app.frame_count(), &[0, app.frame_count() - 1])
+    }
+
+    #[test]
+    fn the_workers_warm_answer_is_the_first_requests_when_it_is_the_same() {
+        let mut app = started(Settings::default());
+        assert_eq!(app.asked.as_ref().map(|a| a.id), Some(1));
+        let selection = keys(&app);
+        app.finish(0, Ok(selection), None, false, 1.0);
+        assert!(app.computed.is_some(), "the warm answer is shown");
+        assert!(app.asked.as_ref().is_some_and(|a| a.answered));
+        assert!(app.warm.is_none(), "taken once");
+    }
+
+    #[test]
+    fn the_warm_answer_is_not_taken_for_another_request_or_twice() {
+        let other = Settings {
+            rate: Settings::default().rate * 2.0,
+            ..Settings::default()
+        };
+        let mut app = started(other);
+        let selection = keys(&app);
+        app.finish(0, Ok(selection.clone()), None, false, 1.0);
+        assert!(
+            app.computed.is_none(),
+            "another request's answer is not shown"
+        );
+        // Nor a second id-0 answer once the first was taken.
+        let mut app = started(Settings::default());
+        app.finish(0, Ok(selection.clone()), None, false, 1.0);
+        app.computed = None;
+        app.finish(0, Ok(selection), None, false, 1.0);
+        assert!(app.computed.is_none());
     }
 }

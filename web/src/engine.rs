@@ -82,15 +82,22 @@ impl Engine {
                 settings,
                 bytes,
             } => {
-                self.ask = None;
                 self.sweep = None;
                 if self.source.0 == name && self.source.1 == bytes {
                     // The same file (the page's first example, which the
                     // worker began on before the app asked): the document,
-                    // its tables and a table half built are kept.
+                    // its tables, a table half built and the request under
+                    // way are kept (the app takes that answer when its
+                    // first request is the same; else its own request
+                    // supersedes it), unless the settings switch the mode.
+                    let mode = self.doc.as_ref().map(|d| d.mode);
                     self.follow_mode(&settings);
+                    if self.doc.as_ref().map(|d| d.mode) != mode {
+                        self.ask = None;
+                    }
                     return;
                 }
+                self.ask = None;
                 // A file that does not load leaves the one before (the app
                 // shows the reader's error and keeps its motion too).
                 match Doc::load(&name, &bytes, &settings) {

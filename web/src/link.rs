@@ -189,12 +189,21 @@ mod imp {
                 .ok()?;
             let inbox = Rc::new(RefCell::new(Vec::new()));
             let into = Rc::clone(&inbox);
+            let take = move |data: JsValue| match data.as_string().map(|j| wire::from_json(&j)) {
+                Some(Ok(message)) => into.borrow_mut().push(message),
+                Some(Err(e)) => platform::log(&format!("mokey: {e}")),
+                None => platform::log("mokey: the worker sent something not text"),
+            };
+            // What it said before the app listened (`index.html` kept it),
+            // then the listener, in the same turn: nothing falls between.
+            if let Ok(early) = js_sys::Reflect::get(&window, &"mokeyEarly".into())
+                && let Ok(early) = early.dyn_into::<js_sys::Array>()
+            {
+                early.iter().for_each(&take);
+                early.set_length(0);
+            }
             let listener = Closure::new(move |event: web_sys::MessageEvent| {
-                match event.data().as_string().map(|j| wire::from_json(&j)) {
-                    Some(Ok(message)) => into.borrow_mut().push(message),
-                    Some(Err(e)) => platform::log(&format!("mokey: {e}")),
-                    None => platform::log("mokey: the worker sent something not text"),
-                }
+                take(event.data());
                 ctx.request_repaint();
             });
             worker.set_onmessage(Some(listener.as_ref().unchecked_ref()));
