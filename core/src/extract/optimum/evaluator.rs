@@ -7,7 +7,7 @@
 
 use glam::DVec3;
 
-use super::lanes::{Block, Columns, LANES, Mask, masked};
+use super::lanes::{Block, Columns, LANES, Mask, masked, sub};
 use super::moments::Moments;
 use crate::cubic::{Tangents, weights};
 use crate::extract::baseline::segment_errors;
@@ -118,27 +118,15 @@ impl Evaluator {
 
     /// `s.delta` = x_b − x_a, per marker.
     fn chord(&self, a: usize, b: usize, s: &mut Scratch) {
-        let (ra, rb) = (self.row(a), self.row(b));
+        let (pa, pb) = (
+            self.anchor.slices(self.row(a)),
+            self.anchor.slices(self.row(b)),
+        );
         let d = &mut s.delta;
-        let sub = |out: &mut Vec<Block>, p: &[Block], q: &[Block]| {
+        for ((out, p), q) in [&mut d.x, &mut d.y, &mut d.z].into_iter().zip(pa).zip(pb) {
             out.clear();
-            out.extend(
-                p.iter()
-                    .zip(q)
-                    .map(|(p, q)| std::array::from_fn(|l| q[l] - p[l])),
-            );
-        };
-        sub(
-            &mut d.x,
-            &self.anchor.x[ra.clone()],
-            &self.anchor.x[rb.clone()],
-        );
-        sub(
-            &mut d.y,
-            &self.anchor.y[ra.clone()],
-            &self.anchor.y[rb.clone()],
-        );
-        sub(&mut d.z, &self.anchor.z[ra], &self.anchor.z[rb]);
+            out.extend(q.iter().zip(p).map(|(q, p)| sub(q, p)));
+        }
     }
 
     /// The cubic segment's tangents, fitted to the samples inside from

@@ -27,6 +27,12 @@ pub(super) fn masked(v: f64, mask: u64) -> f64 {
     f64::from_bits(v.to_bits() & mask)
 }
 
+/// `a − b`, lane by lane.
+#[inline]
+pub(super) fn sub(a: &Block, b: &Block) -> Block {
+    std::array::from_fn(|l| a[l] - b[l])
+}
+
 /// Blocks of 3-vectors, x, y and z apart.
 #[derive(Clone, Debug, Default)]
 pub(super) struct Columns {

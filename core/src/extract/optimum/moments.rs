@@ -4,7 +4,7 @@
 
 use glam::DVec3;
 
-use super::lanes::{Block, Columns, LANES, Mask, masked};
+use super::lanes::{Block, Columns, LANES, Mask, masked, sub};
 use crate::cubic::Normal;
 
 /// Every marker's sums over its samples after an anchor `a`, from which
@@ -128,10 +128,6 @@ impl Moments {
             count,
         )
     }
-}
-
-fn sub(a: &Block, b: &Block) -> Block {
-    std::array::from_fn(|l| a[l] - b[l])
 }
 
 /// `sum` += `v(l)` in each lane `l` where `mask` is set.
