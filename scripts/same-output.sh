@@ -56,7 +56,7 @@ EOF
       --keyframes-trc "$out/$s.keys.trc" 2>&1 | mask >"$out/$s.extract0.json" || status=$?
     echo "status $status" >>"$out/$s.extract0.json"
     if [ -f "$out/$s.mkf" ]; then
-      "$bin" recover "$out/$s.mkf" "$out/$s.recover.trc" >"$out/$s.recover.txt" 2>&1 || true
+      "$bin" recover "$out/$s.mkf" --output "$out/$s.recover.trc" >"$out/$s.recover.txt" 2>&1 || true
     fi
     "$bin" convert "$f" "$out/$s.convert.trc" >"$out/$s.convert.txt" 2>&1 || true
     if [ "$(stat -c %s "$f")" -lt 400000 ]; then
