@@ -6,7 +6,8 @@
 #                                (benches/src/bin/pipeline-timing.rs)
 #   scripts/bench-wasm.sh near   the app's default on the four experiment
 #                                motions: its table, then each rate change
-#                                (benches/src/bin/near-timing.rs)
+#                                (benches/src/bin/near-timing.rs;
+#                                MOKEY_RECOVERY and MOKEY_RUNS pass to both)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bin=pipeline-timing
@@ -30,7 +31,8 @@ run_wasm() {
   (node --no-warnings -e '
 const fs = require("fs"); const { WASI } = require("node:wasi");
 const fd = fs.openSync(process.argv[1], "a");
-const wasi = new WASI({ version: "preview1", args: ["x", ...process.argv.slice(3)], env: {}, stdout: fd });
+const env = {}; for (const k of ["MOKEY_RECOVERY", "MOKEY_RUNS"]) if (process.env[k]) env[k] = process.env[k];
+const wasi = new WASI({ version: "preview1", args: ["x", ...process.argv.slice(3)], env, stdout: fd });
 const m = new WebAssembly.Module(fs.readFileSync(process.argv[2]));
 const i = new WebAssembly.Instance(m, wasi.getImportObject());
 wasi.start(i);

@@ -9,7 +9,7 @@ use glam::DVec3;
 
 use super::lanes::{Block, Columns, LANES, Mask, masked, sub};
 use super::moments::Moments;
-use crate::cubic::{Tangents, weights};
+use crate::cubic::weights;
 use crate::extract::baseline::segment_errors;
 use crate::pose::Poses;
 use crate::recover::Recovery;
@@ -24,8 +24,7 @@ pub(super) struct Evaluator {
     mode: Recovery,
     /// Cubic on a skeletal rig: the tree's curves, through the walk.
     tree: bool,
-    /// Markers, and blocks per frame.
-    markers: usize,
+    /// Blocks of markers per frame.
     blocks: usize,
     /// On positions: every frame's anchor positions, reconstructed once
     /// (0 in the padding of the last block).
@@ -61,7 +60,6 @@ impl Evaluator {
         let mut eval = Self {
             mode,
             tree,
-            markers,
             blocks,
             anchor: Columns::default(),
             sample: Columns::default(),
@@ -136,14 +134,15 @@ impl Evaluator {
         self.moments_to(a, b, s);
         let inv = 1.0 / (b - a) as f64;
         if s.out.x.len() != self.blocks {
-            // Every marker's offsets are set below; the padding stays 0.
+            // Every block's offsets are set below (the padding's to 0).
             s.out.reset(self.blocks);
             s.into.reset(self.blocks);
         }
-        for m in 0..self.markers {
-            let [out, into]: Tangents = s.moments.normal(m, s.delta.get(m), inv).solve();
-            s.out.set(m, out);
-            s.into.set(m, into);
+        for k in 0..self.blocks {
+            let delta = [&s.delta.x[k], &s.delta.y[k], &s.delta.z[k]];
+            let [[ox, oy, oz], [ix, iy, iz]] = s.moments.tangents(k, delta, inv);
+            (s.out.x[k], s.out.y[k], s.out.z[k]) = (ox, oy, oz);
+            (s.into.x[k], s.into.y[k], s.into.z[k]) = (ix, iy, iz);
         }
     }
 

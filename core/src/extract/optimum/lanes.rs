@@ -63,11 +63,6 @@ impl Columns {
         self.z[k][l] = v.z;
     }
 
-    pub(super) fn get(&self, at: usize) -> DVec3 {
-        let (k, l) = (at / LANES, at % LANES);
-        DVec3::new(self.x[k][l], self.y[k][l], self.z[k][l])
-    }
-
     /// Blocks `range`, as (x, y, z).
     pub(super) fn slices(&self, range: std::ops::Range<usize>) -> [&[Block]; 3] {
         [

@@ -2,10 +2,7 @@
 //! ([`Moments`]): each sample added once, every segment's normal equations
 //! read off them.
 
-use glam::DVec3;
-
 use super::lanes::{Block, Columns, LANES, Mask, masked, sub};
-use crate::cubic::Normal;
 
 /// Every marker's sums over its samples after an anchor `a`, from which
 /// the cubic fit's normal equations follow for any segment `a`–`b`: with
@@ -93,41 +90,87 @@ impl Moments {
         }
     }
 
-    /// Marker `m`'s normal equations on the segment of chord `delta` =
-    /// x_b − x_a and `inv` = 1 / (b − a): with uᵏ-sums Uₖ = Σ τᵏ·invᵏ,
+    /// Block `k`'s fitted tangent offsets on the segment of chord `delta`
+    /// = x_b − x_a (x, y, z) and `inv` = 1 / (b − a), as `[out, into]` by
+    /// coordinate, rounded to f32 as the key-frame file stores them. Each
+    /// lane's normal equations, with uᵏ-sums Uₖ = Σ τᵏ·invᵏ:
     /// Σw₀² = U₂ − 4U₃ + 6U₄ − 4U₅ + U₆, Σw₀w₁ = −U₃ + 3U₄ − 3U₅ + U₆,
     /// Σw₁² = U₄ − 2U₅ + U₆, and against the residual from the chord
     /// r = (o − x_a) − u·Δ: Σw₀r = Q₁ − 2Q₂ + Q₃ − Δ(U₂ − 2U₃ + U₄),
-    /// Σw₁r = Q₃ − Q₂ − Δ(U₄ − U₃), Qₖ = Σ τᵏ(o − x_a)·invᵏ.
-    pub(super) fn normal(&self, m: usize, delta: DVec3, inv: f64) -> Normal<DVec3> {
-        let (k, l) = (m / LANES, m % LANES);
-        let p = |j: usize| self.p[j][k][l];
+    /// Σw₁r = Q₃ − Q₂ − Δ(U₄ − U₃), Qₖ = Σ τᵏ(o − x_a)·invᵏ; solved as
+    /// [`crate::cubic::Normal`] solves them (one sample: the minimum-norm
+    /// offsets through it; none, or a singular system: the line), with
+    /// one division per lane and a product per offset. A lane with no
+    /// sample (the padding too) gets 0.
+    pub(super) fn tangents(&self, k: usize, delta: [&Block; 3], inv: f64) -> [[Block; 3]; 2] {
         let i2 = inv * inv;
         let i3 = i2 * inv;
-        let [u2, u3, u4, u5, u6] = [
-            p(0) * i2,
-            p(1) * i3,
-            p(2) * i2 * i2,
-            p(3) * i3 * i2,
-            p(4) * i3 * i3,
-        ];
-        let q = |j: usize| self.q[j].get(m);
-        let [q1, q2, q3] = [q(0) * inv, q(1) * i2, q(2) * i3];
-        #[expect(
-            clippy::cast_possible_truncation,
-            clippy::cast_sign_loss,
-            reason = "a count of samples, whole and below 2³²"
-        )]
-        let count = self.count[k][l] as u32;
-        Normal::from_sums(
-            u2 - 4.0 * u3 + 6.0 * u4 - 4.0 * u5 + u6,
-            -u3 + 3.0 * u4 - 3.0 * u5 + u6,
-            u4 - 2.0 * u5 + u6,
-            q1 - 2.0 * q2 + q3 - delta * (u2 - 2.0 * u3 + u4),
-            q3 - q2 - delta * (u4 - u3),
-            count,
-        )
+        let p = |j: usize| &self.p[j][k];
+        let mut out = [[[0.0; LANES]; 3]; 2];
+        for l in 0..LANES {
+            let (u2, u3, u4, u5, u6) = (
+                p(0)[l] * i2,
+                p(1)[l] * i3,
+                p(2)[l] * i2 * i2,
+                p(3)[l] * i3 * i2,
+                p(4)[l] * i3 * i3,
+            );
+            let s00 = u2 - 4.0 * u3 + 6.0 * u4 - 4.0 * u5 + u6;
+            let s01 = -u3 + 3.0 * u4 - 3.0 * u5 + u6;
+            let s11 = u4 - 2.0 * u5 + u6;
+            let (c0, c1) = (u2 - 2.0 * u3 + u4, u4 - u3);
+            // One sample: the minimum-norm offsets through it, r / (s00 +
+            // s11); two or more: the 2 × 2 system by Cramer's rule; else,
+            // or where the divisor is not usable, the line (a scale of 0).
+            let count = self.count[k][l];
+            let (single, den) = if count == 1.0 {
+                (true, s00 + s11)
+            } else {
+                (false, s00 * s11 - s01 * s01)
+            };
+            let usable = if single {
+                den > 0.0
+            } else {
+                count >= 2.0 && den.abs() > 0.0 && den.is_finite()
+            };
+            let scale = if usable { 1.0 / den } else { 0.0 };
+            for (c, q) in self.q_lanes(k).into_iter().enumerate() {
+                let (q1, q2, q3) = (q[0][l] * inv, q[1][l] * i2, q[2][l] * i3);
+                let d = delta[c][l];
+                let r0 = q1 - 2.0 * q2 + q3 - d * c0;
+                let r1 = q3 - q2 - d * c1;
+                let (n0, n1) = if single {
+                    (r0, r1)
+                } else {
+                    (r0 * s11 + r1 * -s01, r1 * s00 + r0 * -s01)
+                };
+                out[0][c][l] = f32_round(n0 * scale);
+                out[1][c][l] = f32_round(n1 * scale);
+            }
+        }
+        out
     }
+
+    /// Block `k`'s Σ τᵏ (o − x_a), k = 1…3, per coordinate.
+    fn q_lanes(&self, k: usize) -> [[&Block; 3]; 3] {
+        let [q1, q2, q3] = &self.q;
+        [
+            [&q1.x[k], &q2.x[k], &q3.x[k]],
+            [&q1.y[k], &q2.y[k], &q3.y[k]],
+            [&q1.z[k], &q2.z[k], &q3.z[k]],
+        ]
+    }
+}
+
+/// `x` rounded to f32 as [`crate::cubic::f32_round`] rounds a component.
+#[inline]
+fn f32_round(x: f64) -> f64 {
+    #[expect(
+        clippy::cast_possible_truncation,
+        reason = "the key-frame file's precision"
+    )]
+    let y = x as f32;
+    if y.is_finite() { f64::from(y) } else { 0.0 }
 }
 
 /// `sum` += `v(l)` in each lane `l` where `mask` is set.
