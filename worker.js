@@ -46,9 +46,13 @@ function warm(example) {
   worker_warm(example.name, example.bytes);
   kick();
 }
+// When this script ran, on the page's clock once the page says what that is.
+const loadedAt = performance.timeOrigin + performance.now();
 self.onmessage = async (event) => {
   if (event.data && event.data.module instanceof WebAssembly.Module) {
     origin = event.data.origin ?? origin;
+    console.log(`mokey timing: worker loaded at ${(loadedAt - origin).toFixed(0)} ms`);
+    note("has the module");
     await init({ module_or_path: event.data.module });
     note("instantiated");
     if (event.data.example) warm(event.data.example);
