@@ -69,7 +69,8 @@ pub fn estimate(poses: &Poses, request: &Request) -> Cost {
     // measures: a few frames × nodes vectors.
     let mut bytes = 4.0 * frames * nodes * 24.0;
     let mut seconds = 0.0;
-    if let Some(need) = table_need(request, poses) {
+    // A run from nothing builds the count's own table (`TableNeed::first`).
+    if let Some(need) = table_need(request, poses).map(|n| n.first()) {
         let stride = need.stride.max(1);
         let rows = if frames <= 1.0 {
             frames

@@ -236,6 +236,52 @@ fn a_cached_near_optimum_equals_a_fresh_one() {
 }
 
 #[test]
+fn the_near_optimum_from_its_count_s_own_table_equals_the_whole_table_s() {
+    // A run from nothing builds the count's own table (`TableNeed::first`:
+    // the same grid, a shorter bound); the app's slider keeps the whole
+    // one. Both must give the same key frames, every recovery, on a marker
+    // take with gaps, a long one and a skeletal one.
+    for name in [
+        "opensim-core/test_walking.trc",
+        "bmc/static_run.trc",
+        "mass-snu/walk.bvh",
+    ] {
+        let (loaded, p) = poses(name);
+        for mode in RECOVERIES {
+            let mut shorter = 0;
+            for rate in [0.03, 0.05, 0.1] {
+                let request = Request {
+                    algorithm: Algorithm::NearOptimal,
+                    target: Target::Rate(rate),
+                    recovery: mode,
+                    ..Request::default()
+                };
+                let need = pipeline::table_need(&request, &p).unwrap();
+                let first = need.first();
+                assert!(first.least == need.least && first.bound <= need.bound);
+                shorter += usize::from(first.bound < need.bound);
+                let table = |n: pipeline::TableNeed| {
+                    let mut b = n.builder(&p);
+                    b.advance(&p, usize::MAX);
+                    b.finish().unwrap()
+                };
+                let count = Target::Rate(rate).count(p.frame_count()).unwrap();
+                let whole = table(need).near_optimal(&p, count).0;
+                assert_eq!(
+                    table(first).near_optimal(&p, count).0,
+                    whole,
+                    "{name} {mode:?} {rate}"
+                );
+                // And what a run from nothing answers.
+                let fresh = pipeline::run(&p, &loaded.motion, &request).unwrap();
+                assert_eq!(fresh.selection.keyframes(), whole, "{name} {mode:?} {rate}");
+            }
+            assert!(shorter > 0, "{name} {mode:?}: no rate had a shorter table");
+        }
+    }
+}
+
+#[test]
 fn the_cost_table_in_slices_equals_the_table_at_once() {
     let (_, p) = poses("opensim-core/init100.trc");
     for mode in RECOVERIES {

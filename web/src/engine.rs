@@ -55,6 +55,10 @@ pub struct Engine {
     /// A segment-cost table being built, and for what (kept when a newer
     /// request needs the same table).
     building: Option<(TableNeed, Box<extract::CostsBuilder>)>,
+    /// The whole table (every rate from the floor up) still to build for
+    /// a request answered from its count's own table: built while nothing
+    /// else is asked, so that the slider's next rates answer at once.
+    later: Option<(Request, TableNeed)>,
     sweep: Option<(u64, SlicedSweep)>,
     /// The per-marker tables (per-channel keys), kept for the document.
     channels: ChannelWork,
@@ -104,6 +108,7 @@ impl Engine {
                     Ok(doc) => {
                         self.doc = Some(doc);
                         self.building = None;
+                        self.later = None;
                         self.channels = ChannelWork::default();
                         self.source = (name, bytes);
                     }
@@ -155,14 +160,16 @@ impl Engine {
             self.doc = Doc::from_loaded(name, doc.loaded, settings).ok();
         }
         self.building = None;
+        self.later = None;
         self.channels = ChannelWork::default();
         self.sweep = None;
     }
 
-    /// Whether there is work to do.
+    /// Whether there is work to do (the whole table after a first answer
+    /// included).
     #[must_use]
     pub fn busy(&self) -> bool {
-        self.ask.is_some() || self.sweep.is_some()
+        self.ask.is_some() || self.sweep.is_some() || self.later.is_some()
     }
 
     /// Works for about `budget_ms` (the request first, then the sweep);
@@ -183,12 +190,34 @@ impl Engine {
                         });
                     }
                 }
-            } else {
+            } else if self.sweep.is_some() {
                 self.sweep = None;
+            } else {
+                self.build_later(start, budget_ms);
             }
         }
         self.report_progress();
         self.busy()
+    }
+
+    /// Advances the whole table [`Self::later`] holds, a few rows at a
+    /// time; done, or no longer needed (the document's tables already have
+    /// one as long, from a sweep), it is dropped.
+    fn build_later(&mut self, start: f64, budget_ms: f64) {
+        let (Some(doc), Some((request, need))) = (&self.doc, &self.later) else {
+            self.later = None;
+            return;
+        };
+        let whole = TableNeed {
+            least: need.bound,
+            ..*need
+        };
+        let over = || platform::now_ms() - start > budget_ms;
+        if doc.tables.lock().map_or(true, |c| c.fits(request, &whole))
+            || build_table(doc, &mut self.building, request, whole, over)
+        {
+            self.later = None;
+        }
     }
 
     /// Runs until idle (tests, and the synchronous app).
@@ -279,7 +308,13 @@ impl Engine {
                 if let Some(need) = pipeline::table_need(&ask.request, poses)
                     && !doc.tables.lock().is_ok_and(|c| c.fits(&ask.request, &need))
                 {
-                    build_table(doc, &mut self.building, &ask.request, need, over);
+                    // The count's own table first (or the whole one, when
+                    // it is under way already); the whole one after the
+                    // answer, for the next rates.
+                    if need.bound > need.least {
+                        self.later = Some((ask.request.clone(), need));
+                    }
+                    build_table(doc, &mut self.building, &ask.request, need.first(), over);
                     return;
                 }
                 if let Some(search) = pipeline::search_for(poses, &ask.request) {

@@ -204,8 +204,10 @@ fn every_bundled_example_opens() {
 fn the_default_precomputes_in_slices_with_a_progress_bar() {
     // The default (the near-optimum) on a 1 500-frame take: the segment
     // costs take several frames of about 20 ms each, with a progress bar,
-    // and the result follows; every rate from 2 % up is then answered from
-    // the same table, as the one-call pipeline answers it.
+    // and the result follows (from the count's own table); the higher
+    // rates are then answered at once, the lower ones once the whole table
+    // (built after the answer) is in, and then every rate from 2 % up at
+    // once, each as the one-call pipeline answers it.
     let mut h = harness(Settings::default());
     h.state_mut().sliced = true;
     let bytes = fixture("bmc/static_run.trc");
@@ -215,12 +217,21 @@ fn the_default_precomputes_in_slices_with_a_progress_bar() {
     h.run_steps(1);
     h.get_by_label_contains("segment costs (once per file");
     let (frames, _) = run_until(&mut h, "segment costs", 5_000, |a| a.computed.is_some());
-    assert!(frames > 1, "{} frames: no slicing seen", frames + 2);
+    // Two frames at least (the bar above showed in the second).
+    assert!(frames >= 1, "{} frames: no slicing seen", frames + 2);
     let k5 = keyframes(&h);
     assert_eq!(k5, 75); // 5 % of 1 500
-    for (rate, count) in [(0.1, 150), (0.02, 30)] {
+    for (rate, count) in [(0.1, 150), (0.02, 30), (0.05, 75), (0.03, 45)] {
         h.state_mut().settings.rate = rate;
-        h.run_steps(2);
+        if rate == 0.02 {
+            run_until(&mut h, "segment costs", 5_000, |a| {
+                a.computed
+                    .as_ref()
+                    .is_some_and(|c| c.measures().keyframes == count)
+            });
+        } else {
+            h.run_steps(2);
+        }
         assert_eq!(keyframes(&h), count, "{rate} is answered at once");
         let request = h.state().settings.request();
         let doc = h.state().doc.as_ref().unwrap();

@@ -428,6 +428,9 @@ pub fn select_reporting(
                     let table = match cache.take() {
                         Some(c) if c.fits(&need) => c.table,
                         _ => {
+                            // This count's own table: the same answer as
+                            // the whole one's, a fraction of its work.
+                            let need = need.first();
                             let mut builder = need.builder(poses);
                             // Rows a step: a few hundred thousand evaluations.
                             let rows = (1 << 18) / (need.bound * poses.node_count()).max(1);

@@ -19,11 +19,18 @@ pub struct CachedTable {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct TableNeed {
     pub recovery: Recovery,
-    /// The longest segment, in frames.
+    /// The longest segment, in frames: for the near-optimum the bound of
+    /// [`extract::NEAR_FLOOR_RATE`]'s count, so that one table serves
+    /// every rate from there up (the app's slider).
     pub bound: usize,
     /// The grid's spacing: 1 for the optimum, more for the near-optimum
-    /// on a long take.
+    /// on a long take (chosen for `bound`).
     pub stride: usize,
+    /// The shortest bound that answers this request's count: the count's
+    /// own ([`extract::default_bound`]), the longest segment its dynamic
+    /// programme takes. A table on the same grid with at least this bound
+    /// gives the same answer.
+    pub least: usize,
 }
 
 impl TableNeed {
@@ -31,6 +38,18 @@ impl TableNeed {
     #[must_use]
     pub fn builder(&self, poses: &Poses) -> extract::CostsBuilder {
         extract::CostsBuilder::with_stride(poses, self.recovery, self.bound, self.stride)
+    }
+
+    /// The table that answers this request alone: the same grid, the
+    /// count's own bound ([`Self::least`]). A run from nothing builds this
+    /// one, (least / bound)² of the work at 5 % (a sixth); the app builds
+    /// the whole table after it answers, for the next rates.
+    #[must_use]
+    pub fn first(&self) -> TableNeed {
+        TableNeed {
+            bound: self.least,
+            ..*self
+        }
     }
 }
 
@@ -45,10 +64,12 @@ impl CachedTable {
     /// Whether it serves `need` ([`TableNeed::serves`]).
     #[must_use]
     pub fn fits(&self, need: &TableNeed) -> bool {
+        let bound = self.table.bound();
         TableNeed {
             recovery: self.recovery,
-            bound: self.table.bound(),
+            bound,
             stride: self.table.stride(),
+            least: bound,
         }
         .serves(need)
     }
@@ -56,19 +77,14 @@ impl CachedTable {
 
 impl TableNeed {
     /// Whether a table built for `self` serves `need`: the same recovery
-    /// and grid, and for the optimum (stride 1) a bound at least as long
-    /// (the dynamic programme uses the count's own bound, so the answer is
-    /// the same); for the near-optimum exactly its bound, so that its
-    /// answer does not depend on what ran before.
+    /// and grid, and a bound at least the count's own (`need.least`). The
+    /// dynamic programme takes segments up to the count's own bound
+    /// whatever the table holds, and the near-optimum's passes use exact
+    /// costs, so the answer does not depend on which table served it
+    /// (`tests/tests/optimum.rs`).
     #[must_use]
     pub fn serves(&self, need: &TableNeed) -> bool {
-        self.recovery == need.recovery
-            && self.stride == need.stride
-            && if need.stride == 1 {
-                self.bound >= need.bound
-            } else {
-                self.bound == need.bound
-            }
+        self.recovery == need.recovery && self.stride == need.stride && self.bound >= need.least
     }
 }
 
@@ -127,5 +143,6 @@ pub fn table_need(request: &Request, poses: &Poses) -> Option<TableNeed> {
         recovery: request.recovery,
         bound,
         stride,
+        least: extract::default_bound(frames, count).min(bound),
     })
 }
