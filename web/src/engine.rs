@@ -128,9 +128,20 @@ impl Engine {
                             .unwrap_or(2),
                         share: settings.share_keys,
                     });
+                let request = settings.request();
+                if let Some(ask) = &mut self.ask
+                    && ask.request == request
+                    && ask.per_channel == per_channel
+                {
+                    // The same request again (the app's first, after the
+                    // one the worker began on the page's first example
+                    // with): the work under way is its, under its id.
+                    ask.id = id;
+                    return;
+                }
                 self.ask = Some(Ask {
                     id,
-                    request: settings.request(),
+                    request,
                     per_channel,
                     stage: Stage::Start,
                     started_ms: platform::now_ms(),

@@ -177,6 +177,64 @@ fn a_newer_request_supersedes_the_one_under_way() {
 }
 
 #[test]
+fn the_same_request_again_takes_over_the_work_under_way() {
+    // The worker begins on the page's first example with the default
+    // settings (id 0) before the app exists; the app's own request for the
+    // same thing comes later. The work under way becomes the app's: a
+    // clustering's θ search goes on from the run it had reached (a newer,
+    // different request starts its own), and the one answer comes under
+    // the app's id.
+    let settings = Settings {
+        algorithm: "cluster4".to_owned(),
+        rate: 0.05,
+        ..Settings::default()
+    };
+    let motion = mokey_tests::tiled_motion("bmc/walk.trc", 6_000);
+    let bytes =
+        mokey_core::trc::write(&motion, &mokey_core::trc::WriteOptions::default()).into_bytes();
+    let mut engine = Engine::default();
+    open(&mut engine, "walk.trc", bytes.clone(), &settings);
+    engine.receive(ToEngine::Ask {
+        id: 0,
+        settings: settings.clone(),
+    });
+    let run = |replies: &[FromEngine]| {
+        replies.iter().rev().find_map(|r| match r {
+            FromEngine::Progress { bars, .. } => bars.iter().find_map(|b| {
+                let rest = b.text.strip_prefix("θ search: run ")?;
+                rest.split(',').next()?.parse::<usize>().ok()
+            }),
+            _ => None,
+        })
+    };
+    let mut before = 0;
+    while before < 3 {
+        assert!(engine.step(1.0), "the search is done before its third run");
+        before = run(&replies(&mut engine)).unwrap_or(before);
+    }
+    open(&mut engine, "walk.trc", bytes, &settings);
+    engine.receive(ToEngine::Ask {
+        id: 3,
+        settings: settings.clone(),
+    });
+    assert!(engine.step(1.0));
+    let after = run(&replies(&mut engine)).unwrap();
+    assert!(
+        after > before,
+        "the search began again: run {before} → {after}"
+    );
+    engine.run();
+    let answered: Vec<u64> = replies(&mut engine)
+        .iter()
+        .filter_map(|r| match r {
+            FromEngine::Selected { id, .. } => Some(*id),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(answered, vec![3]);
+}
+
+#[test]
 fn a_request_that_cannot_run_is_answered_with_why() {
     let settings = Settings {
         algorithm: "uniform".to_owned(),
