@@ -6,7 +6,7 @@
 use mokey_core::extract::{self, Algorithm, Params, Selection};
 use mokey_core::pipeline::{self, Request, Target};
 use mokey_core::recover::Recovery;
-use mokey_tests::{RECOVERIES, SMALL_FIXTURES, poses, total_error};
+use mokey_tests::{RECOVERIES, SMALL_FIXTURES, poses, skeletal, total_error};
 
 #[test]
 fn the_optimum_is_never_beaten_at_its_count() {
@@ -240,13 +240,13 @@ fn the_near_optimum_from_its_count_s_own_table_equals_the_whole_table_s() {
     // A run from nothing builds the count's own table (`TableNeed::first`:
     // the same grid, a shorter bound); the app's slider keeps the whole
     // one. Both must give the same key frames, every recovery, on a marker
-    // take with gaps, a long one and a skeletal one.
-    for name in [
-        "opensim-core/test_walking.trc",
-        "bmc/static_run.trc",
-        "mass-snu/walk.bvh",
+    // take with gaps, a long one and a skeleton (local rotations).
+    for (name, rig) in [
+        ("opensim-core/test_walking.trc", poses as fn(&str) -> _),
+        ("bmc/static_run.trc", poses),
+        ("mass-snu/walk.bvh", skeletal),
     ] {
-        let (loaded, p) = poses(name);
+        let (loaded, p) = rig(name);
         for mode in RECOVERIES {
             let mut shorter = 0;
             for rate in [0.03, 0.05, 0.1] {
@@ -258,14 +258,12 @@ fn the_near_optimum_from_its_count_s_own_table_equals_the_whole_table_s() {
                 };
                 let need = pipeline::table_need(&request, &p).unwrap();
                 let first = need.first();
-                assert!(first.least == need.least && first.bound <= need.bound);
+                let count = Target::Rate(rate).count(p.frame_count()).unwrap();
+                assert_eq!(first.bound, extract::default_bound(p.frame_count(), count));
                 shorter += usize::from(first.bound < need.bound);
                 let table = |n: pipeline::TableNeed| {
-                    let mut b = n.builder(&p);
-                    b.advance(&p, usize::MAX);
-                    b.finish().unwrap()
+                    extract::SegmentCosts::with_stride(&p, n.recovery, n.bound, n.stride)
                 };
-                let count = Target::Rate(rate).count(p.frame_count()).unwrap();
                 let whole = table(need).near_optimal(&p, count).0;
                 assert_eq!(
                     table(first).near_optimal(&p, count).0,

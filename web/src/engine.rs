@@ -55,9 +55,10 @@ pub struct Engine {
     /// A segment-cost table being built, and for what (kept when a newer
     /// request needs the same table).
     building: Option<(TableNeed, Box<extract::CostsBuilder>)>,
-    /// The whole table (every rate from the floor up) still to build for
-    /// a request answered from its count's own table: built while nothing
-    /// else is asked, so that the slider's next rates answer at once.
+    /// The whole table (every rate from the floor up, [`TableNeed::whole`])
+    /// still to build for a request answered from its count's own table:
+    /// built while nothing else is asked, so that the slider's next rates
+    /// answer at once.
     later: Option<(Request, TableNeed)>,
     sweep: Option<(u64, SlicedSweep)>,
     /// The per-marker tables (per-channel keys), kept for the document.
@@ -215,17 +216,13 @@ impl Engine {
     /// time; done, or no longer needed (the document's tables already have
     /// one as long, from a sweep), it is dropped.
     fn build_later(&mut self, start: f64, budget_ms: f64) {
-        let (Some(doc), Some((request, need))) = (&self.doc, &self.later) else {
+        let (Some(doc), Some((request, whole))) = (&self.doc, &self.later) else {
             self.later = None;
             return;
         };
-        let whole = TableNeed {
-            least: need.bound,
-            ..*need
-        };
         let over = || platform::now_ms() - start > budget_ms;
-        if doc.tables.lock().map_or(true, |c| c.fits(request, &whole))
-            || build_table(doc, &mut self.building, request, whole, over)
+        if doc.tables.lock().map_or(true, |c| c.fits(request, whole))
+            || build_table(doc, &mut self.building, request, *whole, over)
         {
             self.later = None;
         }
@@ -323,7 +320,7 @@ impl Engine {
                     // it is under way already); the whole one after the
                     // answer, for the next rates.
                     if need.bound > need.least {
-                        self.later = Some((ask.request.clone(), need));
+                        self.later = Some((ask.request.clone(), need.whole()));
                     }
                     build_table(doc, &mut self.building, &ask.request, need.first(), over);
                     return;

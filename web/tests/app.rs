@@ -217,18 +217,23 @@ fn the_default_precomputes_in_slices_with_a_progress_bar() {
     h.run_steps(1);
     h.get_by_label_contains("segment costs (once per file");
     let (frames, _) = run_until(&mut h, "segment costs", 5_000, |a| a.computed.is_some());
-    // Two frames at least (the bar above showed in the second).
+    // The first answer's own table: two frames at least (the bar above
+    // showed in the second); the whole one below takes several.
     assert!(frames >= 1, "{} frames: no slicing seen", frames + 2);
     let k5 = keyframes(&h);
     assert_eq!(k5, 75); // 5 % of 1 500
     for (rate, count) in [(0.1, 150), (0.02, 30), (0.05, 75), (0.03, 45)] {
         h.state_mut().settings.rate = rate;
         if rate == 0.02 {
-            run_until(&mut h, "segment costs", 5_000, |a| {
+            let (frames, _) = run_until(&mut h, "segment costs", 5_000, |a| {
                 a.computed
                     .as_ref()
                     .is_some_and(|c| c.measures().keyframes == count)
             });
+            assert!(
+                frames > 1,
+                "the whole table in {frames} frame(s): no slicing seen"
+            );
         } else {
             h.run_steps(2);
         }

@@ -40,6 +40,33 @@ fn open(engine: &mut Engine, name: &str, bytes: Vec<u8>, settings: &Settings) {
     }));
 }
 
+fn ask(engine: &mut Engine, id: u64, settings: &Settings) {
+    engine.receive(ToEngine::Ask {
+        id,
+        settings: settings.clone(),
+    });
+}
+
+/// A real take tiled to at least `frames` frames, and its TRC's bytes.
+fn tiled(fixture: &str, frames: usize) -> (mokey_core::Motion, Vec<u8>) {
+    let motion = mokey_tests::tiled_motion(fixture, frames);
+    let bytes = mokey_core::trc::write(&motion, &mokey_core::trc::WriteOptions::default());
+    (motion, bytes.into_bytes())
+}
+
+/// The selections answered, as (id, key frames).
+fn answered(replies: &[FromEngine]) -> Vec<(u64, usize)> {
+    replies
+        .iter()
+        .filter_map(|r| match r {
+            FromEngine::Selected { id, selection, .. } => {
+                Some((*id, selection.selection().unwrap().keyframe_count()))
+            }
+            _ => None,
+        })
+        .collect()
+}
+
 #[test]
 fn what_comes_back_through_json_is_what_the_pipeline_gives() {
     // Real captures, each algorithm family: the near-optimum (a table),
@@ -133,15 +160,11 @@ fn a_newer_request_supersedes_the_one_under_way() {
     // The near-optimum on a 6 000-frame take: one short slice of its
     // table, then the user moves the rate. Only the newer request is
     // answered, and at its own count.
-    let motion = mokey_tests::tiled_motion("bmc/static_run.trc", 6_000);
-    let bytes = mokey_core::trc::write(&motion, &mokey_core::trc::WriteOptions::default());
+    let (motion, bytes) = tiled("bmc/static_run.trc", 6_000);
     let settings = Settings::default();
     let mut engine = Engine::default();
-    open(&mut engine, "x4.trc", bytes.into_bytes(), &settings);
-    engine.receive(ToEngine::Ask {
-        id: 1,
-        settings: settings.clone(),
-    });
+    open(&mut engine, "x4.trc", bytes, &settings);
+    ask(&mut engine, 1, &settings);
     assert!(engine.step(1.0), "the table is not done in a millisecond");
     let first = replies(&mut engine);
     assert!(
@@ -155,23 +178,11 @@ fn a_newer_request_supersedes_the_one_under_way() {
         rate: 0.02,
         ..settings
     };
-    engine.receive(ToEngine::Ask {
-        id: 2,
-        settings: newer.clone(),
-    });
+    ask(&mut engine, 2, &newer);
     engine.run();
-    let answered: Vec<(u64, usize)> = replies(&mut engine)
-        .iter()
-        .filter_map(|r| match r {
-            FromEngine::Selected { id, selection, .. } => {
-                Some((*id, selection.selection().unwrap().keyframe_count()))
-            }
-            _ => None,
-        })
-        .collect();
     let frames = motion.frame_count();
     assert_eq!(
-        answered,
+        answered(&replies(&mut engine)),
         vec![(2, pipeline::Target::Rate(0.02).count(frames).unwrap())]
     );
 }
@@ -189,15 +200,10 @@ fn the_same_request_again_takes_over_the_work_under_way() {
         rate: 0.05,
         ..Settings::default()
     };
-    let motion = mokey_tests::tiled_motion("bmc/walk.trc", 6_000);
-    let bytes =
-        mokey_core::trc::write(&motion, &mokey_core::trc::WriteOptions::default()).into_bytes();
+    let (_, bytes) = tiled("bmc/walk.trc", 6_000);
     let mut engine = Engine::default();
     open(&mut engine, "walk.trc", bytes.clone(), &settings);
-    engine.receive(ToEngine::Ask {
-        id: 0,
-        settings: settings.clone(),
-    });
+    ask(&mut engine, 0, &settings);
     let run = |replies: &[FromEngine]| {
         replies.iter().rev().find_map(|r| match r {
             FromEngine::Progress { bars, .. } => bars.iter().find_map(|b| {
@@ -213,10 +219,7 @@ fn the_same_request_again_takes_over_the_work_under_way() {
         before = run(&replies(&mut engine)).unwrap_or(before);
     }
     open(&mut engine, "walk.trc", bytes, &settings);
-    engine.receive(ToEngine::Ask {
-        id: 3,
-        settings: settings.clone(),
-    });
+    ask(&mut engine, 3, &settings);
     assert!(engine.step(1.0));
     let after = run(&replies(&mut engine)).unwrap();
     assert!(
@@ -224,14 +227,12 @@ fn the_same_request_again_takes_over_the_work_under_way() {
         "the search began again: run {before} → {after}"
     );
     engine.run();
-    let answered: Vec<u64> = replies(&mut engine)
-        .iter()
-        .filter_map(|r| match r {
-            FromEngine::Selected { id, .. } => Some(*id),
-            _ => None,
-        })
-        .collect();
-    assert_eq!(answered, vec![3]);
+    let got = answered(&replies(&mut engine));
+    assert_eq!(
+        got.iter().map(|a| a.0).collect::<Vec<_>>(),
+        vec![3],
+        "{got:?}"
+    );
 }
 
 #[test]
@@ -327,18 +328,12 @@ fn the_same_file_opened_again_keeps_the_table_under_way() {
     let settings = Settings::default();
     let mut engine = Engine::default();
     open(&mut engine, "static_run.trc", bytes.clone(), &settings);
-    engine.receive(ToEngine::Ask {
-        id: 0,
-        settings: settings.clone(),
-    });
+    ask(&mut engine, 0, &settings);
     assert!(engine.step(5.0));
     let done_before = table_share(&replies(&mut engine)).unwrap();
     assert!(done_before > 0.0 && done_before < 1.0, "{done_before}");
     open(&mut engine, "static_run.trc", bytes, &settings);
-    engine.receive(ToEngine::Ask {
-        id: 1,
-        settings: settings.clone(),
-    });
+    ask(&mut engine, 1, &settings);
     engine.step(2.0);
     let next = replies(&mut engine);
     let resumed = table_share(&next).unwrap();

@@ -217,11 +217,15 @@ impl Normal<DVec4> {
 #[inline]
 #[must_use]
 pub fn f32_round(v: DVec3) -> DVec3 {
-    let r = |x: f64| {
-        let y = x as f32;
-        if y.is_finite() { f64::from(y) } else { 0.0 }
-    };
-    DVec3::new(r(v.x), r(v.y), r(v.z))
+    DVec3::new(f32_round_one(v.x), f32_round_one(v.y), f32_round_one(v.z))
+}
+
+/// One component as [`f32_round`] rounds it.
+#[inline]
+#[must_use]
+pub(crate) fn f32_round_one(x: f64) -> f64 {
+    let y = x as f32;
+    if y.is_finite() { f64::from(y) } else { 0.0 }
 }
 
 /// Fits every node's offsets on the segment from frame `a` (positions

@@ -51,6 +51,16 @@ impl TableNeed {
             ..*self
         }
     }
+
+    /// The whole table as a need of its own: served only by a table with
+    /// all of [`Self::bound`] (what the app builds after a first answer).
+    #[must_use]
+    pub fn whole(&self) -> TableNeed {
+        TableNeed {
+            least: self.bound,
+            ..*self
+        }
+    }
 }
 
 impl CachedTable {

@@ -3,6 +3,7 @@
 //! read off them.
 
 use super::lanes::{Block, Columns, LANES, Mask, masked, sub};
+use crate::cubic::f32_round_one;
 
 /// Every marker's sums over its samples after an anchor `a`, from which
 /// the cubic fit's normal equations follow for any segment `a`–`b`: with
@@ -144,8 +145,8 @@ impl Moments {
                 } else {
                     (r0 * s11 + r1 * -s01, r1 * s00 + r0 * -s01)
                 };
-                out[0][c][l] = f32_round(n0 * scale);
-                out[1][c][l] = f32_round(n1 * scale);
+                out[0][c][l] = f32_round_one(n0 * scale);
+                out[1][c][l] = f32_round_one(n1 * scale);
             }
         }
         out
@@ -160,17 +161,6 @@ impl Moments {
             [&q1.z[k], &q2.z[k], &q3.z[k]],
         ]
     }
-}
-
-/// `x` rounded to f32 as [`crate::cubic::f32_round`] rounds a component.
-#[inline]
-fn f32_round(x: f64) -> f64 {
-    #[expect(
-        clippy::cast_possible_truncation,
-        reason = "the key-frame file's precision"
-    )]
-    let y = x as f32;
-    if y.is_finite() { f64::from(y) } else { 0.0 }
 }
 
 /// `sum` += `v(l)` in each lane `l` where `mask` is set.
